@@ -1,0 +1,3 @@
+from maglevctl.cli import main
+
+main()

@@ -1,0 +1,70 @@
+"""The ``maglevctl`` command line: a thin layer over the library.
+
+Commands are imported lazily so that ``maglevctl --help`` and ``maglevctl stage`` stay fast:
+numba, scipy.signal, toppra and matplotlib load only in the commands that use them.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import click
+
+from maglevctl import __version__
+
+# command name -> (module, attribute, one-line help shown by `maglevctl --help`)
+COMMANDS: dict[str, tuple[str, str, str]] = {
+    "stage": ("maglevctl.cli.stage_cmd", "stage", "Print the effective stage description as TOML."),
+    "model": ("maglevctl.cli.model_cmd", "model", "Put the paper's figures beside the model's."),
+    "check": ("maglevctl.cli.check_cmd", "check", "Parse, compile and check a motion program against every limit."),
+    "compile": ("maglevctl.cli.compile_cmd", "compile", "Compile a motion program to a 5 kHz setpoint stream."),
+    "run": ("maglevctl.cli.run_cmd", "run", "Run a program on the simulated stage; report tracking error and coil power."),
+    "grid": ("maglevctl.cli.grid_cmd", "grid", "Lay out exposure sites on a wafer for a stepper recipe."),
+}
+
+
+class LazyGroup(click.Group):
+    def list_commands(self, ctx):
+        return [name for name in COMMANDS if self._load(name) is not None]
+
+    def get_command(self, ctx, name):
+        return self._load(name)
+
+    def format_commands(self, ctx, formatter):
+        rows = [(name, COMMANDS[name][2]) for name in self.list_commands(ctx)]
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+    @staticmethod
+    def _load(name):
+        if name not in COMMANDS:
+            return None
+        modname, attr, _ = COMMANDS[name]
+        try:
+            mod = importlib.import_module(modname)
+        except ModuleNotFoundError as exc:
+            if exc.name == modname:  # the command is not part of this build
+                return None
+            raise
+        return getattr(mod, attr)
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, prog_name="maglevctl")
+def cli():
+    """Motion programming, trajectory compilation and closed-loop simulation for the
+    6-DOF maglev positioner of Kim & Hu (5.91 kg platen, 5 kHz lead-lag control).
+
+    \b
+    Examples:
+      maglevctl check programs/wafer.prog
+      maglevctl compile programs/circle.prog -o circle.npz
+      maglevctl run programs/wafer.prog
+      maglevctl model --json
+      maglevctl grid --wafer 100mm --field 10mm --order fastest
+    """
+
+
+def main() -> None:
+    cli(prog_name="maglevctl")

@@ -1,0 +1,35 @@
+"""Options and error handling shared by the commands."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from maglevctl.diagnostics import DiagnosticError, render_all
+
+
+def stage_option(f):
+    return click.option(
+        "--stage", "stage_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.toml",
+        help="Stage description: keys set here override the built-in paper stage.",
+    )(f)
+
+
+def load_stage_or_exit(path):
+    """The effective stage; a bad stage file is a usage error (exit 2) naming key and file."""
+    from maglevctl.stage import StageError, load_stage
+
+    try:
+        return load_stage(path)
+    except StageError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+
+
+def fail_with_diagnostics(err: DiagnosticError, sources: dict[str, str] | None = None) -> None:
+    """Print every diagnostic to stderr and exit 1 (program errors)."""
+    click.echo(render_all(err.diagnostics, sources), err=True)
+    n = sum(d.severity == "error" for d in err.diagnostics)
+    click.echo(f"{n} error{'s' if n != 1 else ''}", err=True)
+    sys.exit(1)

@@ -1,0 +1,145 @@
+"""Physical quantities with units: ``10mm``, ``2.5mm/s``, ``0.5m/s^2``, ``20nm``.
+
+A :class:`Dim` is the exponent triple (length, angle, time). Values are converted to SI on
+parse (m, rad, s). Used by the motion language and by CLI options such as ``--settle 20nm``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class Dim:
+    length: int = 0
+    angle: int = 0
+    time: int = 0
+
+    def __mul__(self, o: "Dim") -> "Dim":
+        return Dim(self.length + o.length, self.angle + o.angle, self.time + o.time)
+
+    def __truediv__(self, o: "Dim") -> "Dim":
+        return Dim(self.length - o.length, self.angle - o.angle, self.time - o.time)
+
+    def __pow__(self, n: int) -> "Dim":
+        return Dim(self.length * n, self.angle * n, self.time * n)
+
+    def describe(self) -> str:
+        return DIM_NAMES.get(self, self.si_unit())
+
+    def si_unit(self) -> str:
+        num = [u + (f"^{e}" if e != 1 else "") for u, e in (("m", self.length), ("rad", self.angle), ("s", self.time)) if e > 0]
+        den = [u + (f"^{-e}" if e != -1 else "") for u, e in (("m", self.length), ("rad", self.angle), ("s", self.time)) if e < 0]
+        s = "*".join(num) or "1"
+        return s + ("/" + "/".join(den) if den else "")
+
+
+DIMENSIONLESS = Dim()
+LENGTH = Dim(length=1)
+ANGLE = Dim(angle=1)
+TIME = Dim(time=1)
+FREQUENCY = Dim(time=-1)
+SPEED = Dim(length=1, time=-1)
+ACCEL = Dim(length=1, time=-2)
+JERK = Dim(length=1, time=-3)
+ANG_SPEED = Dim(angle=1, time=-1)
+ANG_ACCEL = Dim(angle=1, time=-2)
+ANG_JERK = Dim(angle=1, time=-3)
+
+DIM_NAMES = {
+    DIMENSIONLESS: "a plain number",
+    LENGTH: "a length",
+    ANGLE: "an angle",
+    TIME: "a time",
+    FREQUENCY: "a frequency",
+    SPEED: "a speed",
+    ACCEL: "an acceleration",
+    JERK: "a jerk",
+    ANG_SPEED: "an angular speed",
+    ANG_ACCEL: "an angular acceleration",
+    ANG_JERK: "an angular jerk",
+}
+
+# unit symbol -> (factor to SI, dimension)
+BASE_UNITS: dict[str, tuple[float, Dim]] = {
+    "m": (1.0, LENGTH),
+    "mm": (1e-3, LENGTH),
+    "um": (1e-6, LENGTH),
+    "µm": (1e-6, LENGTH),
+    "μm": (1e-6, LENGTH),  # Greek mu as well as the micro sign
+    "nm": (1e-9, LENGTH),
+    "rad": (1.0, ANGLE),
+    "mrad": (1e-3, ANGLE),
+    "urad": (1e-6, ANGLE),
+    "µrad": (1e-6, ANGLE),
+    "μrad": (1e-6, ANGLE),
+    "deg": (math.pi / 180.0, ANGLE),
+    "s": (1.0, TIME),
+    "ms": (1e-3, TIME),
+    "us": (1e-6, TIME),
+    "µs": (1e-6, TIME),
+    "μs": (1e-6, TIME),
+    "Hz": (1.0, FREQUENCY),
+    "kHz": (1e3, FREQUENCY),
+}
+
+_UNIT_RE = re.compile(r"^([A-Za-zµμ]+)(?:\^(-?\d+))?$")
+
+
+class UnitError(ValueError):
+    """A unit string is unknown or malformed; the message names it."""
+
+
+def parse_unit(text: str) -> tuple[float, Dim]:
+    """'mm/s^2' -> (1e-3, ACCEL). Factors multiply to SI. Raises UnitError."""
+    if not text:
+        return 1.0, DIMENSIONLESS
+    parts = text.split("/")
+    factor, dim = 1.0, DIMENSIONLESS
+    for i, part in enumerate(parts):
+        m = _UNIT_RE.match(part)
+        if not m or m.group(1) not in BASE_UNITS:
+            name = m.group(1) if m else part
+            raise UnitError(f"unknown unit '{name}'" + _suggest(name))
+        f, d = BASE_UNITS[m.group(1)]
+        e = int(m.group(2)) if m.group(2) else 1
+        if i == 0:
+            factor, dim = factor * f**e, dim * d**e
+        else:
+            factor, dim = factor / f**e, dim / d**e
+    return factor, dim
+
+
+def _suggest(name: str) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(BASE_UNITS), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+_QTY_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-zµμ][A-Za-zµμ0-9^/\-]*)?\s*$")
+
+
+def parse_quantity(text: str, want: Dim | None = None) -> float:
+    """'20nm' -> 2e-8. With ``want``, a value of another dimension raises UnitError."""
+    m = _QTY_RE.match(text)
+    if not m:
+        raise UnitError(f"'{text}' is not a number with a unit, e.g. 20nm or 2.5mm/s")
+    value = float(m.group(1))
+    factor, dim = parse_unit(m.group(2) or "")
+    if want is not None and dim != want:
+        raise UnitError(f"'{text}' is {dim.describe()}, expected {want.describe()}")
+    return value * factor
+
+
+def fmt_length(v_m: float) -> str:
+    """Human length with a fitting unit: 2e-8 -> '20 nm'."""
+    a = abs(v_m)
+    if a == 0:
+        return "0 m"
+    for unit, f in (("m", 1.0), ("mm", 1e-3), ("µm", 1e-6), ("nm", 1e-9)):
+        if a >= f:
+            return f"{v_m / f:.4g} {unit}"
+    return f"{v_m / 1e-9:.3g} nm"
