@@ -1,0 +1,1 @@
+"""Physics of the stage: plant, controllers, motors. Pure functions of a Stage."""
