@@ -127,3 +127,43 @@ class MotionProgram:
 
 
 OpKind = Literal["move", "dwell", "circle", "star", "sine"]
+
+
+def start_pose(op: Op, current: Pose) -> Pose:
+    """Where ``op`` begins when the stage stands at ``current``: the approach target.
+
+    A pattern keeps every axis it does not drive at its current value.
+    """
+    import math
+
+    p = list(current)
+    if isinstance(op, Move):
+        return tuple(current)  # type: ignore[return-value]
+    if isinstance(op, Dwell) or isinstance(op, Sine):
+        return tuple(current)  # type: ignore[return-value]
+    if isinstance(op, Circle):
+        p[0] = op.center[0] + op.radius_m * math.cos(op.start_rad)
+        p[1] = op.center[1] + op.radius_m * math.sin(op.start_rad)
+    elif isinstance(op, Star):
+        p[0] = op.center[0] + op.outer_m * math.cos(op.start_rad)
+        p[1] = op.center[1] + op.outer_m * math.sin(op.start_rad)
+    return tuple(p)  # type: ignore[return-value]
+
+
+def end_pose(op: Op, current: Pose) -> Pose:
+    """Where ``op`` leaves the stage when it starts from ``current`` (approach included)."""
+    import math
+
+    if isinstance(op, Move):
+        return op.target
+    if isinstance(op, Dwell) or isinstance(op, Star):
+        return start_pose(op, current)
+    p = list(start_pose(op, current))
+    if isinstance(op, Circle):
+        a = op.start_rad + 2.0 * math.pi * op.turns
+        p[0] = op.center[0] + op.radius_m * math.cos(a)
+        p[1] = op.center[1] + op.radius_m * math.sin(a)
+        p[2] += op.rise_m
+    elif isinstance(op, Sine):
+        p[op.axis] += op.amplitude * math.sin(2.0 * math.pi * op.cycles)
+    return tuple(p)  # type: ignore[return-value]
