@@ -1,0 +1,220 @@
+"""Point-to-point line moves: straight, phase-synchronised, rest-to-rest, jerk-limited (ruckig).
+
+A move from pose ``start`` to pose ``target`` (each (6,), m and rad, AXES order) is planned as
+one 1-DOF jerk-limited profile of the line parameter u in [0, 1]::
+
+    pose(t) = start + u(t) * (target - start)
+
+so every axis moves in proportion (exact phase synchronisation, an exactly straight line).
+The limits on u are the tightest over the axes that move:
+
+    vel_u  = min( vel_i / |d_i|,  planar / ||(d_x, d_y)||,  speed_mps / ||(d_x, d_y)|| )
+    acc_u  = min( acc_i / |d_i| ),     jerk_u = min( jerk_i / |d_i| )
+
+which keeps every per-axis velocity, acceleration and jerk and the planar speed
+||(v_x, v_y)|| within its limit.  ``speed_mps`` (a requested speed cap) applies to the
+planar speed; for a move with no planar component it caps the translational speed
+||(v_x, v_y, v_z)||, and it is ignored by a purely angular move.
+
+**Scaling.** ruckig works in absolute tolerances (about 1e-8 in its own units), so it never
+sees metres: the profile is planned in normalised units (distance 1, jerk 1; the time unit
+is tau = jerk_u**(-1/3) s).  A 50 nm step and a 120 mm scan are then equally well
+conditioned.  The limits handed to ruckig are shrunk by ``MARGIN`` (1e-10 relative) and the
+integrated profile is rescaled so that it ends at u = 1 exactly; the rescale is ~1e-12, well
+inside the margin, so the limits hold and the target is reached to a few ulps.
+
+**Durations** are rounded up to whole control cycles (200 us): the move is re-planned
+with ruckig's ``minimum_duration`` set to the rounded time, so it ends exactly on a cycle.
+A zero-length move has duration 0.
+
+Only ruckig's open-source core is used: no waypoints (the Community cloud API) and no
+position limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from maglevctl import ir
+
+CYCLE_S = 2e-4
+"""The control period (s): every move duration is a whole number of these."""
+
+MARGIN = 1e-10
+"""Relative margin by which the limits given to ruckig are tightened (see module docstring)."""
+
+
+class PlanError(ValueError):
+    """A move cannot be planned (invalid limits or a ruckig failure); the message says why."""
+
+
+@dataclass(frozen=True, slots=True)
+class LineProfile:
+    """A planned line move.
+
+    ``u(t)`` for t in [0, duration_s] is piecewise cubic: phase k starts at ``breaks[k]`` (s)
+    and u = c0 + c1*s + c2*s^2 + c3*s^3 with s = t - breaks[k] and (c0..c3) = ``coef[k]``.
+    Phases of zero length are dropped.  After the last phase u holds 1 (at rest).
+    ``peak_vel_u`` etc. are the exact maxima of |du/dt|, |d2u/dt2|, |d3u/dt3| (1/s^n).
+    """
+
+    start: np.ndarray  # (6,)
+    delta: np.ndarray  # (6,) target - start
+    duration_s: float  # whole cycles
+    breaks: np.ndarray  # (K,) s, relative to the move's start
+    coef: np.ndarray  # (K, 4)
+    peak_vel_u: float
+    peak_acc_u: float
+    peak_jerk_u: float
+
+    @property
+    def target(self) -> np.ndarray:
+        return self.start + self.delta
+
+
+def _line_limits(delta: np.ndarray, limits: ir.MotionLimits, speed_mps: float | None) -> tuple[float, float, float]:
+    """(vel_u, acc_u, jerk_u) in 1/s, 1/s^2, 1/s^3 for the line parameter u."""
+    ad = np.abs(delta)
+    moving = ad > 0.0
+    vel = np.asarray(limits.vel, dtype=float)
+    acc = np.asarray(limits.acc, dtype=float)
+    jerk = np.asarray(limits.jerk, dtype=float)
+    for name, arr in (("velocity", vel), ("acceleration", acc), ("jerk", jerk)):
+        if not np.all(np.isfinite(arr[moving])) or np.any(arr[moving] <= 0):
+            raise PlanError(f"{name} limits must be positive and finite for moving axes, got {arr.tolist()}")
+    v_u = float(np.min(vel[moving] / ad[moving]))
+    a_u = float(np.min(acc[moving] / ad[moving]))
+    j_u = float(np.min(jerk[moving] / ad[moving]))
+    planar = math.hypot(delta[0], delta[1])
+    if planar > 0.0:
+        if not limits.planar_speed_mps > 0:
+            raise PlanError(f"planar speed limit must be positive, got {limits.planar_speed_mps}")
+        v_u = min(v_u, limits.planar_speed_mps / planar)
+    if speed_mps is not None:
+        if not (speed_mps > 0 and math.isfinite(speed_mps)):
+            raise PlanError(f"requested speed must be positive and finite, got {speed_mps}")
+        trans = planar if planar > 0.0 else float(np.linalg.norm(delta[:3]))
+        if trans > 0.0:
+            v_u = min(v_u, speed_mps / trans)
+    return v_u, a_u, j_u
+
+
+def _ruckig_profile(V: float, A: float, min_duration: float | None):
+    """Normalised rest-to-rest 0 -> 1 profile with jerk 1: (phase durations (7,), jerks (7,))."""
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    inp = InputParameter(1)
+    inp.current_position = [0.0]
+    inp.target_position = [1.0]
+    inp.max_velocity = [V * (1.0 - MARGIN)]
+    inp.max_acceleration = [A * (1.0 - MARGIN)]
+    inp.max_jerk = [1.0 - MARGIN]
+    if min_duration is not None:
+        inp.minimum_duration = min_duration
+    traj = Trajectory(1)
+    res = Ruckig(1).calculate(inp, traj)
+    if res not in (Result.Working, Result.Finished):
+        raise PlanError(f"ruckig could not plan the move ({res.name}; vel {V:.6g}, acc {A:.6g}, jerk 1 normalised)")
+    prof = traj.profiles[0][0]
+    return traj.duration, np.array(prof.t, dtype=float), np.array(prof.j, dtype=float)
+
+
+def _integrate(t: np.ndarray, j: np.ndarray):
+    """Phase start states (p, v, a) (8,) each by exact cubic integration of jerk phases."""
+    p = np.zeros(8)
+    v = np.zeros(8)
+    a = np.zeros(8)
+    for k in range(7):
+        tk, jk = t[k], j[k]
+        p[k + 1] = p[k] + v[k] * tk + a[k] * tk * tk / 2.0 + jk * tk**3 / 6.0
+        v[k + 1] = v[k] + a[k] * tk + jk * tk * tk / 2.0
+        a[k + 1] = a[k] + jk * tk
+    return p, v, a
+
+
+def _line_duration_normalised(V: float, A: float) -> float:
+    return _ruckig_profile(V, A, None)[0]
+
+
+def _round_cycles(duration_s: float, cycle_s: float) -> float:
+    n = math.ceil(duration_s / cycle_s - 1e-9)
+    return max(n, 1) * cycle_s
+
+
+def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = None,
+              cycle_s: float = CYCLE_S) -> LineProfile:
+    """Plan the straight, synchronised, rest-to-rest move ``start`` -> ``target`` (see module doc)."""
+    start = np.asarray(start, dtype=float)
+    target = np.asarray(target, dtype=float)
+    delta = target - start
+    if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
+        raise PlanError(f"move poses must be finite, got {start.tolist()} -> {target.tolist()}")
+    if not np.any(delta != 0.0):
+        empty = np.zeros((0,))
+        return LineProfile(start, delta, 0.0, empty, np.zeros((0, 4)), 0.0, 0.0, 0.0)
+    v_u, a_u, j_u = _line_limits(delta, limits, speed_mps)
+    tau = j_u ** (-1.0 / 3.0)  # time unit (s) in which the jerk limit is 1
+    V, A = v_u * tau, a_u * tau * tau
+    T_norm = _line_duration_normalised(V, A)
+    T = _round_cycles(T_norm * tau, cycle_s)
+    _, t, j = _ruckig_profile(V, A, T / tau)
+    p, v, a = _integrate(t, j)
+    scale = 1.0 / p[7]  # ~1 +- 1e-12: makes the profile end on u = 1 exactly
+    keep = t > 0.0
+    starts = np.concatenate([[0.0], np.cumsum(t)[:-1]])[keep] * tau
+    coef = np.column_stack([p[:7], v[:7] / tau, a[:7] / (2 * tau**2), j / (6 * tau**3)])[keep] * scale
+    peak_v = float(np.max(np.abs(v)))
+    # |v| peaks inside a phase where a = 0; a is linear within a phase.
+    for k in range(7):
+        if t[k] > 0 and j[k] != 0.0:
+            s = -a[k] / j[k]
+            if 0.0 < s < t[k]:
+                peak_v = max(peak_v, abs(v[k] + a[k] * s + j[k] * s * s / 2))
+    peak_a = float(np.max(np.abs(a)))
+    peak_j = float(np.max(np.abs(j[keep]))) if np.any(keep) else 0.0
+    return LineProfile(
+        start=start, delta=delta, duration_s=T, breaks=starts, coef=coef,
+        peak_vel_u=peak_v * scale / tau, peak_acc_u=peak_a * scale / tau**2, peak_jerk_u=peak_j * scale / tau**3,
+    )
+
+
+def line_move_duration(start: ir.Pose, target: ir.Pose, limits: ir.MotionLimits,
+                       speed_mps: float | None = None) -> float:
+    """Duration (s, whole 200 us cycles) of the compiler's own line move ``start`` -> ``target``.
+
+    Exactly the duration :func:`plan_line` gives the move (0 for a zero-length move).
+    """
+    start_a = np.asarray(start, dtype=float)
+    delta = np.asarray(target, dtype=float) - start_a
+    if not np.any(delta != 0.0):
+        return 0.0
+    v_u, a_u, j_u = _line_limits(delta, limits, speed_mps)
+    tau = j_u ** (-1.0 / 3.0)
+    return _round_cycles(_line_duration_normalised(v_u * tau, a_u * tau * tau) * tau, CYCLE_S)
+
+
+def evaluate_u(prof: LineProfile, t: np.ndarray):
+    """(u, du, d2u, d3u) at times t (n,) relative to the move start; holds u = 1 after the end."""
+    t = np.asarray(t, dtype=float)
+    n = t.shape[0]
+    if prof.coef.shape[0] == 0:
+        z = np.zeros(n)
+        return np.ones(n) if prof.duration_s > 0 else z, z, z.copy(), z.copy()
+    k = np.clip(np.searchsorted(prof.breaks, t, side="right") - 1, 0, prof.coef.shape[0] - 1)
+    c = prof.coef[k]
+    s = t - prof.breaks[k]
+    c0, c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+    u = c0 + s * (c1 + s * (c2 + s * c3))
+    du = c1 + s * (2 * c2 + s * 3 * c3)
+    ddu = 2 * c2 + s * 6 * c3
+    dddu = 6 * c3
+    after = t >= prof.duration_s
+    if np.any(after):
+        u = np.where(after, 1.0, u)
+        du = np.where(after, 0.0, du)
+        ddu = np.where(after, 0.0, ddu)
+        dddu = np.where(after, 0.0, dddu)
+    return u, du, ddu, dddu
