@@ -52,23 +52,36 @@ class PlanError(ValueError):
 
 
 @dataclass(frozen=True, slots=True)
-class LineProfile:
-    """A planned line move.
+class UnitProfile:
+    """A rest-to-rest profile of a parameter u from 0 to 1.
 
     ``u(t)`` for t in [0, duration_s] is piecewise cubic: phase k starts at ``breaks[k]`` (s)
     and u = c0 + c1*s + c2*s^2 + c3*s^3 with s = t - breaks[k] and (c0..c3) = ``coef[k]``.
-    Phases of zero length are dropped.  After the last phase u holds 1 (at rest).
-    ``peak_vel_u`` etc. are the exact maxima of |du/dt|, |d2u/dt2|, |d3u/dt3| (1/s^n).
+    Phases of zero length are dropped.  After the last phase u holds 1 at rest; before, 0.
+    ``peak_vel`` etc. are the exact maxima of |du/dt|, |d2u/dt2|, |d3u/dt3| (1/s^n);
+    ``acc_extrema_s`` are the phase ends, where d2u/dt2 (linear within a phase) is extreme.
     """
+
+    duration_s: float  # whole cycles
+    breaks: np.ndarray  # (K,) s, relative to the profile's start
+    coef: np.ndarray  # (K, 4)
+    peak_vel: float
+    peak_acc: float
+    peak_jerk: float
+    acc_extrema_s: np.ndarray  # (K,) s
+
+
+@dataclass(frozen=True, slots=True)
+class LineProfile:
+    """A planned line move: pose(t) = start + u(t) * delta, u from :class:`UnitProfile`."""
 
     start: np.ndarray  # (6,)
     delta: np.ndarray  # (6,) target - start
-    duration_s: float  # whole cycles
-    breaks: np.ndarray  # (K,) s, relative to the move's start
-    coef: np.ndarray  # (K, 4)
-    peak_vel_u: float
-    peak_acc_u: float
-    peak_jerk_u: float
+    profile: UnitProfile
+
+    @property
+    def duration_s(self) -> float:
+        return self.profile.duration_s
 
     @property
     def target(self) -> np.ndarray:
@@ -135,13 +148,43 @@ def _integrate(t: np.ndarray, j: np.ndarray):
     return p, v, a
 
 
-def _line_duration_normalised(V: float, A: float) -> float:
-    return _ruckig_profile(V, A, None)[0]
-
-
 def _round_cycles(duration_s: float, cycle_s: float) -> float:
     n = math.ceil(duration_s / cycle_s - 1e-9)
     return max(n, 1) * cycle_s
+
+
+def plan_unit(v_u: float, a_u: float, j_u: float, cycle_s: float = CYCLE_S) -> UnitProfile:
+    """Time-optimal rest-to-rest u: 0 -> 1 under |u'| <= v_u, |u''| <= a_u, |u'''| <= j_u.
+
+    Planned by ruckig in normalised time (jerk 1), rounded up to whole cycles and re-planned
+    with that minimum duration (see module docstring).
+    """
+    for name, val in (("velocity", v_u), ("acceleration", a_u), ("jerk", j_u)):
+        if not (val > 0 and math.isfinite(val)):
+            raise PlanError(f"{name} limit of the path parameter must be positive and finite, got {val}")
+    tau = j_u ** (-1.0 / 3.0)  # time unit (s) in which the jerk limit is 1
+    V, A = v_u * tau, a_u * tau * tau
+    T = _round_cycles(_ruckig_profile(V, A, None)[0] * tau, cycle_s)
+    _, t, j = _ruckig_profile(V, A, T / tau)
+    p, v, a = _integrate(t, j)
+    scale = 1.0 / p[7]  # ~1 +- 1e-12: makes the profile end on u = 1 exactly
+    keep = t > 0.0
+    ends = np.cumsum(t)
+    starts = np.concatenate([[0.0], ends[:-1]])
+    coef = np.column_stack([p[:7], v[:7] / tau, a[:7] / (2 * tau**2), j / (6 * tau**3)])[keep] * scale
+    peak_v = float(np.max(np.abs(v)))
+    for k in range(7):  # |v| peaks inside a phase where a = 0 (a is linear within a phase)
+        if t[k] > 0 and j[k] != 0.0:
+            s = -a[k] / j[k]
+            if 0.0 < s < t[k]:
+                peak_v = max(peak_v, abs(v[k] + a[k] * s + j[k] * s * s / 2))
+    peak_a = float(np.max(np.abs(a)))
+    peak_j = float(np.max(np.abs(j[keep]))) if np.any(keep) else 0.0
+    return UnitProfile(
+        duration_s=T, breaks=starts[keep] * tau, coef=coef,
+        peak_vel=peak_v * scale / tau, peak_acc=peak_a * scale / tau**2, peak_jerk=peak_j * scale / tau**3,
+        acc_extrema_s=np.minimum(ends[keep] * tau, T),
+    )
 
 
 def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = None,
@@ -153,32 +196,9 @@ def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = 
     if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
         raise PlanError(f"move poses must be finite, got {start.tolist()} -> {target.tolist()}")
     if not np.any(delta != 0.0):
-        empty = np.zeros((0,))
-        return LineProfile(start, delta, 0.0, empty, np.zeros((0, 4)), 0.0, 0.0, 0.0)
-    v_u, a_u, j_u = _line_limits(delta, limits, speed_mps)
-    tau = j_u ** (-1.0 / 3.0)  # time unit (s) in which the jerk limit is 1
-    V, A = v_u * tau, a_u * tau * tau
-    T_norm = _line_duration_normalised(V, A)
-    T = _round_cycles(T_norm * tau, cycle_s)
-    _, t, j = _ruckig_profile(V, A, T / tau)
-    p, v, a = _integrate(t, j)
-    scale = 1.0 / p[7]  # ~1 +- 1e-12: makes the profile end on u = 1 exactly
-    keep = t > 0.0
-    starts = np.concatenate([[0.0], np.cumsum(t)[:-1]])[keep] * tau
-    coef = np.column_stack([p[:7], v[:7] / tau, a[:7] / (2 * tau**2), j / (6 * tau**3)])[keep] * scale
-    peak_v = float(np.max(np.abs(v)))
-    # |v| peaks inside a phase where a = 0; a is linear within a phase.
-    for k in range(7):
-        if t[k] > 0 and j[k] != 0.0:
-            s = -a[k] / j[k]
-            if 0.0 < s < t[k]:
-                peak_v = max(peak_v, abs(v[k] + a[k] * s + j[k] * s * s / 2))
-    peak_a = float(np.max(np.abs(a)))
-    peak_j = float(np.max(np.abs(j[keep]))) if np.any(keep) else 0.0
-    return LineProfile(
-        start=start, delta=delta, duration_s=T, breaks=starts, coef=coef,
-        peak_vel_u=peak_v * scale / tau, peak_acc_u=peak_a * scale / tau**2, peak_jerk_u=peak_j * scale / tau**3,
-    )
+        e = np.zeros((0,))
+        return LineProfile(start, delta, UnitProfile(0.0, e, np.zeros((0, 4)), 0.0, 0.0, 0.0, e))
+    return LineProfile(start, delta, plan_unit(*_line_limits(delta, limits, speed_mps), cycle_s))
 
 
 def line_move_duration(start: ir.Pose, target: ir.Pose, limits: ir.MotionLimits,
@@ -193,28 +213,33 @@ def line_move_duration(start: ir.Pose, target: ir.Pose, limits: ir.MotionLimits,
         return 0.0
     v_u, a_u, j_u = _line_limits(delta, limits, speed_mps)
     tau = j_u ** (-1.0 / 3.0)
-    return _round_cycles(_line_duration_normalised(v_u * tau, a_u * tau * tau) * tau, CYCLE_S)
+    return _round_cycles(_ruckig_profile(v_u * tau, a_u * tau * tau, None)[0] * tau, CYCLE_S)
 
 
-def evaluate_u(prof: LineProfile, t: np.ndarray):
-    """(u, du, d2u, d3u) at times t (n,) relative to the move start; holds u = 1 after the end."""
+def evaluate_u(prof: UnitProfile, t: np.ndarray):
+    """(u, du, d2u, d3u), each (n,), at times t (n,) s relative to the profile start.
+
+    Before the start u = 0 and after the end u = 1, both at rest.
+    """
     t = np.asarray(t, dtype=float)
     n = t.shape[0]
-    if prof.coef.shape[0] == 0:
+    K = prof.coef.shape[0]
+    if K == 0:
         z = np.zeros(n)
-        return np.ones(n) if prof.duration_s > 0 else z, z, z.copy(), z.copy()
-    k = np.clip(np.searchsorted(prof.breaks, t, side="right") - 1, 0, prof.coef.shape[0] - 1)
+        return z, z, z.copy(), z.copy()
+    tc = np.clip(t, 0.0, prof.duration_s)
+    k = np.clip(np.searchsorted(prof.breaks, tc, side="right") - 1, 0, K - 1)
     c = prof.coef[k]
-    s = t - prof.breaks[k]
+    s = tc - prof.breaks[k]
     c0, c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
     u = c0 + s * (c1 + s * (c2 + s * c3))
-    du = c1 + s * (2 * c2 + s * 3 * c3)
-    ddu = 2 * c2 + s * 6 * c3
-    dddu = 6 * c3
-    after = t >= prof.duration_s
-    if np.any(after):
-        u = np.where(after, 1.0, u)
-        du = np.where(after, 0.0, du)
-        ddu = np.where(after, 0.0, ddu)
-        dddu = np.where(after, 0.0, dddu)
+    du = c1 + s * (2.0 * c2 + s * (3.0 * c3))
+    ddu = 2.0 * c2 + s * (6.0 * c3)
+    dddu = 6.0 * c3
+    out = (t >= prof.duration_s) | (t < 0.0)
+    if np.any(out):
+        u = np.where(t >= prof.duration_s, 1.0, np.where(t < 0.0, 0.0, u))
+        du = np.where(out, 0.0, du)
+        ddu = np.where(out, 0.0, ddu)
+        dddu = np.where(out, 0.0, dddu)
     return u, du, ddu, dddu

@@ -1,0 +1,69 @@
+"""Trajectory -> :class:`Setpoints`: the 5 kHz setpoint stream, sampled at t = k * T exactly.
+
+Sampling is vectorised per segment (no per-sample ruckig ``at_time`` calls): each segment
+evaluates its piecewise polynomials for all of its samples at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from maglevctl import ir
+from maglevctl.plan.compile import MAX_SAMPLES, too_large
+from maglevctl.plan.trajectory import Trajectory
+
+
+@dataclass(frozen=True, slots=True)
+class Setpoints:
+    """The sampled stream. N samples, k = 0 .. N-1 at t = k * sample_period_s.
+
+    t (N,) s; pos, vel, acc, jerk (N, 6) SI in AXES order; per sample the producing
+    statement ``stmt`` (index into ``statements``, -1 for none), its source ``line`` (-1 for
+    none), the repeat ``iteration`` and the ``site`` index (-1 outside repeats / sites).
+    """
+
+    t: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+    acc: np.ndarray
+    jerk: np.ndarray
+    stmt: np.ndarray
+    line: np.ndarray
+    iteration: np.ndarray
+    site: np.ndarray
+    statements: tuple[ir.Statement, ...]
+    sample_period_s: float
+
+    def __len__(self) -> int:
+        return self.t.shape[0]
+
+
+def sample(traj: Trajectory, stage=None, max_samples: int = MAX_SAMPLES) -> Setpoints:
+    """Sample ``traj`` at its cycle (the stage's 5 kHz); E-too-large past ``max_samples``."""
+    T = traj.cycle_s if stage is None else stage.sample_period_s
+    if abs(T - traj.cycle_s) > 1e-15:
+        raise ValueError(f"trajectory planned at {traj.cycle_s} s cycles, stage samples at {T} s")
+    n = traj.total_cycles + 1
+    if n > max_samples:
+        prog = ir.MotionProgram((), tuple(traj.start_pose), traj.statements)
+        raise too_large(prog, traj.segments[-1].origin if traj.segments else None, n - 1, T, max_samples)
+    k = np.arange(n, dtype=np.int64)
+    t = k * T
+    pos, vel, acc, jerk = traj.evaluate(t)
+    S = len(traj.segments)
+    if S:
+        idx = np.clip(np.searchsorted(traj.start_cycle, k, side="right") - 1, 0, S - 1)
+        st = np.array([s.origin.stmt for s in traj.segments], dtype=np.int32)
+        it = np.array([s.origin.iteration for s in traj.segments], dtype=np.int32)
+        si = np.array([s.origin.site for s in traj.segments], dtype=np.int32)
+        lines_by_stmt = np.array([s.span.line for s in traj.statements] + [-1], dtype=np.int32)
+        stmt = st[idx]
+        safe = np.where((stmt >= 0) & (stmt < len(traj.statements)), stmt, len(traj.statements))
+        line = lines_by_stmt[safe]
+        iteration, site = it[idx], si[idx]
+    else:
+        stmt = np.full(n, -1, dtype=np.int32)
+        line, iteration, site = stmt.copy(), stmt.copy(), stmt.copy()
+    return Setpoints(t, pos, vel, acc, jerk, stmt, line, iteration, site, traj.statements, T)
