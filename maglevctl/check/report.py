@@ -1,0 +1,95 @@
+"""The result of a check: :class:`CheckReport`, its JSON form and its text summary.
+
+JSON (issue 3), SI units::
+
+    {"ok": bool, "duration_s": float, "samples": int,
+     "diagnostics": [{"severity", "file", "line", "column", "code", "message"}, ...],
+     "limits": {"planar_speed_mps": .., "x": {"min", "max", "vel", "acc", "jerk"}, ...},
+     "peaks":  {"planar_speed_mps": .., "x": {"min", "max", "vel", "acc", "jerk"}, ...,
+                "phase_current_A": ..}}
+
+``limits`` are the stage's; a program's ``limits`` statements only tighten them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from maglevctl.diagnostics import Diagnostic
+from maglevctl.stage.description import AXES
+
+
+@dataclass(frozen=True, slots=True)
+class AxisPeaks:
+    min: float  # m or rad
+    max: float
+    vel: float  # max |v|
+    acc: float
+    jerk: float
+
+
+@dataclass(frozen=True, slots=True)
+class CheckReport:
+    duration_s: float
+    samples: int
+    diagnostics: tuple[Diagnostic, ...]
+    peaks: dict[str, AxisPeaks]
+    planar_speed_mps: float
+    phase_current_A: float
+    stage: object  # the Stage checked against
+
+    @property
+    def ok(self) -> bool:
+        return not any(d.severity == "error" for d in self.diagnostics)
+
+    def limits_json(self) -> dict:
+        lims = self.stage.limits
+        out: dict = {"planar_speed_mps": lims.planar_speed_mps}
+        for a in AXES:
+            ax = lims.axis(a)
+            out[a] = {"min": ax.min, "max": ax.max, "vel": ax.vel, "acc": ax.acc, "jerk": ax.jerk}
+        return out
+
+    def to_json(self) -> dict:
+        peaks: dict = {"planar_speed_mps": self.planar_speed_mps}
+        for a in AXES:
+            peaks[a] = asdict(self.peaks[a])
+        peaks["phase_current_A"] = self.phase_current_A
+        return {
+            "ok": self.ok,
+            "duration_s": self.duration_s,
+            "samples": self.samples,
+            "diagnostics": [diagnostic_json(d) for d in self.diagnostics],
+            "limits": self.limits_json(),
+            "peaks": peaks,
+        }
+
+    def summary(self) -> str:
+        """Text table: duration, samples and the peaks per axis beside their limits."""
+        lims = self.stage.limits
+        lines = [f"duration {self.duration_s:.4f} s, {self.samples} samples at "
+                 f"{1 / self.stage.sample_period_s:.0f} Hz"]
+        lines.append(f"{'axis':<6} {'min':>12} {'max':>12} {'range':>27} {'|vel|':>11} {'limit':>9} "
+                     f"{'|acc|':>9} {'limit':>7} {'|jerk|':>9} {'limit':>7}")
+        for a in AXES:
+            p, ax = self.peaks[a], lims.axis(a)
+            k = 1e3 if a in ("x", "y", "theta", "psi", "phi") else 1e6
+            unit = {"x": "mm", "y": "mm", "z": "um"}.get(a, "mrad")
+            vk = 1e3
+            lines.append(
+                f"{a:<6} {p.min * k:>9.4f} {unit:<2} {p.max * k:>9.4f} {unit:<2} "
+                f"[{ax.min * k:>9.4f}, {ax.max * k:>9.4f}] {unit:<4} "
+                f"{p.vel * vk:>11.5g} {ax.vel * vk:>9.4g} {p.acc:>9.4g} {ax.acc:>7.4g} {p.jerk:>9.4g} {ax.jerk:>7.4g}"
+            )
+        lines.append("       (vel in mm/s or mrad/s, acc in m/s^2 or rad/s^2, jerk in m/s^3 or rad/s^3)")
+        lines.append(f"planar speed {self.planar_speed_mps * 1e3:.5g} mm/s (limit {lims.planar_speed_mps * 1e3:.5g} mm/s)")
+        lines.append(f"peak phase current {self.phase_current_A:.4g} A (limit {self.stage.coils.max_current_A:.4g} A)")
+        n = sum(d.severity == "error" for d in self.diagnostics)
+        lines.append("ok" if self.ok else f"{n} limit violation{'s' if n != 1 else ''}")
+        return "\n".join(lines)
+
+
+def diagnostic_json(d: Diagnostic) -> dict:
+    s = d.span
+    return {"severity": d.severity, "file": s.file if s else None, "line": s.line if s else None,
+            "column": s.col if s else None, "code": d.code, "message": d.message}
