@@ -58,12 +58,12 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
     total = 0
     limit_cycles = max_samples - 1
 
-    def add(seg) -> None:
+    def add(seg, lim=None) -> None:
         nonlocal total
         n = int(round(seg.duration_s / cycle_s))
         if n <= 0:
             return
-        segs.append((seg, total, n))
+        segs.append((seg, total, n, lim))
         total += n
         if total > limit_cycles:
             raise too_large(program, seg.origin, total, cycle_s, max_samples)
@@ -77,16 +77,16 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
                 n = math.ceil(op.duration_s / cycle_s - 1e-9)
                 if total + n > limit_cycles:
                     raise too_large(program, op.origin, total + n, cycle_s, max_samples)
-                add(Hold(cur.copy(), n * cycle_s, op.origin))
+                add(Hold(cur.copy(), n * cycle_s, op.origin), None)
                 continue
             if isinstance(op, ir.Move):
-                add(Line(plan_line(cur, op.target, op.limits, op.speed_mps, cycle_s), op.origin))
+                add(Line(plan_line(cur, op.target, op.limits, op.speed_mps, cycle_s), op.origin), op.limits)
                 cur = np.asarray(op.target, dtype=float)
                 continue
             here = tuple(float(v) for v in cur)
             first = np.asarray(ir.start_pose(op, here), dtype=float)
             if isinstance(op, (ir.Circle, ir.Star)):
-                add(Line(plan_line(cur, first, op.limits, None, cycle_s), op.origin))
+                add(Line(plan_line(cur, first, op.limits, None, cycle_s), op.origin), op.limits)
             if isinstance(op, ir.Circle):
                 new, errs = path.plan_circle(op, first, cycle_s)
             elif isinstance(op, ir.Star):
@@ -100,7 +100,7 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
             else:  # pragma: no cover - the IR has no other ops
                 raise PlanError(f"unknown op {type(op).__name__}")
             for seg in new:
-                add(seg)
+                add(seg, op.limits)
             for msg in errs:
                 diags.append(Diagnostic("error", "E-limit", msg, span))
             cur = np.asarray(ir.end_pose(op, here), dtype=float)
@@ -109,9 +109,10 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
     if any(d.severity == "error" for d in diags):
         raise DiagnosticError(diags)
     return Trajectory(
-        segments=tuple(s for s, _, _ in segs),
-        start_cycle=np.array([a for _, a, _ in segs], dtype=np.int64),
-        cycles=np.array([n for _, _, n in segs], dtype=np.int64),
+        segments=tuple(s for s, _, _, _ in segs),
+        start_cycle=np.array([a for _, a, _, _ in segs], dtype=np.int64),
+        cycles=np.array([n for _, _, n, _ in segs], dtype=np.int64),
+        limits=tuple(m for _, _, _, m in segs),
         cycle_s=cycle_s,
         start_pose=np.asarray(program.start_pose, dtype=float),
         statements=program.statements,

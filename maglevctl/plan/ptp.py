@@ -46,6 +46,15 @@ CYCLE_S = 2e-4
 MARGIN = 1e-10
 """Relative margin by which the limits given to ruckig are tightened (see module docstring)."""
 
+TINY = 1e-15
+"""Pose components (m or rad) that change by less than this do not enter the limits (their
+speed is negligible); a move whose every component is below it is a zero-length move and
+the pose snaps to the target (a jump of under a femtometre)."""
+
+NORM_CAP = 1e6
+"""Normalised velocity / acceleration limits above this are never reached by a unit move
+with unit jerk (it peaks near 1), so they are capped here to keep ruckig's numerics sane."""
+
 
 class PlanError(ValueError):
     """A move cannot be planned (invalid limits or a ruckig failure); the message says why."""
@@ -78,20 +87,17 @@ class LineProfile:
     start: np.ndarray  # (6,)
     delta: np.ndarray  # (6,) target - start
     profile: UnitProfile
+    target: np.ndarray  # (6,) exactly as requested: the pose from the profile's end on
 
     @property
     def duration_s(self) -> float:
         return self.profile.duration_s
 
-    @property
-    def target(self) -> np.ndarray:
-        return self.start + self.delta
-
 
 def _line_limits(delta: np.ndarray, limits: ir.MotionLimits, speed_mps: float | None) -> tuple[float, float, float]:
     """(vel_u, acc_u, jerk_u) in 1/s, 1/s^2, 1/s^3 for the line parameter u."""
     ad = np.abs(delta)
-    moving = ad > 0.0
+    moving = ad > TINY
     vel = np.asarray(limits.vel, dtype=float)
     acc = np.asarray(limits.acc, dtype=float)
     jerk = np.asarray(limits.jerk, dtype=float)
@@ -122,8 +128,8 @@ def _ruckig_profile(V: float, A: float, min_duration: float | None):
     inp = InputParameter(1)
     inp.current_position = [0.0]
     inp.target_position = [1.0]
-    inp.max_velocity = [V * (1.0 - MARGIN)]
-    inp.max_acceleration = [A * (1.0 - MARGIN)]
+    inp.max_velocity = [min(V, NORM_CAP) * (1.0 - MARGIN)]
+    inp.max_acceleration = [min(A, NORM_CAP) * (1.0 - MARGIN)]
     inp.max_jerk = [1.0 - MARGIN]
     if min_duration is not None:
         inp.minimum_duration = min_duration
@@ -195,10 +201,10 @@ def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = 
     delta = target - start
     if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
         raise PlanError(f"move poses must be finite, got {start.tolist()} -> {target.tolist()}")
-    if not np.any(delta != 0.0):
+    if not np.any(np.abs(delta) > TINY):
         e = np.zeros((0,))
-        return LineProfile(start, delta, UnitProfile(0.0, e, np.zeros((0, 4)), 0.0, 0.0, 0.0, e))
-    return LineProfile(start, delta, plan_unit(*_line_limits(delta, limits, speed_mps), cycle_s))
+        return LineProfile(start, delta, UnitProfile(0.0, e, np.zeros((0, 4)), 0.0, 0.0, 0.0, e), target)
+    return LineProfile(start, delta, plan_unit(*_line_limits(delta, limits, speed_mps), cycle_s), target)
 
 
 def line_move_duration(start: ir.Pose, target: ir.Pose, limits: ir.MotionLimits,
@@ -209,7 +215,7 @@ def line_move_duration(start: ir.Pose, target: ir.Pose, limits: ir.MotionLimits,
     """
     start_a = np.asarray(start, dtype=float)
     delta = np.asarray(target, dtype=float) - start_a
-    if not np.any(delta != 0.0):
+    if not np.any(np.abs(delta) > TINY):
         return 0.0
     v_u, a_u, j_u = _line_limits(delta, limits, speed_mps)
     tau = j_u ** (-1.0 / 3.0)

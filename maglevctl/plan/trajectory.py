@@ -77,6 +77,9 @@ class Line:
             np.multiply(du, d[i], out=V[i])
             np.multiply(ddu, d[i], out=A[i])
             np.multiply(dddu, d[i], out=J[i])
+        done = s >= self.line.duration_s
+        if done.any():  # snap: from the end on, the pose is the requested target exactly
+            P[:, done] = self.line.target[:, None]
 
 
 @dataclass(frozen=True, slots=True)
@@ -220,7 +223,8 @@ class Trajectory:
     """Segments end to end from t = 0; ``starts_s[i]`` is where segment i begins (s).
 
     Every start and duration is a whole number of ``cycle_s``; ``start_cycle[i]`` is the
-    integer cycle at which segment i begins.  ``statements`` is MotionProgram.statements.
+    integer cycle at which segment i begins.  ``statements`` is MotionProgram.statements;
+    ``limits[i]`` the MotionLimits of the op that produced segment i.
     """
 
     segments: tuple[Segment, ...]
@@ -229,6 +233,7 @@ class Trajectory:
     cycle_s: float
     start_pose: np.ndarray  # (6,)
     statements: tuple[ir.Statement, ...] = ()
+    limits: tuple[ir.MotionLimits | None, ...] = ()  # per segment: the op's limits in force
 
     @property
     def starts_s(self) -> np.ndarray:
