@@ -77,9 +77,13 @@ class Line:
             np.multiply(du, d[i], out=V[i])
             np.multiply(ddu, d[i], out=A[i])
             np.multiply(dddu, d[i], out=J[i])
-        done = s >= self.line.duration_s
-        if done.any():  # snap: from the end on, the pose is the requested target exactly
-            P[:, done] = self.line.target[:, None]
+        # snap: from the end on, the pose is the requested target exactly
+        idx = np.flatnonzero(s >= self.line.duration_s)
+        if idx.size:
+            if idx[-1] - idx[0] + 1 == idx.size:  # a contiguous tail when sampled in order
+                P[:, idx[0]: idx[-1] + 1] = self.line.target[:, None]
+            else:
+                P[:, idx] = self.line.target[:, None]
 
 
 @dataclass(frozen=True, slots=True)
