@@ -1,0 +1,930 @@
+"""AST -> :class:`maglevctl.ir.MotionProgram`: names, units, limits, ``rel``, repeats, patterns.
+
+The lowering walks the program in execution order from the stage's home pose at rest,
+tracking the current pose with :func:`maglevctl.ir.end_pose`, so every op in the IR is
+absolute. It checks each request at the statement that makes it (travel, path speed and
+the acceleration and jerk a pattern implies, against the limits in force there) and
+collects every problem before raising one :class:`DiagnosticError`.
+
+Caps (see docs/language.md): at most MAX_OPS ops, MAX_WORK executed statements plus ops,
+and MAX_DURATION_S of lower-bound motion time; a ``repeat`` is checked against them
+before it is expanded, so ``repeat 1000000000 { ... }`` fails at once.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass
+from pathlib import Path, PurePath
+
+from maglevctl import ir
+from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
+from maglevctl.lang import ast
+from maglevctl.lang.sitefile import SiteRow, read_sites
+from maglevctl.stage.description import AXES
+from maglevctl.units import (ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, DIMENSIONLESS, FREQUENCY,
+                             JERK, LENGTH, SPEED, TIME, Dim, UnitError, parse_unit)
+
+MAX_OPS = 200_000
+MAX_WORK = 1_000_000
+MAX_DURATION_S = 2_000.0  # 10,000,000 samples at 5 kHz
+MAX_STAR_POINTS = 1_000
+
+ALIASES = {"rx": "theta", "ry": "psi", "rz": "phi"}
+AXIS_DIM = {"x": LENGTH, "y": LENGTH, "z": LENGTH, "theta": ANGLE, "psi": ANGLE, "phi": ANGLE}
+_RATE_DIMS = {LENGTH: (SPEED, ACCEL, JERK), ANGLE: (ANG_SPEED, ANG_ACCEL, ANG_JERK)}
+_EPS_POS = 1e-12  # m or rad: float round-off allowed at a travel limit
+_REL = 1e-9  # relative slack on rate limits
+
+STATEMENTS = ("let", "repeat", "limits", "move", "dwell", "grid", "circle", "star", "helix", "sine",
+              "sites", "wafer")
+
+_UNITS = {LENGTH: "m", ANGLE: "rad", TIME: "s", SPEED: "m/s", ACCEL: "m/s^2", JERK: "m/s^3",
+          ANG_SPEED: "rad/s", ANG_ACCEL: "rad/s^2", ANG_JERK: "rad/s^3"}
+
+
+def fmt(v: float, dim: Dim) -> str:
+    """A value in SI with a readable prefix: fmt(0.05, SPEED) -> '50 mm/s'."""
+    if dim == FREQUENCY:
+        return f"{v:.4g} Hz"
+    if dim == DIMENSIONLESS:
+        return f"{v:.6g}"
+    unit = _UNITS.get(dim, dim.si_unit())
+    a = abs(v)
+    if a == 0 or not math.isfinite(v) or a >= 1:
+        return f"{v:.4g} {unit}"
+    for pre, f in (("m", 1e-3), ("µ", 1e-6), ("n", 1e-9)):
+        if a >= f or pre == "n":
+            return f"{v / f:.4g} {pre}{unit}"
+    return f"{v:.4g} {unit}"  # pragma: no cover
+
+
+class _Abort(Exception):
+    """A cap was hit: stop lowering (the diagnostic is already recorded)."""
+
+
+@dataclass
+class _Bound:
+    """The arguments of one command, checked against its schema."""
+
+    kw: dict[str, ast.Arg]
+    pos: list[ast.Arg]
+    flags: set[str]
+
+
+def lower(program: ast.Program, stage, *, base_dir: Path | None = None) -> ir.MotionProgram:
+    """Lower a parsed program for ``stage``; raises DiagnosticError with every semantic error.
+
+    ``base_dir`` is where relative CSV paths are resolved (default: the program file's folder).
+    """
+    return lower_partial(program, stage, base_dir=base_dir, prior=[])
+
+
+def lower_partial(program: ast.Program, stage, *, base_dir: Path | None = None,
+                  prior: list[Diagnostic] = ()) -> ir.MotionProgram:
+    """Like :func:`lower`, raising also the ``prior`` (syntax) diagnostics, merged in line order."""
+    low = _Lowerer(program, stage, base_dir)
+    try:
+        low.block(program.body)
+    except _Abort:
+        pass
+    items = [(d.span.line if d.span else 0, d) for d in prior] + low.diags
+    items.sort(key=lambda it: it[0])  # stable: keeps the order within a line
+    diags = [d for _, d in items]
+    if any(d.severity == "error" for d in diags):
+        err = DiagnosticError(diags)
+        err.sources = low.sources  # type: ignore[attr-defined]
+        raise err
+    return ir.MotionProgram(tuple(low.ops), tuple(stage.home.pose), tuple(low.statements), low.sources)
+
+
+class _Lowerer:
+    def __init__(self, program: ast.Program, stage, base_dir: Path | None):
+        self.prog = program
+        self.stage = stage
+        self.base_dir = Path(base_dir) if base_dir is not None else Path(program.file).parent
+        self.sources: dict[str, str] = {program.file: program.source}
+        self.diags: list[tuple[int, Diagnostic]] = []
+        self._seen: set = set()
+        self.vars: dict[str, ast.Value] = {}
+        self.ops: list = []
+        self.statements: list[ir.Statement] = []
+        self._stmt_ix: dict[int, int] = {}
+        self.pose = list(stage.home.pose)
+        lim = stage.limits
+        self.planar = lim.planar_speed_mps
+        self.vel = [lim.axis(a).vel for a in AXES]
+        self.acc = [lim.axis(a).acc for a in AXES]
+        self.jerk = [lim.axis(a).jerk for a in AXES]
+        self.mlimits = self._make_limits()
+        self.work = 0
+        self.duration = 0.0
+        self.iters: list[tuple[int, int]] = []  # (iteration, repeat line), innermost last
+        self.site_cache: dict[str, object] = {}
+        self.stmt: ast.Command | None = None
+        self._hinted: set[int] = set()
+
+    # ---------------------------------------------------------------- diagnostics
+    def err(self, code: str, message: str, span: Span | None, *notes: str) -> None:
+        key = (code, span)
+        if key in self._seen:
+            return
+        self._seen.add(key)
+        if self.iters:
+            it, line = self.iters[-1]
+            notes = notes + (f"in iteration {it + 1} of the 'repeat' at line {line}",)
+        anchor = self.stmt.span.line if self.stmt is not None else (span.line if span else 0)
+        self.diags.append((anchor, Diagnostic("error", code, message, span, tuple(notes))))
+
+    @property
+    def has_errors(self) -> bool:
+        return bool(self.diags)
+
+    # ---------------------------------------------------------------- structure
+    def block(self, body) -> None:
+        for node in body:
+            self.work += 1
+            if self.work > MAX_WORK:
+                self.err("E-too-large", f"the program executes more than {MAX_WORK:,} statements and ops",
+                         node.span)
+                raise _Abort
+            if isinstance(node, ast.Let):
+                self.let(node)
+            elif isinstance(node, ast.Repeat):
+                self.repeat(node)
+            else:
+                self.command(node)
+
+    def let(self, node: ast.Let) -> None:
+        self.stmt = None
+        v = self.resolve(node.value, define=True)
+        if v is not None:
+            self.vars[node.name] = v
+        else:
+            self.vars.pop(node.name, None)
+            self.broken = getattr(self, "broken", set()) | {node.name}
+
+    def repeat(self, node: ast.Repeat) -> None:
+        self.stmt = None
+        n = None
+        if node.count is not None:
+            n = self.count(ast.Arg("count", node.count, node.count.span), "repeat count", minimum=1)
+        line = node.span.line
+        ops0, work0, dur0, errs0 = len(self.ops), self.work, self.duration, len(self.diags)
+        self.iters.append((0, line))
+        try:
+            self.block(node.body)
+        finally:
+            self.iters.pop()
+        if n is None or n == 1 or len(self.diags) > errs0 and self._too_large_since(errs0):
+            return
+        k_ops, k_work, k_dur = len(self.ops) - ops0, self.work - work0, self.duration - dur0
+        rest = n - 1
+        self.stmt = None
+        problem = None
+        if len(self.ops) + k_ops * rest > MAX_OPS:
+            problem = (f"repeat {n} would make {ops0 + k_ops * n:,} ops; the cap is {MAX_OPS:,}",
+                       f"the block makes {k_ops:,} op{'s' if k_ops != 1 else ''} per iteration")
+        elif self.work + max(1, k_work) * rest > MAX_WORK:
+            problem = (f"repeat {n} would execute {work0 + max(1, k_work) * n:,} statements and ops; "
+                       f"the cap is {MAX_WORK:,}",)
+        elif self.duration + k_dur * rest > MAX_DURATION_S:
+            problem = (f"repeat {n} would take at least {fmt(dur0 + k_dur * n, TIME)}; "
+                       f"programs are capped at {MAX_DURATION_S:g} s",)
+        if problem:  # not expanded; lowering goes on so later statements are still checked
+            self.err("E-too-large", problem[0], node.span, *problem[1:])
+            return
+        for it in range(1, n):
+            self.iters.append((it, line))
+            try:
+                self.block(node.body)
+            finally:
+                self.iters.pop()
+
+    def _too_large_since(self, i0: int) -> bool:
+        return any(d.code == "E-too-large" for _, d in self.diags[i0:])
+
+    def command(self, node: ast.Command) -> None:
+        self.stmt = node
+        handler = getattr(self, "c_" + node.name, None) if node.name in STATEMENTS else None
+        if handler is None:
+            self.err("E-unknown-stmt", f"unknown statement '{node.name}'" + _dym(node.name, STATEMENTS),
+                     node.name_span, "statements: " + " ".join(STATEMENTS))
+            return
+        handler(node)
+
+    def origin(self, site: int = -1) -> ir.Origin:
+        node = self.stmt
+        ix = self._stmt_ix.get(id(node))
+        if ix is None:
+            ix = self._stmt_ix[id(node)] = len(self.statements)
+            self.statements.append(ir.Statement(node.span, node.text))
+        it = self.iters[-1][0] if self.iters else -1
+        return ir.Origin(ix, it, site)
+
+    def emit(self, op, duration_lb: float) -> None:
+        if len(self.ops) >= MAX_OPS:
+            self.err("E-too-large", f"the program has more than {MAX_OPS:,} ops", self.stmt.span)
+            raise _Abort
+        self.duration += duration_lb
+        if self.duration > MAX_DURATION_S:
+            self.err("E-too-large", f"the program would take at least {fmt(self.duration, TIME)}; "
+                     f"programs are capped at {MAX_DURATION_S:g} s", self.stmt.span)
+            raise _Abort
+        self.work += 1
+        self.ops.append(op)
+        self.pose = list(ir.end_pose(op, tuple(self.pose)))
+
+    def room_for(self, n_ops: int, what: str) -> bool:
+        if len(self.ops) + n_ops > MAX_OPS:
+            self.err("E-too-large", f"{what} would make {n_ops:,} ops; the program cap is {MAX_OPS:,}",
+                     self.stmt.span)
+            raise _Abort
+        return True
+
+    # ---------------------------------------------------------------- limits
+    def _make_limits(self) -> ir.MotionLimits:
+        return ir.MotionLimits(self.planar, tuple(self.vel), tuple(self.acc), tuple(self.jerk))
+
+    def path_speed_limit(self) -> tuple[float, str]:
+        lim = min(self.planar, self.vel[0], self.vel[1])
+        return lim, ("the planar speed limit" if lim == self.planar else "the x/y speed limit")
+
+    # ---------------------------------------------------------------- arguments
+    def bind(self, node: ast.Command, kw: set[str], npos: int = 0, flags: set[str] = frozenset(),
+             aliases: dict[str, str] | None = None) -> _Bound:
+        aliases = aliases or {}
+        out = _Bound({}, [], set())
+        prev = None
+        for a in node.args:
+            if a.name is None:
+                v = a.value
+                if isinstance(v, ast.Ref) and not v.negate and v.name in flags and v.name not in self.vars:
+                    if v.name in out.flags:
+                        self.err("E-duplicate-arg", f"'{v.name}' is given twice", v.span)
+                    out.flags.add(v.name)
+                elif len(out.pos) < npos:
+                    out.pos.append(a)
+                else:
+                    if self.extra(node, a, prev, kw, flags):
+                        self._hinted.add(id(prev))
+            else:
+                name = aliases.get(a.name, a.name)
+                if name not in kw:
+                    choices = sorted(kw | set(aliases))
+                    self.err("E-unknown-arg", f"'{node.name}' has no argument '{a.name}'" + _dym(a.name, choices),
+                             a.name_span, f"'{node.name}' takes: " + " ".join(_order(choices)))
+                elif name in out.kw:
+                    self.err("E-duplicate-arg", f"argument '{a.name}' is given twice"
+                             + (f" (as '{out.kw[name].name}' too)" if out.kw[name].name != a.name else ""),
+                             a.name_span)
+                else:
+                    out.kw[name] = a
+            prev = a
+        return out
+
+    def extra(self, node, a, prev, kw, flags) -> None:
+        v = a.value
+        if isinstance(v, ast.Ref) and prev is not None and isinstance(prev.value, ast.Quantity) \
+                and prev.value.dim == DIMENSIONLESS and _is_unit(v.name):
+            self.err("E-syntax", f"'{v.name}' looks like a unit: write '{prev.value.text}{v.name}' without a space",
+                     v.span)
+            return True
+        elif isinstance(v, ast.Ref) and v.name in kw:
+            self.err("E-syntax", f"'{v.name}' needs a value: write {v.name}=...", v.span)
+        else:
+            what = "no positional values" if not flags else "only the word " + " or ".join(f"'{f}'" for f in sorted(flags))
+            self.err("E-unknown-arg", f"unexpected value here; '{node.name}' takes {what} besides name=value arguments"
+                     if node.name not in ("dwell", "sites") else f"unexpected extra value for '{node.name}'", a.span)
+        return False
+
+    def require(self, node: ast.Command, b: _Bound, names) -> bool:
+        missing = [n for n in names if n not in b.kw]
+        if missing:
+            s = "s" if len(missing) > 1 else ""
+            self.err("E-missing-arg", f"'{node.name}' needs the argument{s} " + ", ".join(f"{m}=" for m in missing),
+                     node.name_span)
+        return not missing
+
+    # ---------------------------------------------------------------- values
+    def resolve(self, v: ast.Value, define: bool = False):
+        """Replace variable references; None (reported) when a name is undefined."""
+        if isinstance(v, ast.Tuple):
+            items = [self.resolve(i) for i in v.items]
+            return None if any(i is None for i in items) else ast.Tuple(tuple(items), v.span)
+        if not isinstance(v, ast.Ref):
+            return v
+        if v.name in self.vars:
+            val = self.vars[v.name]
+            if v.negate:
+                val = _negate(val)
+                if val is None:
+                    self.err("E-dim", f"'-{v.name}': only numbers can be negated", v.span)
+                    return None
+            return _at(val, v.span, v.name)
+        self.undefined(v)
+        return None
+
+    def undefined(self, v: ast.Ref) -> None:
+        low = v.name.lower()
+        for lit in ("nan", "infinity", "inf"):
+            if low.startswith(lit) and _is_unit(v.name[len(lit):]):
+                self.err("E-nonfinite", f"'{v.name}' is not a finite value; every value must be a finite number",
+                         v.span)
+                return
+        if v.name in self.prog.broken_names or v.name in getattr(self, "broken", ()):
+            return  # its definition already has an error
+        self.err("E-undefined", f"unknown name '{v.name}'" + _dym(v.name, list(self.vars)), v.span,
+                 *(("define it first with: let NAME = value",) if not self.vars else ()))
+
+    def q(self, a: ast.Arg | None, dim: Dim, *, positive: bool = False, nonneg: bool = False,
+          default: float | None = None) -> float | None:
+        """A quantity of dimension ``dim`` in SI; None if absent (then ``default``) or bad."""
+        if a is None:
+            return default
+        if id(a) in self._hinted:
+            return None  # already reported as a number and unit split by a space
+        v = self.resolve(a.value)
+        if v is None:
+            return None
+        label = a.name or (self.stmt.name if self.stmt is not None else "value")
+        if not isinstance(v, ast.Quantity):
+            kind = "a tuple" if isinstance(v, ast.Tuple) else "a string"
+            self.err("E-dim", f"{label} must be {dim.describe()}, not {kind}", v.span)
+            return None
+        if v.dim != dim:
+            notes = ()
+            if v.dim == DIMENSIONLESS:
+                notes = (f"every physical value carries a unit, e.g. {label}{'=' if a.name else ' '}{_example(dim)}",)
+            sep = "=" if a.name else " "
+            self.err("E-dim", f"{label}{sep}{v.text} is {v.dim.describe()}, expected {dim.describe()}", v.span, *notes)
+            return None
+        if not math.isfinite(v.value):
+            self.err("E-nonfinite", f"{label}={v.text} is not a finite value", v.span)
+            return None
+        if positive and not v.value > 0:
+            self.err("E-nonpositive", f"{label}={v.text} must be positive", v.span)
+            return None
+        if nonneg and v.value < 0:
+            self.err("E-nonpositive", f"{label}={v.text} must not be negative", v.span)
+            return None
+        return v.value
+
+    def count(self, a: ast.Arg | None, label: str, minimum: int = 1, default: int | None = None) -> int | None:
+        if a is None:
+            return default
+        v = self.resolve(a.value)
+        if v is None:
+            return None
+        if not isinstance(v, ast.Quantity) or v.dim != DIMENSIONLESS:
+            got = v.text if isinstance(v, ast.Quantity) else ("a tuple" if isinstance(v, ast.Tuple) else "a string")
+            self.err("E-dim", f"{label} must be a plain whole number without a unit, got {got}", v.span)
+            return None
+        if not math.isfinite(v.value):
+            self.err("E-nonfinite", f"{label} {v.text} is not a finite number", v.span)
+            return None
+        if v.value != math.floor(v.value):
+            self.err("E-not-integer", f"{label} must be a whole number, got {v.text}", v.span)
+            return None
+        n = int(v.value)
+        if n < minimum:
+            self.err("E-nonpositive", f"{label} must be at least {minimum}, got {v.text}", v.span)
+            return None
+        return n
+
+    def number(self, a: ast.Arg | None, label: str, default: float | None = None) -> float | None:
+        """A plain positive real number (turns, cycles)."""
+        if a is None:
+            return default
+        v = self.resolve(a.value)
+        if v is None:
+            return None
+        if not isinstance(v, ast.Quantity) or v.dim != DIMENSIONLESS:
+            got = v.text if isinstance(v, ast.Quantity) else "a tuple or string"
+            self.err("E-dim", f"{label} must be a plain number without a unit, got {got}", v.span)
+            return None
+        if not math.isfinite(v.value):
+            self.err("E-nonfinite", f"{label}={v.text} is not a finite number", v.span)
+            return None
+        if not v.value > 0:
+            self.err("E-nonpositive", f"{label}={v.text} must be positive", v.span)
+            return None
+        return v.value
+
+    def pair(self, a: ast.Arg | None, dim: Dim, *, scalar_ok: bool = False, positive: bool = False,
+             default=None):
+        """``(a, b)`` of dimension ``dim``; a single value means (v, v) when ``scalar_ok``."""
+        if a is None:
+            return default
+        v = self.resolve(a.value)
+        if v is None:
+            return None
+        if isinstance(v, ast.Tuple):
+            if len(v.items) != 2:
+                self.err("E-dim", f"{a.name} must be a pair (a, b), got {len(v.items)} values", v.span)
+                return None
+            out = [self.q(ast.Arg(a.name, i, i.span), dim, positive=positive) for i in v.items]
+            return None if None in out else (out[0], out[1])
+        if scalar_ok:
+            x = self.q(ast.Arg(a.name, v, v.span), dim, positive=positive)
+            return None if x is None else (x, x)
+        self.err("E-dim", f"{a.name} must be a pair ({_example(dim)}, {_example(dim)})", v.span)
+        return None
+
+    def word(self, a: ast.Arg | None, choices, default: str | None = None) -> str | None:
+        if a is None:
+            return default
+        v = a.value
+        if isinstance(v, ast.Ref) and not v.negate and v.name in choices:
+            return v.name
+        text = v.name if isinstance(v, ast.Ref) else getattr(v, "text", getattr(v, "value", "?"))
+        self.err("E-bad-value", f"{a.name}={text} is not one of: " + ", ".join(choices)
+                 + (_dym(v.name, choices) if isinstance(v, ast.Ref) else ""), v.span)
+        return None
+
+    # ---------------------------------------------------------------- checks
+    def in_travel(self, i: int, value: float, span: Span, what: str) -> bool:
+        lim = self.stage.limits.axis(AXES[i])
+        if lim.min - _EPS_POS <= value <= lim.max + _EPS_POS:
+            return True
+        d = AXIS_DIM[AXES[i]]
+        rng = "the vertical range" if i == 2 else ("the travel" if i < 2 else f"the {AXES[i]} range")
+        lo_hi = f"{rng} [{fmt(lim.min, d)}, {fmt(lim.max, d)}]"
+        if what:
+            self.err("E-range", f"{what}{AXES[i]} = {fmt(value, d)}, outside {lo_hi}", span)
+        else:
+            self.err("E-range", f"{AXES[i]} = {fmt(value, d)} is outside {lo_hi}", span)
+        return False
+
+    def rate(self, code: str, value: float, limit: float, dim: Dim, what: str, limit_name: str, span: Span,
+             *notes: str) -> bool:
+        if value <= limit * (1 + _REL):
+            return True
+        self.err(code, f"{what} {fmt(value, dim)} exceeds {limit_name} {fmt(limit, dim)}", span, *notes)
+        return False
+
+    # ---------------------------------------------------------------- statements
+    def c_limits(self, node: ast.Command) -> None:
+        kw = {"speed", "accel", "jerk"} | {f"{a}.{r}" for a in AXES for r in ("vel", "acc", "jerk")}
+        aliases = {f"{al}.{r}": f"{ax}.{r}" for al, ax in ALIASES.items() for r in ("vel", "acc", "jerk")}
+        b = self.bind(node, kw, aliases=aliases)
+        if not b.kw:
+            if not any(a.name is None for a in node.args):
+                self.err("E-missing-arg", "'limits' needs at least one of speed=, accel=, jerk= or AXIS.vel/acc/jerk=",
+                         node.name_span)
+            return
+        slots = {"vel": self.vel, "acc": self.acc, "jerk": self.jerk}
+        for name, a in b.kw.items():
+            if "." in name:
+                axis, kind = name.split(".")
+                i = AXES.index(axis)
+                dim = _RATE_DIMS[AXIS_DIM[axis]][("vel", "acc", "jerk").index(kind)]
+                v = self.q(a, dim, positive=True)
+                if v is None:
+                    continue
+                arr = slots[kind]
+                if self._loosens(a, v, arr[i], dim, f"the {axis} {_KIND[kind]} limit"):
+                    continue
+                arr[i] = v
+            else:
+                dim = {"speed": SPEED, "accel": ACCEL, "jerk": JERK}[name]
+                v = self.q(a, dim, positive=True)
+                if v is None:
+                    continue
+                if name == "speed":
+                    if self._loosens(a, v, self.planar, dim, "the planar speed limit"):
+                        continue
+                    self.planar = v
+                    arr = self.vel
+                else:
+                    arr = self.acc if name == "accel" else self.jerk
+                    if self._loosens(a, v, max(arr[0], arr[1]), dim, f"the x/y {_KIND[name]} limit"):
+                        continue
+                arr[0], arr[1] = min(arr[0], v), min(arr[1], v)
+        self.mlimits = self._make_limits()
+
+    def _loosens(self, a: ast.Arg, v: float, cur: float, dim: Dim, what: str) -> bool:
+        if v <= cur * (1 + _REL):
+            return False
+        self.err("E-loosen", f"{a.name}={fmt(v, dim)} would loosen {what} in force ({fmt(cur, dim)}); "
+                 "limits can only be tightened", a.span)
+        return True
+
+    def c_move(self, node: ast.Command) -> None:
+        b = self.bind(node, set(AXES) | {"speed"}, flags={"rel"}, aliases=ALIASES)
+        rel = "rel" in b.flags
+        axes = [ax for ax in AXES if ax in b.kw]
+        if not axes:
+            if not any(a.name is not None for a in node.args):
+                self.err("E-missing-arg", "'move' needs at least one of x= y= z= theta= psi= phi=", node.name_span)
+            return
+        new = list(self.pose)
+        ok = True
+        for ax in axes:
+            i = AXES.index(ax)
+            v = self.q(b.kw[ax], AXIS_DIM[ax])
+            if v is None:
+                ok = False
+                continue
+            new[i] = self.pose[i] + v if rel else v
+            what = f"move rel {b.kw[ax].name}={fmt(v, AXIS_DIM[ax])} reaches " if rel else ""
+            ok &= self.in_travel(i, new[i], b.kw[ax].span, what)
+        speed = self.q(b.kw.get("speed"), SPEED, positive=True)
+        if speed is not None:
+            lim, name = self.path_speed_limit()
+            ok &= self.rate("E-speed", speed, lim, SPEED, "speed", name, b.kw["speed"].span)
+        elif "speed" in b.kw:
+            ok = False
+        if not ok:
+            return
+        self.emit(ir.Move(tuple(new), self.mlimits, self.origin(), speed), self._move_time(new, speed))
+
+    def _move_time(self, new, speed) -> float:
+        """Lower bound of a move's duration: the slowest axis at its speed limit."""
+        t = max(abs(n - p) / v for n, p, v in zip(new, self.pose, self.vel))
+        d = math.hypot(new[0] - self.pose[0], new[1] - self.pose[1])
+        return max(t, d / (speed or self.planar))
+
+    def c_dwell(self, node: ast.Command) -> None:
+        b = self.bind(node, {"settle"}, npos=1)
+        if not b.pos:
+            self.err("E-missing-arg", "'dwell' needs a duration, e.g. dwell 50ms", node.name_span)
+            return
+        t = self.q(b.pos[0], TIME, positive=True)
+        settle = self.q(b.kw.get("settle"), LENGTH, positive=True)
+        if t is None or ("settle" in b.kw and settle is None):
+            return
+        self.emit(ir.Dwell(t, self.origin(), settle), t)
+
+    def _site_opts(self, b: _Bound):
+        """(dwell_s, settle_m, ok) shared by grid, sites and wafer."""
+        dwell = self.q(b.kw.get("dwell"), TIME, positive=True)
+        settle = self.q(b.kw.get("settle"), LENGTH, positive=True)
+        ok = not ("dwell" in b.kw and dwell is None) and not ("settle" in b.kw and settle is None)
+        return dwell, settle, ok
+
+    def _expand_sites(self, xy: list[tuple[float, float]], dwell, settle) -> None:
+        self.room_for(len(xy) * (2 if dwell else 1), f"'{self.stmt.name}' with {len(xy):,} sites")
+        for k, (x, y) in enumerate(xy):
+            target = list(self.pose)
+            target[0], target[1] = x, y
+            org = self.origin(site=k)
+            self.emit(ir.Move(tuple(target), self.mlimits, org), self._move_time(target, None))
+            if dwell:
+                self.emit(ir.Dwell(dwell, org, settle), dwell)
+
+    def c_grid(self, node: ast.Command) -> None:
+        b = self.bind(node, {"cols", "rows", "pitch", "origin", "order", "dwell", "settle"})
+        have = self.require(node, b, ("cols", "rows", "pitch"))
+        cols = self.count(b.kw.get("cols"), "cols")
+        rows = self.count(b.kw.get("rows"), "rows")
+        pitch = self.pair(b.kw.get("pitch"), LENGTH, scalar_ok=True, positive=True)
+        origin = self.pair(b.kw.get("origin"), LENGTH, default=(self.pose[0], self.pose[1]))
+        order = self.word(b.kw.get("order"), ("raster", "serpentine"), default="raster")
+        dwell, settle, ok = self._site_opts(b)
+        if not have or None in (cols, rows, pitch, origin, order) or not ok:
+            return
+        n = cols * rows
+        self.room_for(n * (2 if dwell else 1), f"a {cols} x {rows} grid")
+        xy = []
+        for r in range(rows):
+            cs = range(cols - 1, -1, -1) if (order == "serpentine" and r % 2) else range(cols)
+            xy.extend((origin[0] + c * pitch[0], origin[1] + r * pitch[1]) for c in cs)
+        lim = self.stage.limits
+        bad = [(x, y) for x, y in xy if not (lim.x.min - _EPS_POS <= x <= lim.x.max + _EPS_POS
+                                             and lim.y.min - _EPS_POS <= y <= lim.y.max + _EPS_POS)]
+        if bad:
+            self.err("E-range", f"{len(bad)} of {n} grid sites are outside the travel x, y in "
+                     f"[{fmt(lim.x.min, LENGTH)}, {fmt(lim.x.max, LENGTH)}]", node.span,
+                     f"the grid spans x {fmt(min(p[0] for p in xy), LENGTH)} to {fmt(max(p[0] for p in xy), LENGTH)}, "
+                     f"y {fmt(min(p[1] for p in xy), LENGTH)} to {fmt(max(p[1] for p in xy), LENGTH)}")
+            return
+        self._expand_sites(xy, dwell, settle)
+
+    def _pattern_speed(self, node, b, radius: float | None, rise: float = 0.0, turns: float | None = None):
+        """Planar speed from omega= or speed= (exactly one). Returns (v_xy, v_path) or None."""
+        has_o, has_s = "omega" in b.kw, "speed" in b.kw
+        if has_o and has_s:
+            self.err("E-conflict", f"'{node.name}' takes omega= or speed=, not both", b.kw["speed"].name_span)
+            return None
+        if not has_o and not has_s:
+            self.err("E-missing-arg", f"'{node.name}' needs omega= (angular rate) or speed= (path speed)",
+                     node.name_span)
+            return None
+        if has_o:
+            om = self.q(b.kw["omega"], ANG_SPEED, positive=True)
+            if om is None or radius is None or turns is None:
+                return None
+            vxy = om * radius
+        else:
+            v = self.q(b.kw["speed"], SPEED, positive=True)
+            if v is None or radius is None or turns is None:
+                return None
+            lxy = 2 * math.pi * radius * turns
+            vxy = v * lxy / math.hypot(lxy, rise)
+        vz = vxy * rise / (2 * math.pi * radius * turns)
+        return vxy, math.hypot(vxy, vz)
+
+    def _check_arc(self, node, b, center, radius, turns, start, vxy) -> bool:
+        lim, name = self.path_speed_limit()
+        ok = True
+        arg = b.kw.get("omega") or b.kw.get("speed")
+        ok &= self.rate("E-speed", vxy, lim, SPEED, "planar path speed", name, arg.span,
+                        *((f"radius {fmt(radius, LENGTH)} x omega gives the speed",) if "omega" in b.kw else ()))
+        a_lim, j_lim = min(self.acc[0], self.acc[1]), min(self.jerk[0], self.jerk[1])
+        ok = ok and self.rate("E-accel", vxy * vxy / radius, a_lim, ACCEL, "centripetal acceleration v^2/r",
+                              "the x/y acceleration limit", arg.span)
+        ok = ok and self.rate("E-jerk", vxy ** 3 / radius ** 2, j_lim, JERK, "jerk v^3/r^2 of the turning",
+                              "the x/y jerk limit", arg.span)
+        for i, (lo, hi) in enumerate(_arc_extent(start, turns)):
+            for val in (center[i] + radius * lo, center[i] + radius * hi):
+                if not self.in_travel(i, val, node.span, f"the {node.name} reaches "):
+                    ok = False
+                    break
+        return ok
+
+    def c_circle(self, node: ast.Command) -> None:
+        b = self.bind(node, {"center", "radius", "omega", "speed", "turns", "start"})
+        have = self.require(node, b, ("center", "radius"))
+        center = self.pair(b.kw.get("center"), LENGTH)
+        radius = self.q(b.kw.get("radius"), LENGTH, positive=True)
+        turns = self.number(b.kw.get("turns"), "turns", default=1.0)
+        start = self.q(b.kw.get("start"), ANGLE, default=0.0)
+        sp = self._pattern_speed(node, b, radius, 0.0, turns)
+        if not have or None in (center, radius, turns, start, sp):
+            return
+        vxy, v = sp
+        if not self._check_arc(node, b, center, radius, turns, start, vxy):
+            return
+        self.emit(ir.Circle(center, radius, turns, v, self.mlimits, self.origin(), start, 0.0),
+                  2 * math.pi * radius * turns / vxy)
+
+    def c_helix(self, node: ast.Command) -> None:
+        b = self.bind(node, {"center", "radius", "omega", "speed", "turns", "start", "rise"})
+        have = self.require(node, b, ("center", "radius", "rise"))
+        center = self.pair(b.kw.get("center"), LENGTH)
+        radius = self.q(b.kw.get("radius"), LENGTH, positive=True)
+        turns = self.number(b.kw.get("turns"), "turns", default=1.0)
+        start = self.q(b.kw.get("start"), ANGLE, default=0.0)
+        rise = self.q(b.kw.get("rise"), LENGTH)
+        if rise == 0.0:
+            self.err("E-nonpositive", "rise=0 makes a circle: give a non-zero rise or use 'circle'", b.kw["rise"].span)
+            rise = None
+        sp = self._pattern_speed(node, b, radius, rise or 0.0, turns)
+        if not have or None in (center, radius, turns, start, rise, sp):
+            return
+        vxy, v = sp
+        ok = self._check_arc(node, b, center, radius, turns, start, vxy)
+        vz = abs(vxy * rise / (2 * math.pi * radius * turns))
+        arg = b.kw.get("omega") or b.kw.get("speed")
+        ok &= self.rate("E-speed", vz, self.vel[2], SPEED, "vertical speed", "the z speed limit", arg.span)
+        z0 = self.pose[2]
+        ok &= self.in_travel(2, z0 + rise, b.kw["rise"].span,
+                             f"rise={fmt(rise, LENGTH)} from z = {fmt(z0, LENGTH)} reaches ")
+        if not ok:
+            return
+        self.emit(ir.Circle(center, radius, turns, v, self.mlimits, self.origin(), start, rise),
+                  2 * math.pi * radius * turns / vxy)
+
+    def c_star(self, node: ast.Command) -> None:
+        b = self.bind(node, {"center", "points", "outer", "inner", "speed", "start"})
+        have = self.require(node, b, ("center", "points", "outer", "inner", "speed"))
+        center = self.pair(b.kw.get("center"), LENGTH)
+        points = self.count(b.kw.get("points"), "points", minimum=2)
+        outer = self.q(b.kw.get("outer"), LENGTH, positive=True)
+        inner = self.q(b.kw.get("inner"), LENGTH, positive=True)
+        speed = self.q(b.kw.get("speed"), SPEED, positive=True)
+        start = self.q(b.kw.get("start"), ANGLE, default=0.5 * math.pi)
+        if not have or None in (center, points, outer, inner, speed, start):
+            return
+        ok = True
+        if points > MAX_STAR_POINTS:
+            self.err("E-too-large", f"points={points} is more than {MAX_STAR_POINTS}", b.kw["points"].span)
+            return
+        if inner >= outer:
+            self.err("E-range", f"inner={fmt(inner, LENGTH)} must be smaller than outer={fmt(outer, LENGTH)}",
+                     b.kw["inner"].span)
+            ok = False
+        lim, name = self.path_speed_limit()
+        ok &= self.rate("E-speed", speed, lim, SPEED, "path speed", name, b.kw["speed"].span)
+        verts = _star_vertices(center, points, outer, inner, start)
+        for i in (0, 1):
+            for val in (min(p[i] for p in verts), max(p[i] for p in verts)):
+                if not self.in_travel(i, val, node.span, "the star reaches "):
+                    ok = False
+                    break
+        if not ok:
+            return
+        perim = sum(math.dist(verts[k], verts[(k + 1) % len(verts)]) for k in range(len(verts)))
+        self.emit(ir.Star(center, points, outer, inner, speed, self.mlimits, self.origin(), start), perim / speed)
+
+    def c_sine(self, node: ast.Command) -> None:
+        names = tuple(AXES) + tuple(ALIASES)
+        b = self.bind(node, {"axis", "amplitude", "freq", "cycles"})
+        have = self.require(node, b, ("axis", "amplitude", "freq"))
+        axis = self.word(b.kw.get("axis"), names)
+        axis = ALIASES.get(axis, axis)
+        amp = self.q(b.kw.get("amplitude"), AXIS_DIM[axis], positive=True) if axis else None
+        freq = self.q(b.kw.get("freq"), FREQUENCY, positive=True)
+        cycles = self.number(b.kw.get("cycles"), "cycles", default=1.0)
+        if not have or None in (axis, amp, freq, cycles):
+            return
+        i = AXES.index(axis)
+        d = AXIS_DIM[axis]
+        vd, ad, jd = _RATE_DIMS[d]
+        w = 2 * math.pi * freq
+        span = b.kw["freq"].span
+        vlim = min(self.vel[i], self.planar) if i < 2 else self.vel[i]
+        ok = self.rate("E-speed", w * amp, vlim, vd, f"peak {axis} speed 2 pi f A", f"the {axis} speed limit", span)
+        ok &= self.rate("E-accel", w * w * amp, self.acc[i], ad, f"peak {axis} acceleration (2 pi f)^2 A",
+                        f"the {axis} acceleration limit", span)
+        ok &= self.rate("E-jerk", w ** 3 * amp, self.jerk[i], jd, f"peak {axis} jerk (2 pi f)^3 A",
+                        f"the {axis} jerk limit", span)
+        for val in (self.pose[i] - amp, self.pose[i] + amp):
+            if not self.in_travel(i, val, b.kw["amplitude"].span, "the sine reaches "):
+                ok = False
+                break
+        if not ok:
+            return
+        self.emit(ir.Sine(i, amp, freq, cycles, self.mlimits, self.origin()), cycles / freq)
+
+    def c_sites(self, node: ast.Command) -> None:
+        b = self.bind(node, {"dwell", "settle"}, npos=1)
+        dwell, settle, ok = self._site_opts(b)
+        if not b.pos:
+            self.err("E-missing-arg", "'sites' needs a CSV file name, e.g. sites \"sites.csv\" dwell=20ms",
+                     node.name_span)
+            return
+        f = b.pos[0].value
+        if not isinstance(f, ast.Str):
+            self.err("E-dim", "the site file must be a quoted file name, e.g. \"sites.csv\"", f.span)
+            return
+        if not ok:
+            return
+        display = f.value if PurePath(f.value).is_absolute() else str(PurePath(self.prog.file).parent / f.value)
+        path = Path(f.value) if PurePath(f.value).is_absolute() else self.base_dir / f.value
+        if display not in self.site_cache:
+            self.site_cache[display] = read_sites(path, display)
+        res = self.site_cache[display]
+        if res.text is not None:
+            self.sources[display] = res.text
+        for d in res.diagnostics:
+            span = d.span if d.span is not None else f.span
+            self.err(d.code, d.message, span, *d.notes)
+        if res.diagnostics:
+            return
+        ok = True
+        for row in res.rows:
+            for i, v in ((0, row.x_m), (1, row.y_m)):
+                ok &= self.in_travel(i, v, row.span, f"site {row.label()} at ")
+        if ok:
+            self._expand_sites([(r.x_m, r.y_m) for r in res.rows], dwell, settle)
+
+    def c_wafer(self, node: ast.Command) -> None:
+        b = self.bind(node, {"diameter", "field", "edge", "scribe", "flat", "offset", "order", "dwell", "settle",
+                             "wafer_offset"})
+        have = self.require(node, b, ("diameter", "field", "edge"))
+        dia = self.q(b.kw.get("diameter"), LENGTH, positive=True)
+        field = self.pair(b.kw.get("field"), LENGTH, scalar_ok=True, positive=True)
+        edge = self.q(b.kw.get("edge"), LENGTH, nonneg=True)
+        scribe = self.q(b.kw.get("scribe"), LENGTH, nonneg=True, default=0.0)
+        order = self.word(b.kw.get("order"), ("raster", "serpentine", "fastest"), default="serpentine")
+        woff = self.pair(b.kw.get("wafer_offset"), LENGTH, default=(0.0, 0.0))
+        dwell, settle, ok = self._site_opts(b)
+        flat, notch = self._flat(b.kw.get("flat"))
+        offset = self._offset(b.kw.get("offset"))
+        if not have or None in (dia, field, edge, scribe, order, woff, flat, offset) or not ok:
+            return
+        if edge >= dia / 2:
+            self.err("E-range", f"edge={fmt(edge, LENGTH)} leaves nothing of a {fmt(dia, LENGTH)} wafer "
+                     f"(it must be less than half the diameter, {fmt(dia / 2, LENGTH)})", b.kw["edge"].span)
+            return
+        usable = dia - 2 * edge
+        if math.hypot(*field) > usable:
+            self.err("E-range", f"a {fmt(field[0], LENGTH)} x {fmt(field[1], LENGTH)} field (diagonal "
+                     f"{fmt(math.hypot(*field), LENGTH)}) is larger than the usable wafer diameter {fmt(usable, LENGTH)}",
+                     b.kw["field"].span)
+            return
+        if isinstance(flat, float) and flat >= dia:
+            self.err("E-range", f"flat={fmt(flat, LENGTH)} must be shorter than the diameter {fmt(dia, LENGTH)}",
+                     b.kw["flat"].span)
+            return
+        try:
+            from maglevctl.grid.layout import GridError, plan_wafer
+        except ImportError:
+            self.err("E-unavailable", "the 'wafer' statement needs maglevctl.grid.layout, which is not installed",
+                     node.name_span)
+            return
+        try:
+            plan = plan_wafer(self.stage, diameter_m=dia, field_m=field, scribe_m=scribe, edge_m=edge, flat=flat,
+                              notch=notch, offset=offset, order=order, wafer_offset_m=woff)
+        except GridError as exc:
+            self.err("E-grid", str(exc), node.span)
+            return
+        if plan.unreachable:
+            u = plan.unreachable[0]
+            self.err("E-range", f"{len(plan.unreachable)} wafer site{'s are' if len(plan.unreachable) != 1 else ' is'} "
+                     "outside the stage travel", node.span,
+                     f"e.g. site (col {u.col}, row {u.row}) at x = {fmt(u.x_m, LENGTH)}, y = {fmt(u.y_m, LENGTH)}")
+            return
+        if not plan.sites:
+            self.err("E-grid", "no complete field fits on this wafer", node.span)
+            return
+        self._expand_sites([(s.x_m, s.y_m) for s in plan.sites], dwell, settle)
+
+    def _flat(self, a: ast.Arg | None):
+        """(flat, notch): flat is 'auto', 'none' or a length in m; (None, None) when bad."""
+        if a is None:
+            return "auto", False
+        v = a.value
+        if isinstance(v, ast.Ref) and not v.negate and v.name in ("auto", "none", "notch"):
+            return ("none", True) if v.name == "notch" else (v.name, False)
+        if isinstance(v, ast.Ref) and v.name not in self.vars:
+            self.word(a, ("auto", "none", "notch"))
+            return None, None
+        x = self.q(a, LENGTH, positive=True)
+        return (x, False) if x is not None else (None, None)
+
+    def _offset(self, a: ast.Arg | None):
+        words = ("auto", "center", "half", "half-x", "half-y")
+        if a is None:
+            return "auto"
+        v = a.value
+        if isinstance(v, ast.Ref) and not v.negate and v.name in words:
+            return v.name
+        if isinstance(v, ast.Ref) and v.name not in self.vars:
+            return self.word(a, words)
+        return self.pair(a, LENGTH)
+
+
+_KIND = {"vel": "speed", "acc": "acceleration", "jerk": "jerk", "accel": "acceleration"}
+
+
+def _dym(word: str, choices) -> str:
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _order(names):
+    return sorted(names, key=lambda n: (n not in AXES, AXES.index(n) if n in AXES else 0, n))
+
+
+def _is_unit(text: str) -> bool:
+    if not text:
+        return True
+    try:
+        parse_unit(text)
+    except (UnitError, OverflowError, ValueError):
+        return False
+    return True
+
+
+def _example(dim: Dim) -> str:
+    return {LENGTH: "10mm", ANGLE: "1mrad", TIME: "50ms", SPEED: "2.5mm/s", ACCEL: "0.5m/s^2", JERK: "20m/s^3",
+            ANG_SPEED: "0.5rad/s", FREQUENCY: "5Hz"}.get(dim, "1" + dim.si_unit())
+
+
+def _negate(v: ast.Value):
+    if isinstance(v, ast.Quantity):
+        return ast.Quantity(-v.value, v.dim, "-" + v.text, v.span)
+    if isinstance(v, ast.Tuple):
+        items = [_negate(i) for i in v.items]
+        return None if None in items else ast.Tuple(tuple(items), v.span)
+    return None
+
+
+def _at(v: ast.Value, span: Span, name: str) -> ast.Value:
+    """A variable's value as seen at its use: errors point at the use and name the variable."""
+    if isinstance(v, ast.Quantity):
+        return ast.Quantity(v.value, v.dim, f"{name} (= {v.text})", span)
+    if isinstance(v, ast.Tuple):
+        return ast.Tuple(v.items, span)
+    if isinstance(v, ast.Str):
+        return ast.Str(v.value, span)
+    return v
+
+
+def _arc_extent(start: float, turns: float):
+    """Per axis (cos, sin): (min, max) of the unit circle over angles start .. start + 2 pi turns."""
+    end = start + 2 * math.pi * turns
+    if turns >= 1:
+        return ((-1.0, 1.0), (-1.0, 1.0))
+    out = []
+    for f, phase in ((math.cos, 0.0), (math.sin, 0.5 * math.pi)):
+        vals = [f(start), f(end)]
+        k = math.ceil((start - phase) / math.pi)
+        while phase + k * math.pi <= end:
+            vals.append(f(phase + k * math.pi))
+            k += 1
+        out.append((min(vals), max(vals)))
+    return tuple(out)
+
+
+def _star_vertices(center, points: int, outer: float, inner: float, start: float):
+    n = 2 * points
+    return [(center[0] + (outer if k % 2 == 0 else inner) * math.cos(start + math.pi * k / points),
+             center[1] + (outer if k % 2 == 0 else inner) * math.sin(start + math.pi * k / points)) for k in range(n)]
+
+
+__all__ = ["lower", "lower_partial", "MAX_OPS", "MAX_WORK", "MAX_DURATION_S", "fmt", "SiteRow"]

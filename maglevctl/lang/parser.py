@@ -1,0 +1,278 @@
+"""Source text -> :class:`maglevctl.lang.ast.Program`, with a Span on every node.
+
+The language is line-oriented, so recovery is too: each physical line is parsed on its own
+by one LALR parser (``grammar.lark``, built once per process on first use). A bad line
+yields one diagnostic and is skipped, and parsing goes on, so every bad line is reported in
+one pass. Blocks (``repeat N {`` ... ``}``) are rebuilt from the lines with a stack, which is
+where unterminated blocks, stray braces and absurd nesting are caught.
+
+Units are converted here (``10mm`` -> 0.01 with dimension LENGTH); an unknown unit is a
+parse error. Whether the dimension fits the argument is the lowering's job.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+
+from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
+from maglevctl.lang import ast
+from maglevctl.units import DIMENSIONLESS, UnitError, parse_unit
+
+MAX_DEPTH = 8
+"""Deepest allowed nesting of ``repeat`` blocks."""
+
+MAX_LINE_CHARS = 10_000
+"""A longer line is refused rather than parsed (it is not a hand-written program)."""
+
+_NUM_RE = re.compile(r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)(.*)$")
+_LET_RE = re.compile(r"^\s*let\s+([A-Za-z_][A-Za-z0-9_]*)")
+
+_FRIENDLY = {
+    "QUANTITY": "a number",
+    "NAME": "a name",
+    "STRING": 'a "string"',
+    "MINUS": "'-'",
+    "LPAR": "'('",
+    "RPAR": "')'",
+    "COMMA": "','",
+    "EQ": "'='",
+    "LBRACE": "'{'",
+    "RBRACE": "'}'",
+    "LET": "'let'",
+    "REPEAT": "'repeat'",
+    "$END": "the end of the line",
+}
+_VALUE_START = {"QUANTITY", "NAME", "MINUS", "STRING", "LPAR"}
+
+
+@lru_cache(maxsize=1)
+def _lark():
+    """The LALR parser for one line; built on first use, then reused (grammar is constant)."""
+    from lark import Lark
+
+    text = resources.files("maglevctl.lang").joinpath("grammar.lark").read_text(encoding="utf-8")
+    return Lark(text, parser="lalr", start="line", lexer="contextual", maybe_placeholders=False)
+
+
+@dataclass
+class _Block:
+    header: "ast.Repeat | None"  # None for the top level
+    body: list = field(default_factory=list)
+
+
+def parse_partial(text: str, file: str) -> tuple[ast.Program, list[Diagnostic]]:
+    """Parse what can be parsed; return the program of the good lines and all syntax errors."""
+    diags: list[Diagnostic] = []
+    broken: set[str] = set()
+    stack: list[_Block] = [_Block(None)]
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        code = _strip_comment(line)
+        if not code.strip():
+            continue
+        if len(line) > MAX_LINE_CHARS:
+            diags.append(Diagnostic("error", "E-too-large",
+                                    f"line is {len(line)} characters long; the limit is {MAX_LINE_CHARS}",
+                                    Span(file, lineno, 1, lineno, 2)))
+            continue
+        node = _parse_line(line, code, lineno, file, diags)
+        if node is None:  # a syntax error: keep the block structure if it was a header
+            m = _LET_RE.match(line)
+            if m:
+                broken.add(m.group(1))
+            if code.rstrip().endswith("{"):
+                node = ast.Repeat(None, (), _line_span(file, lineno, line), text=line.strip())
+            elif code.strip() == "}":
+                node = "close"
+            else:
+                continue
+        if node == "close":
+            if len(stack) == 1:
+                col = line.index("}") + 1
+                diags.append(Diagnostic("error", "E-syntax", "'}' without an open 'repeat' block",
+                                        Span(file, lineno, col, lineno, col + 1)))
+            else:
+                blk = stack.pop()
+                col = line.index("}") + 1
+                rep = ast.Repeat(blk.header.count, tuple(blk.body), blk.header.span,
+                                 Span(file, lineno, col, lineno, col + 1), blk.header.text)
+                stack[-1].body.append(rep)
+            continue
+        if isinstance(node, ast.Repeat):
+            if len(stack) == MAX_DEPTH + 1:  # report only where the cap is first crossed
+                diags.append(Diagnostic("error", "E-nesting",
+                                        f"'repeat' blocks nested {MAX_DEPTH + 1} deep; at most {MAX_DEPTH} levels are allowed",
+                                        node.span))
+            stack.append(_Block(node))
+            continue
+        stack[-1].body.append(node)
+    while len(stack) > 1:  # close unterminated blocks at end of file, so lowering can still see them
+        blk = stack.pop()
+        diags.append(Diagnostic("error", "E-unterminated",
+                                "this 'repeat' block is never closed with '}'", blk.header.span,
+                                ("every '{' needs a '}' on a line of its own",)))
+        stack[-1].body.append(ast.Repeat(blk.header.count, tuple(blk.body), blk.header.span, None, blk.header.text))
+    prog = ast.Program(file, text, tuple(stack[0].body), frozenset(broken))
+    return prog, diags
+
+
+def parse(text: str, file: str) -> ast.Program:
+    """Parse a whole program; raises DiagnosticError with every syntax error found."""
+    prog, diags = parse_partial(text, file)
+    if any(d.severity == "error" for d in diags):
+        err = DiagnosticError(diags)
+        err.sources = {file: text}  # type: ignore[attr-defined]
+        raise err
+    return prog
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def _strip_comment(line: str) -> str:
+    """The line without its ``#`` comment (a ``#`` inside a string does not start one)."""
+    if "#" not in line:
+        return line
+    in_str = False
+    for i, ch in enumerate(line):
+        if ch == '"':
+            in_str = not in_str
+        elif ch == "#" and not in_str:
+            return line[:i]
+    return line
+
+
+def _line_span(file: str, lineno: int, line: str) -> Span:
+    code = _strip_comment(line).rstrip()
+    start = len(code) - len(code.lstrip()) + 1
+    return Span(file, lineno, start, lineno, max(start + 1, len(code) + 1))
+
+
+def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagnostic]):
+    from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
+
+    try:
+        tree = _lark().parse(line)
+    except UnexpectedCharacters as exc:
+        col = exc.column
+        ch = line[col - 1] if 0 < col <= len(line) else ""
+        if ch == '"':
+            diags.append(Diagnostic("error", "E-unterminated", "unterminated string: add the closing '\"'",
+                                    Span(file, lineno, col, lineno, len(code.rstrip()) + 1)))
+        else:
+            diags.append(Diagnostic("error", "E-syntax", f"unexpected character {ch!r}"
+                                    + _expected(exc.allowed), Span(file, lineno, col, lineno, col + 1)))
+        return None
+    except UnexpectedToken as exc:
+        tok = exc.token
+        if tok.type == "$END":
+            col = len(code.rstrip()) + 1
+            span = Span(file, lineno, col, lineno, col + 1)
+            what = "the line ends too early"
+        else:
+            span = Span(file, lineno, tok.column, lineno, tok.end_column or tok.column + 1)
+            what = f"unexpected {_FRIENDLY.get(tok.type, tok.type)} {str(tok)!r}" if tok.type not in ("LET", "REPEAT") \
+                else f"'{tok}' is a keyword and cannot be used here"
+        diags.append(Diagnostic("error", "E-syntax", what + _expected(exc.expected), span))
+        return None
+    except UnexpectedInput as exc:  # pragma: no cover - other lark errors (none expected for LALR)
+        diags.append(Diagnostic("error", "E-syntax", f"cannot parse this line: {exc}", _line_span(file, lineno, line)))
+        return None
+    if not tree.children:
+        return None
+    return _Builder(file, lineno, line.strip(), diags).stmt(tree.children[0])
+
+
+def _scale(value: float, factor: float) -> float:
+    """value * factor, dividing by 10**k for decimal prefixes so that 10um is exactly 1e-05."""
+    if 0.0 < factor < 1.0:
+        inv = 1.0 / factor
+        k = round(inv)
+        if abs(inv - k) <= 1e-9 * inv:
+            return value / k
+    return value * factor
+
+
+def _expected(names) -> str:
+    names = set(names or ())
+    if not names:
+        return ""
+    parts = []
+    if _VALUE_START <= names:
+        parts.append("a value")
+        names -= _VALUE_START
+    parts += sorted(_FRIENDLY.get(n, n) for n in names)
+    if len(parts) == 1:
+        return f"; expected {parts[0]}"
+    return "; expected " + ", ".join(parts[:-1]) + " or " + parts[-1]
+
+
+class _Builder:
+    """Lark tree of one line -> AST node; line numbers offset to the file's line."""
+
+    def __init__(self, file: str, lineno: int, text: str, diags: list[Diagnostic]):
+        self.file, self.lineno, self.text, self.diags = file, lineno, text, diags
+        self.ok = True
+
+    def span(self, first, last=None) -> Span:
+        last = last if last is not None else first
+        a = first if not hasattr(first, "span") else first.span
+        b = last if not hasattr(last, "span") else last.span
+        col = a.col if isinstance(a, Span) else a.column
+        end = b.end_col if isinstance(b, Span) else b.end_column
+        return Span(self.file, self.lineno, col, self.lineno, end)
+
+    def stmt(self, t):
+        kind = t.data
+        ch = t.children
+        if kind == "block_close":
+            return "close"
+        if kind == "let":
+            value = self.value(ch[3])
+            node = ast.Let(str(ch[1]), value, self.span(ch[0], value), self.span(ch[1]), self.text)
+        elif kind == "repeat_open":
+            node = ast.Repeat(self.value(ch[1]), (), self.span(ch[0], ch[2]), text=self.text)
+        else:  # command
+            args = tuple(self.arg(a) for a in ch[1:])
+            node = ast.Command(str(ch[0]), args, self.span(ch[0], args[-1] if args else ch[0]), self.span(ch[0]), self.text)
+        return node if self.ok else None
+
+    def arg(self, t) -> ast.Arg:
+        if t.data == "kwarg":
+            value = self.value(t.children[2])
+            return ast.Arg(str(t.children[0]), value, self.span(t.children[0], value), self.span(t.children[0]))
+        value = self.value(t.children[0])
+        return ast.Arg(None, value, value.span)
+
+    def value(self, t) -> ast.Value:
+        kind, ch = t.data, t.children
+        if kind == "quantity":
+            return self.quantity(ch[0])
+        if kind == "ref":
+            return ast.Ref(str(ch[0]), self.span(ch[0]))
+        if kind == "neg_ref":
+            return ast.Ref(str(ch[1]), self.span(ch[0], ch[1]), negate=True)
+        if kind == "string":
+            return ast.Str(str(ch[0])[1:-1], self.span(ch[0]))
+        items = tuple(self.value(c) for c in ch if hasattr(c, "data"))
+        return ast.Tuple(items, self.span(ch[0], ch[-1]))
+
+    def quantity(self, tok) -> ast.Quantity:
+        text = str(tok)
+        m = _NUM_RE.match(text)
+        span = self.span(tok)
+        number, unit = m.group(1), m.group(2)
+        try:
+            factor, dim = parse_unit(unit)
+        except (UnitError, OverflowError, ValueError) as exc:
+            if not isinstance(exc, UnitError):
+                exc = "unit exponent out of range"
+            ucol = tok.column + len(number)
+            self.diags.append(Diagnostic("error", "E-unit", f"{exc} in '{text}'",
+                                         Span(self.file, self.lineno, ucol, self.lineno, tok.end_column),
+                                         ("units: m mm um nm, rad mrad urad deg, s ms us, Hz, and quotients such as mm/s, m/s^2",)))
+            self.ok = False
+            return ast.Quantity(float("nan"), DIMENSIONLESS, text, span)
+        return ast.Quantity(_scale(float(number), factor), dim, text, span)
