@@ -1,0 +1,102 @@
+"""Text outputs of a :class:`~maglevctl.grid.layout.WaferLayout`: csv, json and prog.
+
+Positions are stage coordinates in mm with 6 decimals (1 nm). Sites are listed in exposure
+order. ``prog`` is a motion program in the maglevctl language: one ``move`` and one
+``dwell`` per site; it refuses a layout with unreachable sites.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+from maglevctl.grid.layout import GridError, WaferLayout, unreachable_message
+
+CSV_COLUMNS = ("col", "row", "x_mm", "y_mm")
+
+
+def _mm(v_m: float) -> float:
+    return round(v_m * 1e3, 6)
+
+
+def to_csv(layout: WaferLayout) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for s in layout.sites:
+        w.writerow((s.col, s.row, f"{s.x_m * 1e3:.6f}", f"{s.y_m * 1e3:.6f}"))
+    return buf.getvalue()
+
+
+def summary_dict(layout: WaferLayout) -> dict:
+    """Everything the report and the json carry, in mm and s."""
+    wf = layout.wafer
+    return {
+        "count": layout.count,
+        "offset_mm": [_mm(layout.offset_m[0]), _mm(layout.offset_m[1])],
+        "offset_mode": layout.offset_mode,
+        "offset_counts": dict(layout.offset_counts),
+        "dpw_estimate": round(layout.dpw_estimate, 3),
+        "dpw_formula": "pi d^2/(4 S) - pi d/sqrt(2 S), d = diameter - 2 edge, S = pitch_x * pitch_y",
+        "order": layout.order,
+        "move_time_s": round(layout.move_time_s, 6),
+        "move_times_s": {k: round(v, 6) for k, v in layout.move_times_s.items()},
+        "unreachable": len(layout.unreachable),
+        "partial": len(layout.partial),
+        "wafer": {
+            "diameter_mm": _mm(wf.diameter_m),
+            "edge_mm": _mm(wf.edge_m),
+            "flat_mm": None if wf.flat_m is None else _mm(wf.flat_m),
+            "notch": wf.notch,
+        },
+        "field_mm": [_mm(layout.field_m[0]), _mm(layout.field_m[1])],
+        "scribe_mm": _mm(layout.scribe_m),
+        "pitch_mm": [_mm(layout.pitch_m[0]), _mm(layout.pitch_m[1])],
+        "wafer_offset_mm": [_mm(layout.wafer_offset_m[0]), _mm(layout.wafer_offset_m[1])],
+    }
+
+
+def to_json(layout: WaferLayout) -> str:
+    d = summary_dict(layout)
+    d["sites"] = [{"col": s.col, "row": s.row, "x_mm": _mm(s.x_m), "y_mm": _mm(s.y_m)} for s in layout.sites]
+    d["unreachable_sites"] = [{"col": s.col, "row": s.row} for s in layout.unreachable]
+    return json.dumps(d, indent=1) + "\n"
+
+
+def to_prog(layout: WaferLayout, dwell_s: float = 20e-3) -> str:
+    """A motion program visiting every site in order: ``move`` then ``dwell`` per site.
+
+    Raises GridError when a site lies outside the stage travel: such a program cannot run.
+    """
+    if layout.unreachable:
+        raise GridError(unreachable_message(layout))
+    wf = layout.wafer
+    shape = f"{wf.flat_m * 1e3:g} mm flat" if wf.flat_m else ("notch" if wf.notch else "no flat")
+    lines = [
+        f"# maglevctl grid: {wf.diameter_m * 1e3:g} mm wafer ({shape}), edge {wf.edge_m * 1e3:g} mm",
+        f"# field {layout.field_m[0] * 1e3:g} x {layout.field_m[1] * 1e3:g} mm, scribe {layout.scribe_m * 1e3:g} mm,"
+        f" grid offset {layout.offset_m[0] * 1e3:.6g}, {layout.offset_m[1] * 1e3:.6g} mm ({layout.offset_mode})",
+        f"# {layout.count} complete fields, order {layout.order}, move time {layout.move_time_s:.4f} s",
+    ]
+    dwell = f"{dwell_s * 1e3:g}ms"
+    for i, s in enumerate(layout.sites):
+        lines.append(f"# site {i}: col {s.col} row {s.row}")
+        lines.append(f"move x={s.x_m * 1e3:.6f}mm y={s.y_m * 1e3:.6f}mm")
+        lines.append(f"dwell {dwell}")
+    return "\n".join(lines) + "\n"
+
+
+def read_csv(text: str) -> list[tuple[int, int, float, float]]:
+    """Parse :func:`to_csv` output back to (col, row, x_mm, y_mm); raises ValueError naming the line."""
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or ())]
+    if missing:
+        raise ValueError(f"line 1: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+    out = []
+    for rec in reader:
+        try:
+            out.append((int(rec["col"]), int(rec["row"]), float(rec["x_mm"]), float(rec["y_mm"])))
+        except (TypeError, ValueError):
+            raise ValueError(f"line {reader.line_num}: bad row {rec}") from None
+    return out

@@ -1,0 +1,440 @@
+"""Exposure-site layout on a wafer: which fields are complete, and where they sit.
+
+Coordinates (SEMI G85 / KLARF convention): the origin is the wafer centre, +x to the right,
++y away from the flat or notch, so the flat or notch is at the bottom (-y). Lengths in m.
+
+A field is the exposed rectangle ``field_m = (w, h)``; fields repeat at the pitch
+``(w + scribe, h + scribe)``. Cell ``(col, row)`` has its centre at
+``offset_m + (col * pitch_x, row * pitch_y)`` in wafer coordinates; negatives are allowed.
+
+A field is *complete* when it lies wholly on the usable wafer, the wafer eroded by the edge
+exclusion ``e``: all four corners within ``D/2 - e`` of the centre, above the flat line moved
+inward by ``e`` and, with a notch, at least ``e`` from the notch (the wafer is then not convex,
+so the distance from the whole rectangle to the notch is tested, not just the corners). A
+field is *partial* when it touches the wafer but is not complete.
+
+Stage coordinates are wafer coordinates plus ``wafer_offset_m``: a site is reachable when its
+stage position lies inside ``stage.limits.x/y`` (both ends inclusive).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+# SEMI M1 primary flat length (m) by nominal diameter (m). 200 and 300 mm wafers carry a notch.
+SEMI_M1_FLATS_M: dict[float, float] = {
+    0.050: 15.88e-3,
+    0.075: 22.22e-3,
+    0.100: 32.5e-3,
+    0.125: 42.5e-3,
+    0.150: 57.5e-3,
+}
+NOTCH_DIAMETERS_M = (0.200, 0.300)
+NOTCH_DEPTH_M = 1.0e-3  # SEMI M1 orientation notch: 1.00 mm deep, 90 deg included angle
+_NOMINAL_TOL_M = 0.5e-3  # a diameter within 0.5 mm of a nominal size takes that size's flat
+
+OFFSET_MODES = ("auto", "center", "half", "half-x", "half-y")
+ORDERS = ("raster", "serpentine", "fastest")
+_FINE_STEPS = 32  # --offset auto also tries a 32 x 32 grid of offsets over one pitch cell
+
+
+class GridError(ValueError):
+    """Bad wafer, field or stage input; the message names the parameter and its value."""
+
+
+@dataclass(frozen=True, slots=True)
+class Site:
+    """One exposure site: cell index and centre position (m, stage coordinates)."""
+
+    col: int
+    row: int
+    x_m: float
+    y_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class Wafer:
+    """The wafer outline, in wafer coordinates (m). ``flat_y_m`` is the flat line, or None."""
+
+    diameter_m: float
+    edge_m: float
+    flat_m: float | None  # flat chord length, None without a flat
+    notch: bool
+
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * self.diameter_m
+
+    @property
+    def usable_radius_m(self) -> float:
+        return self.radius_m - self.edge_m
+
+    @property
+    def flat_y_m(self) -> float | None:
+        if self.flat_m is None:
+            return None
+        return -math.sqrt(self.radius_m**2 - (0.5 * self.flat_m) ** 2)
+
+    @property
+    def notch_apex(self) -> tuple[float, float]:
+        """The notch tip (m): NOTCH_DEPTH_M in from the bottom of the wafer."""
+        return (0.0, -self.radius_m + NOTCH_DEPTH_M)
+
+
+@dataclass(slots=True)
+class WaferLayout:
+    """A planned wafer: complete fields in exposure order and the numbers that go with them.
+
+    ``sites`` are the complete fields in exposure order (stage coordinates); ``partial``
+    the fields that touch the wafer without being complete; ``unreachable`` the sites outside
+    the stage travel (a subset of ``sites``). ``move_time_s`` is the total of the compiler's
+    move times between consecutive sites of ``order``; ``move_times_s`` holds the same total
+    for every order that was evaluated, so the orders can be compared.
+    """
+
+    wafer: Wafer
+    field_m: tuple[float, float]
+    scribe_m: float
+    pitch_m: tuple[float, float]
+    offset_m: tuple[float, float]
+    offset_mode: str  # "center", "half-x", "half-y", "half", "search" or "given"
+    offset_counts: dict[str, int]  # complete-field count of each offset tried
+    wafer_offset_m: tuple[float, float]
+    sites: list[Site]
+    partial: list[Site]
+    unreachable: list[Site]
+    order: str
+    move_time_s: float
+    move_times_s: dict[str, float]
+    dpw_estimate: float
+    travel_m: tuple[tuple[float, float], tuple[float, float]]  # ((xmin, xmax), (ymin, ymax))
+    solver: str = ""  # how the order was found (for fastest: the solver and whether it improved)
+
+    @property
+    def count(self) -> int:
+        return len(self.sites)
+
+    def require_reachable(self) -> None:
+        """Raise GridError when any site lies outside the stage travel."""
+        if self.unreachable:
+            raise GridError(unreachable_message(self))
+
+
+def unreachable_message(layout: WaferLayout) -> str:
+    (x0, x1), (y0, y1) = layout.travel_m
+    return (
+        f"wafer too big for the stage: {len(layout.unreachable)} of {layout.count} complete fields "
+        f"lie outside the stage travel x [{x0 * 1e3:g}, {x1 * 1e3:g}] mm, y [{y0 * 1e3:g}, {y1 * 1e3:g}] mm "
+        f"(wafer centre at {layout.wafer_offset_m[0] * 1e3:g}, {layout.wafer_offset_m[1] * 1e3:g} mm)"
+    )
+
+
+def dpw_estimate(usable_diameter_m: float, pitch_area_m2: float) -> float:
+    """Gross dies per wafer: pi d^2 / (4 S) - pi d / sqrt(2 S).
+
+    ``d`` is the usable diameter (D - 2 edge) and ``S`` the die area including the scribe
+    (pitch_x * pitch_y); the flat is ignored, as in the textbook formula.
+    """
+    d, s = usable_diameter_m, pitch_area_m2
+    return math.pi * d * d / (4.0 * s) - math.pi * d / math.sqrt(2.0 * s)
+
+
+# --- geometry (vectorised over any array shape) -------------------------------------------
+
+
+def _point_rect_distance(px, py, x0, x1, y0, y1):
+    dx = np.maximum(np.maximum(x0 - px, 0.0), px - x1)
+    dy = np.maximum(np.maximum(y0 - py, 0.0), py - y1)
+    return np.hypot(dx, dy)
+
+
+def _point_segment_distance(px, py, ax, ay, bx, by):
+    vx, vy = bx - ax, by - ay
+    t = np.clip(((px - ax) * vx + (py - ay) * vy) / (vx * vx + vy * vy), 0.0, 1.0)
+    return np.hypot(px - (ax + t * vx), py - (ay + t * vy))
+
+
+def _segment_hits_rect(ax, ay, bx, by, x0, x1, y0, y1):
+    """Liang-Barsky: does segment a-b meet the closed rectangle?"""
+    dx, dy = bx - ax, by - ay
+    lo = np.zeros(np.broadcast(x0, y0).shape)
+    hi = np.ones_like(lo)
+    ok = np.ones(lo.shape, dtype=bool)
+    for p, q in ((-dx, ax - x0), (dx, x1 - ax), (-dy, ay - y0), (dy, y1 - ay)):
+        q = np.broadcast_to(q, lo.shape)
+        if p == 0.0:
+            ok &= q >= 0.0
+            continue
+        r = q / p
+        if p < 0.0:
+            lo = np.maximum(lo, r)
+        else:
+            hi = np.minimum(hi, r)
+    return ok & (lo <= hi)
+
+
+def _rect_segment_distance(x0, x1, y0, y1, a, b):
+    """Distance (m) from axis-aligned rectangles to segment a-b; 0 where they meet."""
+    (ax, ay), (bx, by) = a, b
+    d = np.minimum(_point_rect_distance(ax, ay, x0, x1, y0, y1), _point_rect_distance(bx, by, x0, x1, y0, y1))
+    for cx, cy in ((x0, y0), (x0, y1), (x1, y0), (x1, y1)):
+        d = np.minimum(d, _point_segment_distance(cx, cy, ax, ay, bx, by))
+    return np.where(_segment_hits_rect(ax, ay, bx, by, x0, x1, y0, y1), 0.0, d)
+
+
+def complete_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
+    """True where the w x h field centred at (cx, cy) (wafer coordinates, m) is complete."""
+    x0, x1, y0, y1 = cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h
+    # the disc is convex: the rectangle is inside when its farthest corner is
+    far_x = np.maximum(np.abs(x0), np.abs(x1))
+    far_y = np.maximum(np.abs(y0), np.abs(y1))
+    ok = far_x * far_x + far_y * far_y <= wafer.usable_radius_m**2
+    if wafer.flat_y_m is not None:
+        ok &= y0 >= wafer.flat_y_m + wafer.edge_m
+    if wafer.notch:
+        ax, ay = wafer.notch_apex
+        t = NOTCH_DEPTH_M  # the 45 deg sides reach y = -R, outside the wafer, after NOTCH_DEPTH_M
+        left, right = (ax - t, ay - t), (ax + t, ay - t)
+        for end in (left, right):
+            ok &= _rect_segment_distance(x0, x1, y0, y1, (ax, ay), end) >= wafer.edge_m
+        # a rectangle wholly inside the notch would touch neither side
+        for qx, qy in ((x0, y0), (x1, y0), (x0, y1), (x1, y1)):
+            ok &= ~(qy < ay - np.abs(qx))
+    return ok
+
+
+def touches_wafer_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
+    """True where the field touches the wafer (disc above the flat; the notch is ignored)."""
+    x0, x1, y0, y1 = cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h
+    ok = _point_rect_distance(0.0, 0.0, x0, x1, y0, y1) < wafer.radius_m
+    if wafer.flat_y_m is not None:
+        ok &= y1 > wafer.flat_y_m
+    return ok
+
+
+def _cell_range(radius: float, offset: float, pitch: float, size: float) -> np.ndarray:
+    """Every cell index whose field could touch [-radius, radius] along one axis."""
+    lo = math.floor((-radius - 0.5 * size - offset) / pitch) - 1
+    hi = math.ceil((radius + 0.5 * size - offset) / pitch) + 1
+    return np.arange(lo, hi + 1)
+
+
+def _cells(wafer: Wafer, offset, pitch, field_wh):
+    cols = _cell_range(wafer.radius_m, offset[0], pitch[0], field_wh[0])
+    rows = _cell_range(wafer.radius_m, offset[1], pitch[1], field_wh[1])
+    c, r = np.meshgrid(cols, rows, indexing="xy")
+    return c.ravel(), r.ravel()
+
+
+def count_complete(wafer: Wafer, offsets: np.ndarray, pitch, field_wh) -> np.ndarray:
+    """Complete-field count for each (dx, dy) row of ``offsets`` (k, 2), all in [0, pitch)."""
+    # one cell range that covers every offset in [0, pitch)
+    c, r = _cells(wafer, (0.0, 0.0), pitch, field_wh)
+    cx = offsets[:, :1] + c[None, :] * pitch[0]
+    cy = offsets[:, 1:] + r[None, :] * pitch[1]
+    return complete_mask(wafer, cx, cy, *field_wh).sum(axis=1)
+
+
+# --- input checks -------------------------------------------------------------------------
+
+
+def _positive(name: str, v: float) -> float:
+    if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0.0:
+        raise GridError(f"{name} must be a positive length, got {v!r}")
+    return float(v)
+
+
+def resolve_wafer(diameter_m: float, edge_m: float, flat, notch: bool) -> Wafer:
+    """Check the wafer parameters and pick the flat or notch; raises GridError."""
+    d = _positive("wafer diameter", diameter_m)
+    if not isinstance(edge_m, (int, float)) or not math.isfinite(edge_m) or edge_m < 0.0:
+        raise GridError(f"edge exclusion must be zero or a positive length, got {edge_m!r}")
+    if edge_m >= 0.5 * d:
+        raise GridError(
+            f"edge exclusion {edge_m * 1e3:g} mm is half the wafer diameter ({d * 1e3:g} mm) or more: "
+            "nothing is left to expose"
+        )
+    nominal = min(SEMI_M1_FLATS_M, key=lambda k: abs(k - d))
+    if notch:
+        if flat not in ("auto", "none", None):
+            raise GridError("give either a flat length or --notch, not both")
+        return Wafer(d, float(edge_m), None, True)
+    if flat == "none" or flat is None:
+        return Wafer(d, float(edge_m), None, False)
+    if flat == "auto":
+        if abs(nominal - d) <= _NOMINAL_TOL_M:
+            return Wafer(d, float(edge_m), SEMI_M1_FLATS_M[nominal], False)
+        if any(abs(n - d) <= _NOMINAL_TOL_M for n in NOTCH_DIAMETERS_M):
+            return Wafer(d, float(edge_m), None, True)
+        return Wafer(d, float(edge_m), None, False)  # no SEMI M1 size: plain disc
+    if isinstance(flat, str):
+        raise GridError(f"flat must be 'auto', 'none' or a length, got {flat!r}")
+    length = _positive("flat length", flat)
+    if length >= d:
+        raise GridError(f"flat length {length * 1e3:g} mm must be shorter than the wafer diameter {d * 1e3:g} mm")
+    return Wafer(d, float(edge_m), length, False)
+
+
+def _field_pair(field_m) -> tuple[float, float]:
+    if isinstance(field_m, (int, float)):
+        field_m = (field_m, field_m)
+    try:
+        w, h = field_m
+    except (TypeError, ValueError):
+        raise GridError(f"field must be a length or a (width, height) pair, got {field_m!r}") from None
+    return _positive("field width", w), _positive("field height", h)
+
+
+# --- the planner --------------------------------------------------------------------------
+
+
+def _standard_offsets(pitch) -> dict[str, tuple[float, float]]:
+    px, py = pitch
+    return {"center": (0.0, 0.0), "half-x": (0.5 * px, 0.0), "half-y": (0.0, 0.5 * py), "half": (0.5 * px, 0.5 * py)}
+
+
+def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, float], str, dict[str, int]]:
+    """The grid offset (m), the name of the candidate it came from, and the counts tried.
+
+    ``auto`` counts the four standard candidates, then a 32 x 32 grid over one pitch cell;
+    a searched offset replaces the best standard one only when it gives strictly more fields
+    (ties keep the first standard candidate in the order centre, half-x, half-y, half).
+    """
+    std = _standard_offsets(pitch)
+    if isinstance(offset, str):
+        if offset not in OFFSET_MODES:
+            raise GridError(f"offset must be one of {', '.join(OFFSET_MODES)} or (dx, dy), got {offset!r}")
+        if offset != "auto":
+            n = int(count_complete(wafer, np.array([std[offset]]), pitch, field_wh)[0])
+            return std[offset], offset, {offset: n}
+        names = list(std)
+        counts = count_complete(wafer, np.array([std[k] for k in names]), pitch, field_wh)
+        tried = {k: int(n) for k, n in zip(names, counts)}
+        best = names[int(np.argmax(counts))]  # argmax keeps the first of equals
+        f = (np.arange(_FINE_STEPS) + 0.5) / _FINE_STEPS
+        grid = np.stack(np.meshgrid(f * pitch[0], f * pitch[1], indexing="xy"), axis=-1).reshape(-1, 2)
+        fine = count_complete(wafer, grid, pitch, field_wh)
+        # among the best offsets take one inside its plateau: the count must hold on the
+        # 8 neighbouring grid offsets too (periodic), so a tiny shift loses no field
+        g = fine.reshape(_FINE_STEPS, _FINE_STEPS)
+        worst = g.copy()
+        for sy in (-1, 0, 1):
+            for sx in (-1, 0, 1):
+                worst = np.minimum(worst, np.roll(np.roll(g, sy, axis=0), sx, axis=1))
+        k = int(np.lexsort((-worst.ravel(), -fine))[0])
+        tried["search"] = int(fine[k])
+        if fine[k] > tried[best]:
+            return (float(grid[k, 0]), float(grid[k, 1])), "search", tried
+        return std[best], best, tried
+    try:
+        dx, dy = (float(v) for v in offset)
+    except (TypeError, ValueError):
+        raise GridError(f"offset must be one of {', '.join(OFFSET_MODES)} or (dx, dy), got {offset!r}") from None
+    if not (math.isfinite(dx) and math.isfinite(dy)):
+        raise GridError(f"offset must be finite, got {offset!r}")
+    # counted through the same path as the candidates: reduce into [0, pitch) first
+    red = np.array([[dx % pitch[0], dy % pitch[1]]])
+    return (dx, dy), "given", {"given": int(count_complete(wafer, red, pitch, field_wh)[0])}
+
+
+def layout_cells(wafer: Wafer, pitch, field_wh, offset) -> tuple[list[tuple[int, int, float, float]], list[tuple[int, int, float, float]]]:
+    """(complete, partial) cells as (col, row, cx, cy) in wafer coordinates, row-major from the
+    bottom row, left to right."""
+    c, r = _cells(wafer, offset, pitch, field_wh)
+    cx = offset[0] + c * pitch[0]
+    cy = offset[1] + r * pitch[1]
+    comp = complete_mask(wafer, cx, cy, *field_wh)
+    touch = touches_wafer_mask(wafer, cx, cy, *field_wh) & ~comp
+    pick = lambda m: [(int(c[i]), int(r[i]), float(cx[i]), float(cy[i])) for i in np.flatnonzero(m)]
+    return pick(comp), pick(touch)
+
+
+def plan_wafer(
+    stage,
+    diameter_m: float,
+    field_m=(10e-3, 10e-3),
+    scribe_m: float = 0.0,
+    edge_m: float = 3e-3,
+    flat="auto",
+    notch: bool = False,
+    offset="auto",
+    order: str = "raster",
+    wafer_offset_m: Sequence[float] = (0.0, 0.0),
+    *,
+    compare: bool = False,
+    cost: Callable[[Site, Site], float] | None = None,
+    time_limit_s: float = 1.0,
+) -> WaferLayout:
+    """Lay out the complete exposure fields of a wafer and order them for the stage.
+
+    ``field_m`` is (w, h) or one length for a square field. ``flat`` is "auto" (SEMI M1
+    flat for 50-150 mm wafers, a notch for 200 and 300 mm, none otherwise), "none" or a chord
+    length (m). ``offset`` is "auto", "center", "half", "half-x", "half-y" or (dx, dy) (m),
+    the centre of cell (0, 0) relative to the wafer centre. ``wafer_offset_m`` places the
+    wafer centre on the stage. ``cost`` is the pair move time (Site, Site) -> s; by default
+    the compiler's own jerk-limited line move (``maglevctl.plan.ptp.line_move_duration``).
+    With ``compare`` the move time of every order is computed (``fastest`` takes up to
+    ``time_limit_s`` of routing search), otherwise only raster, serpentine and ``order``.
+
+    Raises GridError for bad input. Unreachable sites do not raise: they are listed in
+    ``.unreachable`` (call ``require_reachable()`` where they must not occur).
+    """
+    from maglevctl.grid import order as ordering
+
+    w, h = _field_pair(field_m)
+    if not isinstance(scribe_m, (int, float)) or not math.isfinite(scribe_m) or scribe_m < 0.0:
+        raise GridError(f"scribe must be zero or a positive length, got {scribe_m!r}")
+    wafer = resolve_wafer(diameter_m, edge_m, flat, notch)
+    if w > wafer.diameter_m or h > wafer.diameter_m:
+        raise GridError(
+            f"field {w * 1e3:g} x {h * 1e3:g} mm is larger than the {wafer.diameter_m * 1e3:g} mm wafer"
+        )
+    if order not in ORDERS:
+        raise GridError(f"order must be one of {', '.join(ORDERS)}, got {order!r}")
+    try:
+        wox, woy = (float(v) for v in wafer_offset_m)
+    except (TypeError, ValueError):
+        raise GridError(f"wafer offset must be a (dx, dy) pair, got {wafer_offset_m!r}") from None
+
+    pitch = (w + scribe_m, h + scribe_m)
+    off, mode, tried = choose_offset(wafer, pitch, (w, h), offset)
+    complete, partial = layout_cells(wafer, pitch, (w, h), off)
+    if not complete:
+        raise GridError(
+            f"no complete {w * 1e3:g} x {h * 1e3:g} mm field fits on the {wafer.diameter_m * 1e3:g} mm wafer "
+            f"with {wafer.edge_m * 1e3:g} mm edge exclusion (usable radius {wafer.usable_radius_m * 1e3:g} mm)"
+        )
+    to_site = lambda t: Site(t[0], t[1], t[2] + wox, t[3] + woy)
+    sites = [to_site(t) for t in complete]
+    lim = stage.limits
+    travel = ((lim.x.min, lim.x.max), (lim.y.min, lim.y.max))
+    inside = lambda s: travel[0][0] <= s.x_m <= travel[0][1] and travel[1][0] <= s.y_m <= travel[1][1]
+
+    if cost is None:
+        cost = ordering.compiler_cost(stage)
+    orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))
+    result = ordering.order_sites(sites, orders, cost, time_limit_s=time_limit_s)
+    path = result.paths[order]
+    return WaferLayout(
+        wafer=wafer,
+        field_m=(w, h),
+        scribe_m=float(scribe_m),
+        pitch_m=pitch,
+        offset_m=off,
+        offset_mode=mode,
+        offset_counts=tried,
+        wafer_offset_m=(wox, woy),
+        sites=path,
+        partial=[to_site(t) for t in partial],
+        unreachable=[s for s in path if not inside(s)],
+        order=order,
+        move_time_s=result.times_s[order],
+        move_times_s=dict(result.times_s),
+        dpw_estimate=dpw_estimate(2.0 * wafer.usable_radius_m, pitch[0] * pitch[1]),
+        travel_m=travel,
+        solver=result.solver if order == "fastest" else "",
+    )

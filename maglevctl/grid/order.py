@@ -1,0 +1,152 @@
+"""Exposure orders: raster, serpentine, and the fastest path under the compiler's move times.
+
+* ``raster``: rows from the top (+y, away from the flat) down, each row left to right.
+* ``serpentine``: the same rows, alternating direction (left to right on the top row).
+* ``fastest``: an open path through every site that minimises the sum of the move times
+  between consecutive sites. Solved with OR-Tools routing: one vehicle, a dummy depot joined
+  to every site at zero cost, so the path may start and end anywhere. That is exactly the
+  quantity reported as ``move_time_s``; the approach from the stage home to the first site is
+  not part of it. The search starts from the serpentine, runs guided local search, and the
+  better of its result and the serpentine is kept, so ``fastest`` is never slower.
+
+The pair cost is a callable ``(Site, Site) -> s``. The default is the compiler's own
+jerk-limited, phase-synchronised straight-line move (``maglevctl.plan.ptp``), which depends
+only on ``(|dx|, |dy|)``; the cost matrix is therefore built from one call per distinct
+``(|dcol|, |drow|)`` on the site lattice, a few hundred calls for any wafer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from maglevctl.grid.layout import Site
+
+Cost = Callable[[Site, Site], float]
+_US = 1e-6  # the routing solver works in integer microseconds
+
+
+def motion_limits(stage):
+    """The stage's own limits as an :class:`maglevctl.ir.MotionLimits` (no ``limits`` tightening)."""
+    from maglevctl.ir import MotionLimits
+
+    _, _, vel, acc, jerk = stage.limits.as_arrays()
+    return MotionLimits(planar_speed_mps=stage.limits.planar_speed_mps, vel=vel, acc=acc, jerk=jerk)
+
+
+def compiler_cost(stage) -> Cost:
+    """Pair cost = the compiler's move time (s) from one site to the next, at the home z and angles."""
+    from maglevctl.plan.ptp import line_move_duration  # lazy: pulls in ruckig
+
+    limits = motion_limits(stage)
+    home = tuple(stage.home.pose)
+
+    def cost(a: Site, b: Site) -> float:
+        return line_move_duration((a.x_m, a.y_m) + home[2:], (b.x_m, b.y_m) + home[2:], limits)
+
+    return cost
+
+
+def raster(sites: Sequence[Site]) -> list[Site]:
+    return sorted(sites, key=lambda s: (-s.row, s.col))
+
+
+def serpentine(sites: Sequence[Site]) -> list[Site]:
+    rows = sorted({s.row for s in sites}, reverse=True)
+    out: list[Site] = []
+    for i, r in enumerate(rows):
+        row = sorted((s for s in sites if s.row == r), key=lambda s: s.col, reverse=bool(i % 2))
+        out.extend(row)
+    return out
+
+
+def cost_matrix(sites: Sequence[Site], cost: Cost) -> np.ndarray:
+    """(n, n) pair move times (s). One ``cost`` call per distinct (|dcol|, |drow|).
+
+    Valid for sites on one lattice and a cost that depends only on |dx| and |dy|, which holds
+    for the compiler's rest-to-rest line moves; the value for each key is computed from a real
+    site pair, so the pitch is taken from the sites themselves.
+    """
+    n = len(sites)
+    col = np.array([s.col for s in sites])
+    row = np.array([s.row for s in sites])
+    dc = np.abs(col[:, None] - col[None, :])
+    dr = np.abs(row[:, None] - row[None, :])
+    key = dc * (int(dr.max(initial=0)) + 1) + dr
+    uniq, first = np.unique(key, return_index=True)
+    values = np.empty(len(uniq))
+    for k, flat in enumerate(first):
+        i, j = divmod(int(flat), n)
+        values[k] = 0.0 if i == j else cost(sites[i], sites[j])
+    m = values[np.searchsorted(uniq, key)]
+    np.fill_diagonal(m, 0.0)
+    return m
+
+
+def path_time(path: Sequence[int], m: np.ndarray) -> float:
+    """Total move time (s) of a path given as indices into the matrix."""
+    p = np.asarray(path)
+    return float(m[p[:-1], p[1:]].sum()) if len(p) > 1 else 0.0
+
+
+def solve_fastest(m: np.ndarray, start: Sequence[int], time_limit_s: float = 1.0) -> tuple[list[int], str]:
+    """Open path over all nodes of ``m`` minimising the summed pair cost.
+
+    ``start`` (a permutation) seeds the search and is returned unchanged when the solver
+    does not beat it. Returns (path, note on what the solver did).
+    """
+    n = len(m)
+    if n <= 2:
+        return list(start), "trivial"
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    us = np.rint(m / _US).astype(np.int64)
+    full = np.zeros((n + 1, n + 1), dtype=np.int64)  # node 0: the free start/end
+    full[1:, 1:] = us
+    manager = pywrapcp.RoutingIndexManager(n + 1, 1, 0)
+    routing = pywrapcp.RoutingModel(manager)
+    transit = routing.RegisterTransitMatrix(full.tolist())
+    routing.SetArcCostEvaluatorOfAllVehicles(transit)
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    params.time_limit.FromMilliseconds(max(1, int(time_limit_s * 1000)))
+    initial = routing.ReadAssignmentFromRoutes([[int(i) + 1 for i in start]], True)
+    sol = routing.SolveFromAssignmentWithParameters(initial, params) if initial else routing.SolveWithParameters(params)
+    if sol is None:
+        return list(start), "OR-Tools found no solution; serpentine kept"
+    path, idx = [], routing.Start(0)
+    while not routing.IsEnd(idx):
+        node = manager.IndexToNode(idx)
+        if node:
+            path.append(node - 1)
+        idx = sol.Value(routing.NextVar(idx))
+    if sorted(path) != list(range(n)) or path_time(path, m) >= path_time(start, m):
+        return list(start), "OR-Tools guided local search did not beat the serpentine; serpentine kept"
+    return path, f"OR-Tools guided local search ({time_limit_s:g} s limit)"
+
+
+@dataclass(frozen=True, slots=True)
+class OrderResult:
+    paths: dict[str, list[Site]]
+    times_s: dict[str, float]
+    solver: str
+
+
+def order_sites(sites: Sequence[Site], orders: Sequence[str], cost: Cost, time_limit_s: float = 1.0) -> OrderResult:
+    """Each requested order of ``sites`` with its total move time (s) under ``cost``."""
+    sites = list(sites)
+    index = {(s.col, s.row): i for i, s in enumerate(sites)}
+    m = cost_matrix(sites, cost)
+    idx = {
+        "raster": [index[(s.col, s.row)] for s in raster(sites)],
+        "serpentine": [index[(s.col, s.row)] for s in serpentine(sites)],
+    }
+    solver = ""
+    if "fastest" in orders:
+        idx["fastest"], solver = solve_fastest(m, idx["serpentine"], time_limit_s)
+    paths = {k: [sites[i] for i in idx[k]] for k in orders}
+    times = {k: path_time(idx[k], m) for k in orders}
+    return OrderResult(paths, times, solver)
