@@ -367,7 +367,7 @@ def plan_wafer(
     *,
     compare: bool = False,
     cost: Callable[[Site, Site], float] | None = None,
-    time_limit_s: float = 1.0,
+    time_limit_s: float = 2.0,
 ) -> WaferLayout:
     """Lay out the complete exposure fields of a wafer and order them for the stage.
 
@@ -377,8 +377,8 @@ def plan_wafer(
     the centre of cell (0, 0) relative to the wafer centre. ``wafer_offset_m`` places the
     wafer centre on the stage. ``cost`` is the pair move time (Site, Site) -> s; by default
     the compiler's own jerk-limited line move (``maglevctl.plan.ptp.line_move_duration``).
-    With ``compare`` the move time of every order is computed (``fastest`` takes up to
-    ``time_limit_s`` of routing search), otherwise only raster, serpentine and ``order``.
+    With ``compare`` the move time of every order is computed (``fastest`` runs a fixed
+    routing search capped at ``time_limit_s``), otherwise only raster, serpentine and ``order``.
 
     Raises GridError for bad input. Unreachable sites do not raise: they are listed in
     ``.unreachable`` (call ``require_reachable()`` where they must not occur).
@@ -436,5 +436,5 @@ def plan_wafer(
         move_times_s=dict(result.times_s),
         dpw_estimate=dpw_estimate(2.0 * wafer.usable_radius_m, pitch[0] * pitch[1]),
         travel_m=travel,
-        solver=result.solver if order == "fastest" else "",
+        solver=result.solver,
     )

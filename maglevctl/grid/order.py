@@ -6,7 +6,8 @@
   between consecutive sites. Solved with OR-Tools routing: one vehicle, a dummy depot joined
   to every site at zero cost, so the path may start and end anywhere. That is exactly the
   quantity reported as ``move_time_s``; the approach from the stage home to the first site is
-  not part of it. The search starts from the serpentine, runs guided local search, and the
+  not part of it. The search starts from the serpentine, runs guided local search for a fixed
+  number of solutions (reproducible; a time cap guards against slow machines), and the
   better of its result and the serpentine is kept, so ``fastest`` is never slower.
 
 The pair cost is a callable ``(Site, Site) -> s``. The default is the compiler's own
@@ -91,12 +92,22 @@ def path_time(path: Sequence[int], m: np.ndarray) -> float:
     return float(m[p[:-1], p[1:]].sum()) if len(p) > 1 else 0.0
 
 
-def solve_fastest(m: np.ndarray, start: Sequence[int], time_limit_s: float = 1.0) -> tuple[list[int], str]:
+SOLUTION_LIMIT = 25
+"""Guided local search stops after this many solutions: a fixed effort, so the same sites
+always give the same path (a wall-clock limit alone would depend on the machine's load)."""
+
+
+def solve_fastest(m: np.ndarray, start: Sequence[int], time_limit_s: float = 2.0,
+                  solution_limit: int = SOLUTION_LIMIT) -> tuple[list[int], str]:
     """Open path over all nodes of ``m`` minimising the summed pair cost.
 
     ``start`` (a permutation) seeds the search and is returned unchanged when the solver
-    does not beat it. Returns (path, note on what the solver did).
+    does not beat it. The search stops after ``solution_limit`` solutions or, as a safety
+    cap, after ``time_limit_s`` (then the result may depend on the machine's speed; the
+    note says so). Returns (path, note on what the solver did).
     """
+    import time
+
     n = len(m)
     if n <= 2:
         return list(start), "trivial"
@@ -113,8 +124,11 @@ def solve_fastest(m: np.ndarray, start: Sequence[int], time_limit_s: float = 1.0
     params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     params.time_limit.FromMilliseconds(max(1, int(time_limit_s * 1000)))
+    params.solution_limit = solution_limit
     initial = routing.ReadAssignmentFromRoutes([[int(i) + 1 for i in start]], True)
+    t0 = time.perf_counter()
     sol = routing.SolveFromAssignmentWithParameters(initial, params) if initial else routing.SolveWithParameters(params)
+    capped = time.perf_counter() - t0 >= 0.95 * time_limit_s
     if sol is None:
         return list(start), "OR-Tools found no solution; serpentine kept"
     path, idx = [], routing.Start(0)
@@ -125,7 +139,8 @@ def solve_fastest(m: np.ndarray, start: Sequence[int], time_limit_s: float = 1.0
         idx = sol.Value(routing.NextVar(idx))
     if sorted(path) != list(range(n)) or path_time(path, m) >= path_time(start, m):
         return list(start), "OR-Tools guided local search did not beat the serpentine; serpentine kept"
-    return path, f"OR-Tools guided local search ({time_limit_s:g} s limit)"
+    how = f"stopped by the {time_limit_s:g} s cap" if capped else f"{solution_limit} solutions"
+    return path, f"OR-Tools guided local search from the serpentine ({how})"
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,7 +150,7 @@ class OrderResult:
     solver: str
 
 
-def order_sites(sites: Sequence[Site], orders: Sequence[str], cost: Cost, time_limit_s: float = 1.0) -> OrderResult:
+def order_sites(sites: Sequence[Site], orders: Sequence[str], cost: Cost, time_limit_s: float = 2.0) -> OrderResult:
     """Each requested order of ``sites`` with its total move time (s) under ``cost``."""
     sites = list(sites)
     index = {(s.col, s.row): i for i, s in enumerate(sites)}

@@ -1,0 +1,196 @@
+"""`maglevctl grid`: exposure sites of a wafer for a stepper recipe."""
+
+from __future__ import annotations
+
+import re
+import sys
+
+import click
+
+from maglevctl.cli.common import load_stage_or_exit, stage_option
+
+FORMATS = ("csv", "json", "prog", "g85")
+
+
+def _length(text: str, what: str, unit_hint: str | None = None) -> float:
+    from maglevctl.units import LENGTH, UnitError, parse_quantity
+
+    t = text.strip()
+    if unit_hint and re.fullmatch(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?", t):
+        t += unit_hint  # "10x12mm": the first number takes the second's unit
+    try:
+        return parse_quantity(t, LENGTH)
+    except UnitError as exc:
+        raise click.BadParameter(str(exc)) from None
+
+
+def _unit_of(text: str) -> str | None:
+    m = re.search(r"[A-Za-zµμ]+$", text.strip())
+    return m.group(0) if m else None
+
+
+def _pair(text: str, what: str, sep: str) -> tuple[float, float]:
+    parts = text.split(sep)
+    if len(parts) != 2:
+        raise click.BadParameter(f"{what} must be two lengths separated by '{sep}', e.g. 10mm{sep}12mm; got '{text}'")
+    hint = _unit_of(parts[1])
+    return _length(parts[0], what, hint), _length(parts[1], what, hint)
+
+
+def _field(ctx, param, value):
+    if value is None:
+        return None
+    if "x" in value.lower():  # no length unit contains an x
+        return _pair(value.lower(), "--field", "x")
+    w = _length(value, "--field")
+    return (w, w)
+
+
+def _one(ctx, param, value):
+    return None if value is None else _length(value, f"--{param.name.replace('_', '-')}")
+
+
+def _flat(ctx, param, value):
+    if value in ("auto", "none"):
+        return value
+    return _length(value, "--flat")
+
+
+def _offset(ctx, param, value):
+    if value in ("auto", "center", "half", "half-x", "half-y"):
+        return value
+    if "," not in value:
+        raise click.BadParameter(f"use auto, center, half, half-x, half-y or DX,DY (e.g. 2.5mm,0mm); got '{value}'")
+    return _pair(value, "--offset", ",")
+
+
+def _wafer_offset(ctx, param, value):
+    return _pair(value, "--wafer-offset", ",")
+
+
+def _dwell(ctx, param, value):
+    from maglevctl.units import TIME, UnitError, parse_quantity
+
+    try:
+        v = parse_quantity(value, TIME)
+    except UnitError as exc:
+        raise click.BadParameter(str(exc)) from None
+    if v < 0:
+        raise click.BadParameter(f"dwell must not be negative, got '{value}'")
+    return v
+
+
+def summary_text(layout) -> str:
+    """The human report: counts, estimate, offset, move time of each order, reachability."""
+    wf = layout.wafer
+    mm = 1e3
+    shape = f"{wf.flat_m * mm:g} mm flat" if wf.flat_m else ("notch" if wf.notch else "no flat")
+    d_use = 2 * wf.usable_radius_m * mm
+    s = layout.pitch_m[0] * layout.pitch_m[1] * mm * mm
+    tried = ", ".join(f"{k} {v}" for k, v in layout.offset_counts.items())
+    lines = [
+        f"wafer {wf.diameter_m * mm:g} mm ({shape}), edge exclusion {wf.edge_m * mm:g} mm; "
+        f"field {layout.field_m[0] * mm:g} x {layout.field_m[1] * mm:g} mm, scribe {layout.scribe_m * mm:g} mm, "
+        f"pitch {layout.pitch_m[0] * mm:g} x {layout.pitch_m[1] * mm:g} mm",
+        f"complete fields: {layout.count}  (gross-die estimate {layout.dpw_estimate:.1f} = "
+        f"pi d^2/4S - pi d/sqrt(2S), d = {d_use:g} mm usable, S = {s:g} mm^2 incl. scribe)",
+        f"partial fields:  {len(layout.partial)}",
+        f"grid offset:     {layout.offset_m[0] * mm:.4f}, {layout.offset_m[1] * mm:.4f} mm "
+        f"({layout.offset_mode}; complete fields per offset: {tried})",
+    ]
+    serp = layout.move_times_s.get("serpentine")
+    for name, t in layout.move_times_s.items():
+        mark = "  <- chosen" if name == layout.order else ""
+        gain = f"  ({100.0 * (t - serp) / serp:+.1f} % vs serpentine)" if serp and name != "serpentine" else ""
+        lines.append(f"move time {name + ':':12s}{t:9.4f} s{gain}{mark}")
+    if layout.solver:
+        lines.append(f"fastest order:   {layout.solver}")
+    (x0, x1), (y0, y1) = layout.travel_m
+    lines.append(
+        f"unreachable:     {len(layout.unreachable)} of {layout.count} "
+        f"(stage travel x [{x0 * mm:g}, {x1 * mm:g}] mm, y [{y0 * mm:g}, {y1 * mm:g}] mm, "
+        f"wafer centre at {layout.wafer_offset_m[0] * mm:g}, {layout.wafer_offset_m[1] * mm:g} mm)"
+    )
+    return "\n".join(lines)
+
+
+@click.command("grid")
+@click.option("--wafer", "wafer", required=True, metavar="LEN", callback=_one, help="Wafer diameter, e.g. 100mm.")
+@click.option("--field", "field", required=True, metavar="W[xH]", callback=_field, help="Field size, e.g. 10mm or 10mmx12mm.")
+@click.option("--scribe", default="0mm", show_default=True, metavar="LEN", callback=_one, help="Scribe lane: pitch = field + scribe.")
+@click.option("--edge", default="3mm", show_default=True, metavar="LEN", callback=_one, help="Edge exclusion.")
+@click.option("--flat", default="auto", show_default=True, metavar="auto|none|LEN", callback=_flat,
+              help="Primary flat length; auto = SEMI M1 (50-150 mm wafers), a notch for 200/300 mm, else none.")
+@click.option("--notch", is_flag=True, help="Orientation notch (1 mm deep, 90 deg) instead of a flat.")
+@click.option("--offset", default="auto", show_default=True, metavar="MODE|DX,DY", callback=_offset,
+              help="Grid offset: auto (most complete fields), center, half, half-x, half-y, or DX,DY of cell (0,0).")
+@click.option("--order", type=click.Choice(["raster", "serpentine", "fastest"]), default="serpentine", show_default=True,
+              help="Exposure order; fastest minimises the compiler's total move time.")
+@click.option("--wafer-offset", default="0mm,0mm", show_default=True, metavar="DX,DY", callback=_wafer_offset,
+              help="Wafer centre on the stage (stage coordinates).")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default="csv", show_default=True, help="Output format.")
+@click.option("--dwell", default="20ms", show_default=True, metavar="TIME", callback=_dwell, help="Dwell per site in prog output.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, writable=True), default=None, metavar="FILE",
+              help="Write the output here (atomically); the summary then goes to stdout.")
+@click.option("--plot", type=click.Path(dir_okay=False, writable=True), default=None, metavar="PNG",
+              help="Also draw the wafer map (fields, flat/notch, edge exclusion, exposure order).")
+@stage_option
+def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, fmt, dwell, output, plot, stage_path):
+    """Lay out the complete exposure fields of a wafer and order them for the stage.
+
+    A field is complete when it lies wholly inside the usable wafer (radius D/2 - edge,
+    above the flat moved in by the edge, clear of the notch by the edge). The origin is the
+    wafer centre, +y away from the flat or notch (SEMI G85); sites are printed in stage
+    coordinates and exposure order. The summary gives the count beside the gross-die
+    estimate and the compiler's total move time of every order. A site outside the stage
+    travel is reported; in prog output it is an error (exit 1).
+
+    \b
+    Example:
+      maglevctl grid --wafer 100mm --field 10mm --order fastest
+      maglevctl grid --wafer 100mm --field 10mmx12mm --scribe 0.1mm --format prog -o wafer.prog
+      maglevctl grid --wafer 75mm --field 5mm --notch --format g85 -o map.xml --plot wafer.png
+    """
+    from maglevctl.grid import formats
+    from maglevctl.grid.layout import GridError, plan_wafer
+    from maglevctl.io import write_text_atomic
+
+    stage = load_stage_or_exit(stage_path)
+    try:
+        layout = plan_wafer(stage, wafer, field, scribe_m=scribe, edge_m=edge, flat=flat, notch=notch,
+                            offset=offset, order=order, wafer_offset_m=wafer_offset, compare=True)
+    except GridError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+
+    report = summary_text(layout)
+    if fmt == "prog" and layout.unreachable:
+        click.echo(report, err=True)
+        click.echo(f"error: {formats.unreachable_message(layout)}; no program written", err=True)
+        sys.exit(1)
+    if fmt == "csv":
+        text = formats.to_csv(layout)
+    elif fmt == "json":
+        text = formats.to_json(layout)
+    elif fmt == "prog":
+        text = formats.to_prog(layout, dwell_s=dwell)
+    else:
+        from maglevctl.grid.g85 import to_g85
+
+        text = to_g85(layout)
+
+    if plot:
+        from maglevctl.grid.plot import plot_layout
+        from maglevctl.io import atomic_path
+
+        with atomic_path(plot, suffix=".png") as tmp:
+            plot_layout(layout, tmp)
+    if output:
+        write_text_atomic(output, text)
+        click.echo(report)
+        click.echo(f"wrote {output} ({fmt}, {layout.count} sites)" + (f" and {plot}" if plot else ""))
+    else:
+        click.echo(text, nl=False)
+        click.echo(report, err=True)
+    if layout.unreachable:
+        click.echo(f"warning: {formats.unreachable_message(layout)}", err=True)
