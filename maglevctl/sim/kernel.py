@@ -1,0 +1,412 @@
+"""The 5 kHz closed loop, compiled with numba (njit, cache=True, nogil, no fastmath).
+
+One control period T (200 us) at global sample g, true state x = [q - home, q'] (12,):
+
+1. Sensors. The true pose q gives interferometer readings S_l [x, y, phi] and vertical
+   readings S_v [z, theta, psi] (stage.geometry). Noise (noise.py) is added in pose space and
+   mapped through the same matrices; each reading is quantised to its resolution; the
+   inverse geometry gives the measured pose m. Faults: true or measured x, y outside
+   limits.x/y; a vertical reading outside sensors.vertical_range_m; a non-finite state.
+2. Control. Six biquads on e = ref - m give the modal wrench; plus M g in z (the DSP's hover
+   bias at the nominal gap) and, with feedforward, M ref_acc (the full mass matrix).
+3. Currents. u = T^-1 w -> [i_Q, i_D] = u / K_f -> inverse DQ at the commutation angle of
+   the MEASURED pose -> Clarke inverse -> 9 phase demands. A demand beyond trip_current_A is
+   an over-current fault. 12-bit DAC rounding, clipping to +-max_current_A (counted; a phase
+   clipped for more than trip_saturated_s is an over-current fault).
+4. Delay. The phase currents (with the angle they were commutated at) enter a ring buffer
+   of computation_delay_samples + 1 slots; the coils get the currents computed D samples ago.
+5. Force. From the applied phase currents at the TRUE pose: Clarke -> Rot(gamma1 s_true) ->
+   K_f e^(-gamma1 dgap) per motor (motor.phases_to_forces), modal wrench T u, minus M g.
+   cos/sin of the true angle come from the stored commutation angle by angle addition with
+   a small-angle series (exact to rounding for |delta| < 0.05 rad, math.cos/sin beyond).
+6. Plant. Exact ZOH over T of m q'' + k (q - home) = f per axis (plant.zoh_axis), or of the
+   coupled rotational block when mass.use_products. With ``substeps`` S > 1 the period is
+   split in S ZOH steps and the force (step 5) is recomputed at each, currents held: the
+   test of this against S = 1 measures what the one-evaluation-per-period choice costs.
+7. Power sum(i^2 R) over the 9 applied phase currents; per motor.
+8. Record every ``decimate``-th global sample; update summaries for every sample.
+
+Mode flags (params.pack): noise, sensor quantisation, DAC quantisation, gap dependence,
+commutation error (true vs commutated angle), saturation. ideal = no noise, no quantisation;
+linear = ideal plus no gap dependence, no commutation error, no saturation: exactly LTI.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from maglevctl.sim.noise import gauss
+
+# scalar parameters sc[...]
+S_T, S_KF, S_GAMMA1, S_ZHOME, S_R, S_DACQ, S_IMAX, S_ITRIP = 0, 1, 2, 3, 4, 5, 6, 7
+S_LATRES, S_VERTRES, S_VLO, S_VHI, S_XMIN, S_XMAX, S_YMIN, S_YMAX = 8, 9, 10, 11, 12, 13, 14, 15
+S_PHI1, S_PHI2, S_NOISEC, S_MG = 16, 17, 18, 19
+N_SC = 20
+# integer flags fl[...]
+F_NOISE, F_QSENS, F_QDAC, F_GAPDEP, F_COMMERR, F_SAT = 0, 1, 2, 3, 4, 5
+F_DELAY, F_SUBSTEPS, F_COUPLED, F_TRIPSAT, F_FF, F_DECIMATE = 6, 7, 8, 9, 10, 11
+N_FL = 12
+# summary accumulators summ[...]
+U_ERRMAX, U_ERRSQ, U_TERRMAX, U_TERRSQ = 0, 6, 12, 18
+U_PSUM, U_PPEAK, U_PHPEAK, U_DACSAT, U_CURSAT = 24, 25, 26, 35, 36
+N_SUMM = 37
+# fault record fault[...]: code (0 none), sample, axis index, motor index, value, limit
+FAULT_TRAVEL, FAULT_VRANGE, FAULT_OVERCURRENT, FAULT_NUMERIC = 1, 2, 3, 4
+N_FAULT = 6
+# delay-buffer slot layout: 9 phases, 3 angles, 3 cos, 3 sin
+DB_PH, DB_A, DB_C, DB_S, DB_W = 0, 9, 12, 15, 18
+
+
+@njit(inline="always", cache=True)
+def sincos(a):
+    """(sin a, cos a); a 7th/8th-order series for |a| < 0.05 (error < 1e-17), else math."""
+    if abs(a) < 0.05:
+        a2 = a * a
+        s = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0)))
+        c = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0)))
+        return s, c
+    return math.sin(a), math.cos(a)
+
+
+@njit(inline="always", cache=True)
+def exp_small(x):
+    """e^x; an 8th-order series for |x| < 0.02 (error < 1e-19), else math.exp."""
+    if abs(x) < 0.02:
+        return 1.0 + x * (1.0 + x / 2.0 * (1.0 + x / 3.0 * (1.0 + x / 4.0 * (1.0 + x / 5.0 * (
+            1.0 + x / 6.0 * (1.0 + x / 7.0 * (1.0 + x / 8.0)))))))
+    return math.exp(x)
+
+
+@njit(inline="always", cache=True)
+def comm_angle(k, x, y, sphi, cphi, mxy, latx, gamma1):
+    """Electrical angle gamma1 s_k of motor k at planar pose (x, y, phi)."""
+    px, py = mxy[k, 0], mxy[k, 1]
+    if latx[k]:
+        return gamma1 * (x + cphi * px - sphi * py)
+    return gamma1 * (y + sphi * px + cphi * py)
+
+
+@njit(inline="always", cache=True)
+def quantise(v, q):
+    return math.floor(v / q + 0.5) * q
+
+
+@njit(cache=True)
+def command_phases(w, pose, sc, Tinv, mxy, latx, Cinv, slot):
+    """Phase demands (slot[0:9]) and commutation angle/cos/sin (slot[9:18]) for wrench w (6,)
+    commutated at ``pose`` (6,) (absolute). Used for the hover fill of the delay buffer."""
+    sphi, cphi = sincos(pose[5])
+    kf = sc[S_KF]
+    for k in range(3):
+        fq = 0.0
+        fd = 0.0
+        for j in range(6):
+            fq += Tinv[k, j] * w[j]
+            fd += Tinv[3 + k, j] * w[j]
+        iq = fq / kf
+        idd = fd / kf
+        a = comm_angle(k, pose[0], pose[1], sphi, cphi, mxy, latx, sc[S_GAMMA1])
+        s, c = math.sin(a), math.cos(a)
+        ia = c * iq - s * idd
+        ib = s * iq + c * idd
+        for j in range(3):
+            slot[DB_PH + 3 * k + j] = Cinv[j, 0] * ia + Cinv[j, 1] * ib
+        slot[DB_A + k] = a
+        slot[DB_C + k] = c
+        slot[DB_S + k] = s
+
+
+@njit(cache=True, nogil=True, fastmath=False)
+def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, Cinv, Pcl,
+        Ad, Bd, gnb, gw, ki, wi, fi, home,
+        xs, ce, cu, dbuf, satc, rng, ar, step,
+        r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault):
+    """Advance the loop over ref (n, 6) (acc (n, 6) or (1, 6) when fl[F_FF] == 0).
+
+    State arrays (xs (12,), ce/cu (6, 2) controller e/u history, dbuf (D+1, 18) delay ring,
+    satc (9,) int64 saturation run lengths, rng (4,) uint64, ar (6, 2) AR(2) history,
+    step (1,) int64 global sample index) are advanced in place. Recording arrays r_* have
+    one row per recorded sample; summ (N_SUMM,) accumulates; fault (N_FAULT,) is filled on a
+    fault. Returns the number of periods completed (== n unless a fault stopped the run).
+    """
+    n = ref.shape[0]
+    T = sc[S_T]
+    kf = sc[S_KF]
+    gamma1 = sc[S_GAMMA1]
+    R = sc[S_R]
+    dq = sc[S_DACQ]
+    imax = sc[S_IMAX]
+    itrip = sc[S_ITRIP]
+    lres = sc[S_LATRES]
+    vres = sc[S_VERTRES]
+    phi1 = sc[S_PHI1]
+    phi2 = sc[S_PHI2]
+    nc = sc[S_NOISEC]
+    mg = sc[S_MG]
+    use_noise = fl[F_NOISE] != 0
+    qsens = fl[F_QSENS] != 0
+    qdac = fl[F_QDAC] != 0
+    gapdep = fl[F_GAPDEP] != 0
+    commerr = fl[F_COMMERR] != 0
+    sat = fl[F_SAT] != 0
+    D = fl[F_DELAY]
+    nsub = fl[F_SUBSTEPS]
+    coupled = fl[F_COUPLED] != 0
+    tripsat = fl[F_TRIPSAT]
+    ff = fl[F_FF] != 0
+    dec = fl[F_DECIMATE]
+    nslot = D + 1
+
+    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
+    pose = np.empty(6)  # true pose (absolute), updated per substep
+    tp = np.empty(6)  # true pose at the sample instant
+    meas = np.empty(6)
+    nz = np.zeros(6)  # noise sample per axis
+    rd = np.empty(3)
+    w = np.empty(6)
+    u = np.empty(6)
+    f = np.empty(6)
+    xn = np.empty(12)
+    ph = np.empty(9)
+    g = step[0]
+    ri = 0
+    done = 0
+    for n_i in range(n):
+        # ---- 1. true pose, numeric and travel checks ----------------------------------------
+        finite = True
+        for i in range(12):
+            if not math.isfinite(xs[i]):
+                finite = False
+        if not finite:
+            fault[0] = FAULT_NUMERIC
+            fault[1] = g
+            fault[2] = -1
+            fault[3] = -1
+            fault[4] = math.nan
+            fault[5] = 0.0
+            break
+        for i in range(6):
+            pose[i] = home[i] + xs[i]
+            tp[i] = pose[i]
+        # ---- sensors --------------------------------------------------------------------------
+        if use_noise:
+            for i in range(6):
+                ev, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
+                wv, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
+                sn = phi1 * ar[i, 0] + phi2 * ar[i, 1] + nc * ev
+                ar[i, 1] = ar[i, 0]
+                ar[i, 0] = sn
+                nz[i] = gnb[i] * sn + gw[i] * wv
+        # lateral: [x, y, phi] = indices 0, 1, 5
+        pl0 = pose[0] + nz[0]
+        pl1 = pose[1] + nz[1]
+        pl2 = pose[5] + nz[5]
+        for j in range(3):
+            v = Sl[j, 0] * pl0 + Sl[j, 1] * pl1 + Sl[j, 2] * pl2
+            rd[j] = quantise(v, lres) if qsens else v
+        for j in range(3):
+            v = Sl_inv[j, 0] * rd[0] + Sl_inv[j, 1] * rd[1] + Sl_inv[j, 2] * rd[2]
+            meas[0 if j == 0 else (1 if j == 1 else 5)] = v
+        pv0 = pose[2] + nz[2]
+        pv1 = pose[3] + nz[3]
+        pv2 = pose[4] + nz[4]
+        vfault = -1
+        for j in range(3):
+            v = Sv[j, 0] * pv0 + Sv[j, 1] * pv1 + Sv[j, 2] * pv2
+            rd[j] = quantise(v, vres) if qsens else v
+            if vfault < 0 and not (sc[S_VLO] <= rd[j] <= sc[S_VHI]):
+                vfault = j
+        for j in range(3):
+            meas[2 + j] = Sv_inv[j, 0] * rd[0] + Sv_inv[j, 1] * rd[1] + Sv_inv[j, 2] * rd[2]
+        tf = -1
+        tval = 0.0
+        tlim = 0.0
+        for i in range(2):
+            lo = sc[S_XMIN] if i == 0 else sc[S_YMIN]
+            hi = sc[S_XMAX] if i == 0 else sc[S_YMAX]
+            for v in (pose[i], meas[i]):
+                if tf < 0 and not (lo <= v <= hi):
+                    tf = i
+                    tval = v
+                    tlim = hi if v > hi else lo
+        if tf >= 0:
+            fault[0] = FAULT_TRAVEL
+            fault[1] = g
+            fault[2] = tf
+            fault[3] = -1
+            fault[4] = tval
+            fault[5] = tlim
+            break
+        if vfault >= 0:
+            fault[0] = FAULT_VRANGE
+            fault[1] = g
+            fault[2] = 2
+            fault[3] = vfault
+            fault[4] = rd[vfault]
+            fault[5] = sc[S_VHI] if rd[vfault] > sc[S_VHI] else sc[S_VLO]
+            break
+        # ---- 2. controllers + hover bias + feedforward ---------------------------------------
+        for i in range(6):
+            ei = ref[n_i, i] - meas[i]
+            ui = (bq[i, 0] * ei + bq[i, 1] * ce[i, 0] + bq[i, 2] * ce[i, 1]
+                  - bq[i, 3] * cu[i, 0] - bq[i, 4] * cu[i, 1])
+            ce[i, 1] = ce[i, 0]
+            ce[i, 0] = ei
+            cu[i, 1] = cu[i, 0]
+            cu[i, 0] = ui
+            w[i] = ui
+        w[2] += mg
+        if ff:
+            for i in range(6):
+                a_i = 0.0
+                for j in range(6):
+                    a_i += Mm[i, j] * acc[n_i, j]
+                w[i] += a_i
+        # ---- 3. allocation -> DQ -> phases at the measured pose -> DAC -> saturation ---------
+        slot = g % nslot
+        sphi, cphi = sincos(meas[5])
+        ofault = -1
+        oval = 0.0
+        olim = 0.0
+        any_clip = False
+        for k in range(3):
+            fq = 0.0
+            fd = 0.0
+            for j in range(6):
+                fq += Tinv[k, j] * w[j]
+                fd += Tinv[3 + k, j] * w[j]
+            iq = fq / kf
+            idd = fd / kf
+            a = comm_angle(k, meas[0], meas[1], sphi, cphi, mxy, latx, gamma1)
+            sa = math.sin(a)
+            ca = math.cos(a)
+            ia = ca * iq - sa * idd
+            ib = sa * iq + ca * idd
+            dbuf[slot, DB_A + k] = a
+            dbuf[slot, DB_C + k] = ca
+            dbuf[slot, DB_S + k] = sa
+            for j in range(3):
+                p = Cinv[j, 0] * ia + Cinv[j, 1] * ib
+                pi = 3 * k + j
+                if ofault < 0 and abs(p) > itrip:
+                    ofault = pi
+                    oval = p
+                    olim = itrip
+                if qdac:
+                    p = quantise(p, dq)
+                if sat:
+                    if abs(p) > imax:
+                        if ofault < 0 and satc[pi] >= tripsat:
+                            ofault = pi
+                            oval = p
+                            olim = imax
+                        p = imax if p > 0 else -imax
+                        satc[pi] += 1
+                        any_clip = True
+                        summ[U_CURSAT] += 1.0
+                    else:
+                        satc[pi] = 0
+                dbuf[slot, DB_PH + pi] = p
+        if ofault >= 0:
+            fault[0] = FAULT_OVERCURRENT
+            fault[1] = g
+            fault[2] = -1
+            fault[3] = ofault // 3
+            fault[4] = oval
+            fault[5] = olim
+            break
+        if any_clip:
+            summ[U_DACSAT] += 1.0
+        # ---- 4. delay: the coils get the currents of D samples ago ---------------------------
+        rslot = (g + 1) % nslot
+        for j in range(9):
+            ph[j] = dbuf[rslot, DB_PH + j]
+        # ---- 5./6. force at the true pose, ZOH plant (S substeps) ----------------------------
+        for sub in range(nsub):
+            if sub > 0:
+                for i in range(6):
+                    pose[i] = home[i] + xs[i]
+            sphi_t, cphi_t = sincos(pose[5])
+            for k in range(3):
+                ia = Pcl[0, 0] * ph[3 * k] + Pcl[0, 1] * ph[3 * k + 1] + Pcl[0, 2] * ph[3 * k + 2]
+                ib = Pcl[1, 0] * ph[3 * k] + Pcl[1, 1] * ph[3 * k + 1] + Pcl[1, 2] * ph[3 * k + 2]
+                co = dbuf[rslot, DB_C + k]
+                so = dbuf[rslot, DB_S + k]
+                if commerr:
+                    at = comm_angle(k, pose[0], pose[1], sphi_t, cphi_t, mxy, latx, gamma1)
+                    sd, cd = sincos(at - dbuf[rslot, DB_A + k])
+                    ct = co * cd - so * sd
+                    st = so * cd + co * sd
+                else:
+                    ct = co
+                    st = so
+                kk = kf
+                if gapdep:
+                    dgap = pose[2] + mxy[k, 1] * pose[3] - mxy[k, 0] * pose[4] - sc[S_ZHOME]
+                    kk = kf * exp_small(-gamma1 * dgap)
+                u[k] = kk * (ct * ia + st * ib)
+                u[3 + k] = kk * (-st * ia + ct * ib)
+            for i in range(6):
+                fi_ = 0.0
+                for j in range(6):
+                    fi_ += Tm[i, j] * u[j]
+                f[i] = fi_
+            f[2] -= mg
+            if coupled:
+                for i in range(12):
+                    v = 0.0
+                    for j in range(12):
+                        v += Ad[i, j] * xs[j]
+                    for j in range(6):
+                        v += Bd[i, j] * f[j]
+                    xn[i] = v
+                for i in range(12):
+                    xs[i] = xn[i]
+            else:
+                for i in range(6):
+                    q = xs[i]
+                    v = xs[6 + i]
+                    xs[i] = Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * f[i]
+                    xs[6 + i] = Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * f[i]
+        # ---- 7. power ------------------------------------------------------------------------
+        pm0 = R * (ph[0] * ph[0] + ph[1] * ph[1] + ph[2] * ph[2])
+        pm1 = R * (ph[3] * ph[3] + ph[4] * ph[4] + ph[5] * ph[5])
+        pm2 = R * (ph[6] * ph[6] + ph[7] * ph[7] + ph[8] * ph[8])
+        pw = pm0 + pm1 + pm2
+        # ---- 8. summaries (every sample) and recording (every dec-th) ------------------------
+        for i in range(6):
+            em = meas[i] - ref[n_i, i]
+            summ[U_ERRSQ + i] += em * em
+            if abs(em) > summ[U_ERRMAX + i]:
+                summ[U_ERRMAX + i] = abs(em)
+            et = tp[i] - ref[n_i, i]
+            summ[U_TERRSQ + i] += et * et
+            if abs(et) > summ[U_TERRMAX + i]:
+                summ[U_TERRMAX + i] = abs(et)
+        summ[U_PSUM] += pw
+        if pw > summ[U_PPEAK]:
+            summ[U_PPEAK] = pw
+        for j in range(9):
+            if abs(ph[j]) > summ[U_PHPEAK + j]:
+                summ[U_PHPEAK + j] = abs(ph[j])
+        if g % dec == 0:
+            r_t[ri] = g * T
+            for i in range(6):
+                r_meas[ri, i] = meas[i]
+                r_true[ri, i] = tp[i]
+                r_ctrl[ri, i] = w[i]
+            for j in range(9):
+                r_ph[ri, j] = ph[j]
+            r_pw[ri] = pw
+            r_mpw[ri, 0] = pm0
+            r_mpw[ri, 1] = pm1
+            r_mpw[ri, 2] = pm2
+            ri += 1
+        g += 1
+        done += 1
+    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+    step[0] = g
+    return done

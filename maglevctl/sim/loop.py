@@ -1,0 +1,139 @@
+"""Python API of the closed-loop simulation: Simulator (stateful, chunkable) and simulate().
+
+A Simulator keeps the loop state (plant, controllers, delay line, noise generator) between
+``run`` calls, so running a reference in chunks gives bit-identical results to one call;
+memory for long runs is bounded by the chunk size the caller chooses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from maglevctl.sim import kernel as K
+from maglevctl.sim.params import Mode, initial_state, pack
+from maglevctl.sim.result import FAULT_KINDS, Fault, SimResult, Summary
+from maglevctl.stage.description import AXES, MOTORS, Stage
+
+
+class SimulatorHalted(RuntimeError):
+    """run() was called again after a fault stopped the simulator."""
+
+
+def _as_stream(name: str, a, n: int | None) -> np.ndarray:
+    arr = np.ascontiguousarray(np.asarray(a, dtype=float))
+    if arr.ndim != 2 or arr.shape[1] != 6:
+        raise ValueError(f"{name} must have shape (N, 6) in AXES order {AXES}, got {arr.shape}")
+    if n is not None and arr.shape[0] != n:
+        raise ValueError(f"{name} has {arr.shape[0]} rows but ref_pos has {n}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{name} is not finite at sample {bad[0]}, axis {AXES[bad[1]]}")
+    return arr
+
+
+class Simulator:
+    """The stage under its six controllers at 5 kHz; see kernel.py for the loop.
+
+    stage: the Stage. ideal: no noise, no sensor or DAC quantisation. linear: ideal plus no
+    gap dependence, no commutation error, no saturation (exactly LTI). seed: noise seed
+    (default stage.noise.seed). feedforward: add M ref_acc to the controller output.
+    initial_pose (6,): start at rest there (default stage.home.pose). decimate: record every
+    k-th sample (counts, summaries and faults cover every sample). substeps: plant steps per
+    period with the force re-evaluated at each (1 = once per period, the default).
+    """
+
+    def __init__(self, stage: Stage, *, ideal: bool = False, linear: bool = False,
+                 seed: int | None = None, feedforward: bool = False, initial_pose=None,
+                 decimate: int = 1, substeps: int = 1):
+        if int(decimate) != decimate or decimate < 1:
+            raise ValueError(f"decimate must be a positive integer, got {decimate!r}")
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+        self.stage = stage
+        self.mode = Mode(ideal=ideal, linear=linear)
+        self.seed = stage.noise.seed if seed is None else int(seed)
+        self.feedforward = bool(feedforward)
+        self.decimate = int(decimate)
+        pose0 = np.array(stage.home.pose if initial_pose is None else initial_pose, dtype=float)
+        if pose0.shape != (6,) or not np.all(np.isfinite(pose0)):
+            raise ValueError(f"initial_pose must be 6 finite numbers in AXES order, got {initial_pose!r}")
+        self.params = pack(stage, self.mode, feedforward=self.feedforward, decimate=self.decimate,
+                           substeps=int(substeps))
+        self.state = initial_state(stage, self.params, pose0, self.seed)
+        self.fault: Fault | None = None
+
+    @property
+    def step(self) -> int:
+        """Global index of the next sample."""
+        return int(self.state.step[0])
+
+    def run(self, ref_pos, ref_vel=None, ref_acc=None) -> SimResult:
+        """Advance by len(ref_pos) periods. ref_pos (N, 6) absolute poses at 5 kHz; ref_vel is
+        checked but unused (the plant has no damping, so velocity feedforward is zero);
+        ref_acc (N, 6) is required with feedforward."""
+        if self.fault is not None:
+            raise SimulatorHalted(f"the simulator stopped on a fault: {self.fault.message()}")
+        ref = _as_stream("ref_pos", ref_pos, None)
+        n = ref.shape[0]
+        if ref_vel is not None:
+            _as_stream("ref_vel", ref_vel, n)
+        if self.feedforward:
+            if ref_acc is None:
+                raise ValueError("feedforward=True needs ref_acc (N, 6)")
+            acc = _as_stream("ref_acc", ref_acc, n)
+        else:
+            if ref_acc is not None:
+                _as_stream("ref_acc", ref_acc, n)
+            acc = np.zeros((1, 6))
+        g0 = self.step
+        d = self.decimate
+        first = -(-g0 // d) * d  # first recorded global index >= g0
+        n_rec = max(0, -(-(g0 + n - first) // d))
+        r_t = np.empty(n_rec)
+        r_meas = np.empty((n_rec, 6))
+        r_true = np.empty((n_rec, 6))
+        r_ctrl = np.empty((n_rec, 6))
+        r_ph = np.empty((n_rec, 9))
+        r_pw = np.empty(n_rec)
+        r_mpw = np.empty((n_rec, 3))
+        summ = np.zeros(K.N_SUMM)
+        fault = np.zeros(K.N_FAULT)
+        done = K.run(ref, acc, *self.params.args(), *self.state.args(),
+                     r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault)
+        faults = []
+        if fault[0] != 0:
+            f = self._fault(fault)
+            self.fault = f
+            faults.append(f)
+        kept = max(0, -(-(g0 + done - first) // d))
+        nn = max(done, 1)
+        summary = Summary(
+            n=done, err_max=summ[K.U_ERRMAX:K.U_ERRMAX + 6].copy(),
+            err_rms=np.sqrt(summ[K.U_ERRSQ:K.U_ERRSQ + 6] / nn),
+            true_err_max=summ[K.U_TERRMAX:K.U_TERRMAX + 6].copy(),
+            true_err_rms=np.sqrt(summ[K.U_TERRSQ:K.U_TERRSQ + 6] / nn),
+            power_mean_W=float(summ[K.U_PSUM] / nn), power_peak_W=float(summ[K.U_PPEAK]),
+            phase_peak_A=summ[K.U_PHPEAK:K.U_PHPEAK + 9].copy())
+        return SimResult(
+            t=r_t[:kept], measured=r_meas[:kept], true=r_true[:kept], control=r_ctrl[:kept],
+            phase_currents=r_ph[:kept], power=r_pw[:kept], motor_power=r_mpw[:kept],
+            dac_saturations=int(summ[K.U_DACSAT]), current_saturations=int(summ[K.U_CURSAT]),
+            faults=faults, n_steps=int(done), decimate=d, summary=summary, seed=self.seed,
+            mode=self.mode.name)
+
+    def _fault(self, fault: np.ndarray) -> Fault:
+        code, sample, axis, motor, value, limit = fault
+        return Fault(t_s=float(sample) * self.stage.sample_period_s, sample=int(sample),
+                     what=FAULT_KINDS[int(code) - 1],
+                     axis=AXES[int(axis)] if axis >= 0 else None,
+                     motor=MOTORS[int(motor)] if motor >= 0 else None,
+                     value=float(value), limit=float(limit))
+
+
+def simulate(stage: Stage, ref_pos, ref_vel=None, ref_acc=None, *, initial_pose=None,
+             ideal: bool = False, linear: bool = False, seed: int | None = None,
+             feedforward: bool = False, decimate: int = 1, substeps: int = 1) -> SimResult:
+    """Run the closed loop once over ref_pos (N, 6); see Simulator."""
+    sim = Simulator(stage, ideal=ideal, linear=linear, seed=seed, feedforward=feedforward,
+                    initial_pose=initial_pose, decimate=decimate, substeps=substeps)
+    return sim.run(ref_pos, ref_vel, ref_acc)

@@ -1,0 +1,191 @@
+"""Pack a Stage into the flat arrays the kernel reads, and build the initial loop state.
+
+Everything the loop needs per period is precomputed here once: allocation matrix and inverse,
+sensor matrices and inverses, Clarke matrices, ZOH plant matrices, biquads, noise gains and
+the ziggurat tables. See kernel.py for the index constants and the loop itself.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from maglevctl.physics.controllers import biquads
+from maglevctl.physics.motor import clarke_inverse_matrix, clarke_matrix
+from maglevctl.physics.plant import axis_inertia, zoh_axis
+from maglevctl.sim import kernel as K
+from maglevctl.sim.noise import noise_model, seed_state, stationary_start, ziggurat_tables
+from maglevctl.stage.description import Stage
+from maglevctl.stage.geometry import (allocation_inverse, allocation_matrix, lateral_sensor_matrix,
+                                      mass_matrix, motor_positions, stiffness_vector,
+                                      vertical_sensor_matrix)
+
+
+@dataclass(frozen=True, slots=True)
+class Mode:
+    """Which imperfections are on. ``ideal``: no noise, no quantisation. ``linear``: ideal plus
+    no gap dependence, no commutation error and no saturation (exactly LTI)."""
+
+    ideal: bool = False
+    linear: bool = False
+
+    @property
+    def name(self) -> str:
+        return "linear" if self.linear else ("ideal" if self.ideal else "full")
+
+
+@dataclass(frozen=True)
+class KernelParams:
+    sc: np.ndarray
+    fl: np.ndarray
+    bq: np.ndarray
+    Tm: np.ndarray
+    Tinv: np.ndarray
+    Mm: np.ndarray
+    mxy: np.ndarray
+    latx: np.ndarray
+    Sl: np.ndarray
+    Sl_inv: np.ndarray
+    Sv: np.ndarray
+    Sv_inv: np.ndarray
+    Cinv: np.ndarray
+    Pcl: np.ndarray
+    Ad: np.ndarray
+    Bd: np.ndarray
+    gnb: np.ndarray
+    gw: np.ndarray
+    ki: np.ndarray
+    wi: np.ndarray
+    fi: np.ndarray
+    home: np.ndarray
+
+    def args(self) -> tuple:
+        return (self.sc, self.fl, self.bq, self.Tm, self.Tinv, self.Mm, self.mxy, self.latx,
+                self.Sl, self.Sl_inv, self.Sv, self.Sv_inv, self.Cinv, self.Pcl, self.Ad, self.Bd,
+                self.gnb, self.gw, self.ki, self.wi, self.fi, self.home)
+
+
+def plant_zoh(stage: Stage, dt: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(Ad (12, 12), Bd (12, 6), coupled) for state [q - home (6), q' (6)] over dt.
+
+    Decoupled axes use plant.zoh_axis exactly; with mass.use_products the full system
+    M q'' + K q = f is discretised with one matrix exponential.
+    """
+    Ad = np.zeros((12, 12))
+    Bd = np.zeros((12, 6))
+    k = stiffness_vector(stage)
+    if not stage.mass.use_products:
+        m = axis_inertia(stage)
+        for i in range(6):
+            a, b = zoh_axis(float(m[i]), float(k[i]), dt)
+            Ad[np.ix_([i, 6 + i], [i, 6 + i])] = a
+            Bd[[i, 6 + i], i] = b
+        return Ad, Bd, False
+    from scipy.linalg import expm
+
+    Minv = np.linalg.inv(mass_matrix(stage))
+    A = np.zeros((12, 12))
+    A[:6, 6:] = np.eye(6)
+    A[6:, :6] = -Minv @ np.diag(k)
+    B = np.zeros((12, 6))
+    B[6:, :] = Minv
+    E = np.zeros((18, 18))
+    E[:12, :12] = A * dt
+    E[:12, 12:] = B * dt
+    X = expm(E)
+    return X[:12, :12], X[:12, 12:], True
+
+
+def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps: int = 1) -> KernelParams:
+    T = stage.sample_period_s
+    se, co, fl_ = stage.sensors, stage.coils, stage.force_law
+    nm = noise_model(stage)
+    lim = stage.limits
+    sc = np.zeros(K.N_SC)
+    sc[K.S_T] = T
+    sc[K.S_KF] = fl_.force_constant_NpA
+    sc[K.S_GAMMA1] = fl_.gamma1_per_m
+    sc[K.S_ZHOME] = stage.home.pose[2]
+    sc[K.S_R] = co.resistance_ohm
+    sc[K.S_DACQ] = stage.dac.quantum_A
+    sc[K.S_IMAX] = co.max_current_A
+    sc[K.S_ITRIP] = co.trip_current_A
+    sc[K.S_LATRES] = se.interferometer_resolution_m
+    sc[K.S_VERTRES] = se.vertical_resolution_m
+    sc[K.S_VLO], sc[K.S_VHI] = se.vertical_range_m
+    sc[K.S_XMIN], sc[K.S_XMAX] = lim.x.min, lim.x.max
+    sc[K.S_YMIN], sc[K.S_YMAX] = lim.y.min, lim.y.max
+    sc[K.S_PHI1], sc[K.S_PHI2], sc[K.S_NOISEC] = nm.phi1, nm.phi2, nm.c
+    sc[K.S_MG] = stage.mass.weight_N
+    ideal = mode.ideal or mode.linear
+    Ad, Bd, coupled = plant_zoh(stage, T / substeps)
+    fl = np.zeros(K.N_FL, dtype=np.int64)
+    fl[K.F_NOISE] = not ideal and bool(np.any(nm.sigma > 0))
+    fl[K.F_QSENS] = not ideal and (se.interferometer_resolution_m > 0 or se.vertical_resolution_m > 0)
+    fl[K.F_QDAC] = not ideal
+    fl[K.F_GAPDEP] = fl_.gap_dependence and not mode.linear
+    fl[K.F_COMMERR] = not mode.linear
+    fl[K.F_SAT] = not mode.linear
+    fl[K.F_DELAY] = stage.controllers.computation_delay_samples
+    fl[K.F_SUBSTEPS] = substeps
+    fl[K.F_COUPLED] = coupled
+    # a phase may sit clipped for trip_saturated_s; the next clipped period trips
+    fl[K.F_TRIPSAT] = max(1, int(math.floor(co.trip_saturated_s / T + 1e-9)))
+    fl[K.F_FF] = feedforward
+    fl[K.F_DECIMATE] = decimate
+    if fl[K.F_QSENS] and (se.interferometer_resolution_m <= 0 or se.vertical_resolution_m <= 0):
+        raise ValueError("sensor resolutions must both be positive to quantise (or both zero)")
+    ki, wi, fi = ziggurat_tables()
+    return KernelParams(
+        sc=sc, fl=fl, bq=np.ascontiguousarray(biquads(stage)), Tm=allocation_matrix(stage),
+        Tinv=allocation_inverse(stage), Mm=mass_matrix(stage), mxy=motor_positions(stage),
+        latx=np.array([m.lateral_axis == "x" for m in stage.motors]),
+        Sl=lateral_sensor_matrix(stage), Sl_inv=np.linalg.inv(lateral_sensor_matrix(stage)),
+        Sv=vertical_sensor_matrix(stage), Sv_inv=np.linalg.inv(vertical_sensor_matrix(stage)),
+        Cinv=np.ascontiguousarray(clarke_inverse_matrix(co.transform)),
+        Pcl=np.ascontiguousarray(clarke_matrix(co.transform)), Ad=Ad, Bd=Bd,
+        gnb=nm.g_nb.copy(), gw=nm.g_w.copy(), ki=ki, wi=wi, fi=fi,
+        home=np.array(stage.home.pose, dtype=float))
+
+
+@dataclass
+class LoopState:
+    """Everything the loop carries from one period (and one chunk) to the next."""
+
+    xs: np.ndarray  # (12,) [q - home, q']
+    ce: np.ndarray  # (6, 2) controller error history e[n-1], e[n-2]
+    cu: np.ndarray  # (6, 2) controller output history
+    dbuf: np.ndarray  # (D + 1, 18) delay ring: phases, angles, cos, sin
+    satc: np.ndarray  # (9,) int64 consecutive clipped periods per phase
+    rng: np.ndarray  # (4,) uint64 generator state
+    ar: np.ndarray  # (6, 2) AR(2) noise history
+    step: np.ndarray  # (1,) int64 global sample index
+
+    def args(self) -> tuple:
+        return (self.xs, self.ce, self.cu, self.dbuf, self.satc, self.rng, self.ar, self.step)
+
+
+def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed: int) -> LoopState:
+    """At rest at ``initial_pose`` with the controllers at zero and the delay line holding
+    the hover currents (gravity bias only) commutated there, as if hovering before t = 0."""
+    pose = np.asarray(initial_pose, dtype=float)
+    xs = np.zeros(12)
+    xs[:6] = pose - p.home
+    D = int(p.fl[K.F_DELAY])
+    dbuf = np.zeros((D + 1, K.DB_W))
+    w = np.zeros(6)
+    w[2] = stage.mass.weight_N
+    slot = np.zeros(K.DB_W)
+    K.command_phases(w, pose, p.sc, p.Tinv, p.mxy, p.latx, p.Cinv, slot)
+    ph = slot[:9]
+    if p.fl[K.F_QDAC]:
+        ph[:] = np.floor(ph / p.sc[K.S_DACQ] + 0.5) * p.sc[K.S_DACQ]
+    if p.fl[K.F_SAT]:
+        np.clip(ph, -p.sc[K.S_IMAX], p.sc[K.S_IMAX], out=ph)
+    dbuf[:] = slot
+    rng = seed_state(seed)
+    ar = stationary_start(noise_model(stage), rng)
+    return LoopState(xs=xs, ce=np.zeros((6, 2)), cu=np.zeros((6, 2)), dbuf=dbuf,
+                     satc=np.zeros(9, dtype=np.int64), rng=rng, ar=ar, step=np.zeros(1, dtype=np.int64))
