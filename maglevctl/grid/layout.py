@@ -199,11 +199,20 @@ def complete_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
         ax, ay = wafer.notch_apex
         t = NOTCH_DEPTH_M  # the 45 deg sides reach y = -R, outside the wafer, after NOTCH_DEPTH_M
         left, right = (ax - t, ay - t), (ax + t, ay - t)
-        for end in (left, right):
-            ok &= _rect_segment_distance(x0, x1, y0, y1, (ax, ay), end) >= wafer.edge_m
-        # a rectangle wholly inside the notch would touch neither side
-        for qx, qy in ((x0, y0), (x1, y0), (x0, y1), (x1, y1)):
-            ok &= ~(qy < ay - np.abs(qx))
+        e = wafer.edge_m
+        # only fields still complete and within reach of the notch need the distance test
+        ok = np.array(ok, copy=True)
+        near = ok & (y0 < ay + e) & (x0 < ax + t + e) & (x1 > ax - t - e)
+        if np.any(near):
+            b = np.broadcast_arrays(x0, x1, y0, y1)
+            nx0, nx1, ny0, ny1 = (v[near] for v in b)
+            clear = np.ones(nx0.shape, dtype=bool)
+            for end in (left, right):
+                clear &= _rect_segment_distance(nx0, nx1, ny0, ny1, (ax, ay), end) >= e
+            # a rectangle wholly inside the notch would touch neither side
+            for qx, qy in ((nx0, ny0), (nx1, ny0), (nx0, ny1), (nx1, ny1)):
+                clear &= ~(qy < ay - np.abs(qx))
+            ok[near] = clear
     return ok
 
 
