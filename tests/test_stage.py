@@ -97,8 +97,12 @@ def test_every_command_has_help_with_example():
     runner = CliRunner()
     r = runner.invoke(cli, ["--help"])
     assert r.exit_code == 0
-    names = [line.split()[0] for line in r.output.split("Commands:")[1].strip().splitlines()]
+    import click
+
+    names = cli.list_commands(click.Context(cli))
     assert "stage" in names
+    for name in names:
+        assert name in r.output
     for name in names:
         r = runner.invoke(cli, [name, "--help"])
         assert r.exit_code == 0, name

@@ -1,0 +1,136 @@
+"""`maglevctl run`: execute a program (or a compiled stream) on the simulated stage."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import click
+
+from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, stage_option
+
+
+class LengthParam(click.ParamType):
+    name = "LENGTH"
+
+    def convert(self, value, param, ctx):
+        from maglevctl.units import LENGTH, UnitError, parse_quantity
+
+        if isinstance(value, float):
+            return value
+        try:
+            v = parse_quantity(value, LENGTH)
+        except UnitError as exc:
+            self.fail(str(exc), param, ctx)
+        if not v > 0:
+            self.fail(f"must be positive, got {value}", param, ctx)
+        return v
+
+
+@click.command("run")
+@click.argument("source", type=click.Path(dir_okay=False), metavar="PROGRAM|STREAM.npz")
+@stage_option
+@click.option("--seed", type=int, default=None, help="Noise seed (default: the stage's noise.seed).")
+@click.option("--ideal", is_flag=True, help="No sensor noise, no sensor or DAC quantisation.")
+@click.option("--feedforward", is_flag=True, help="Add acceleration feedforward m*a and J*alpha to the paper's feedback loop.")
+@click.option("--settle", "settle_m", type=LengthParam(), default="50nm", show_default=True,
+              help="Settle window for step-and-repeat sites (on x and y, about the setpoint).")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
+              help="Draw XY path, tracking error, coil power and the standstill noise spectrum.")
+@click.option("--save", "save_path", type=click.Path(dir_okay=False), default=None, metavar="RESULT.npz",
+              help="Write the time series (setpoint, measured, true, control, phase currents, power).")
+@click.option("--save-every", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Keep every N-th sample in --save.")
+def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_path, save_path, save_every):
+    """Run PROGRAM on the simulated stage and report tracking error and coil power.
+
+    The program is compiled and checked first; on any violation nothing runs and the
+    diagnostics of `maglevctl check` are printed. A stream written by `maglevctl compile`
+    runs directly. The stage starts levitated at rest at the stream's first pose (the home
+    pose for a program). Tracking error is the actual (true) pose minus the setpoint.
+
+    Exit status: 0 ok, 1 program error, limit violation or fault, 2 usage error.
+
+    \b
+    Examples:
+      maglevctl run programs/wafer.prog
+      maglevctl run programs/backforth.prog --feedforward --plot backforth.png
+      maglevctl run circle.npz --json --seed 3
+    """
+    from maglevctl.diagnostics import DiagnosticError
+    from maglevctl.pipeline import build, load_stream
+    from maglevctl.run.report import to_json, to_text
+    from maglevctl.run.runner import execute
+
+    stage = load_stage_or_exit(stage_path)
+    try:
+        if source.endswith(".npz"):
+            sp = load_stream(source, stage)
+        else:
+            b = build(source, stage)
+            if not b.check.ok:
+                fail_with_diagnostics(DiagnosticError(b.check.diagnostics), b.sources)
+            sp = b.setpoints
+    except DiagnosticError as err:
+        fail_with_diagnostics(err, getattr(err, "sources", None))
+
+    progress = _progress_bar(len(sp)) if sys.stderr.isatty() and len(sp) > 2_000_000 else None
+    t0 = time.perf_counter()
+    result = execute(stage, sp, seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m,
+                     save_every=save_every if save_path else None, progress=progress)
+    if progress:
+        progress(len(sp), len(sp), done=True)
+    wall = time.perf_counter() - t0
+    if save_path:
+        import numpy as np
+
+        from maglevctl.io import atomic_path
+
+        series = result.extra.get("series", {})
+        with atomic_path(save_path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, every=save_every, **series)
+    if plot_path:
+        from maglevctl.io import atomic_path
+        from maglevctl.run.plots import plot_run
+
+        with atomic_path(plot_path) as tmp:
+            plot_run(result, tmp, title=f"{source}: {'ideal' if ideal else f'seed {result.seed}'}"
+                     f"{', feedforward' if feedforward else ''}")
+    if as_json:
+        out = to_json(result, source, stage.source)
+        out["wall_s"] = wall
+        click.echo(json.dumps(out, indent=1, default=_np_default))
+    else:
+        click.echo(to_text(result, source, stage.source), nl=False)
+        click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall "
+                   f"({result.n_run * result.period_s / max(wall, 1e-9):.0f}x real time)")
+    if result.faults:
+        sys.exit(1)
+
+
+def _np_default(o):
+    import numpy as np
+
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def _progress_bar(total: int):
+    start = time.perf_counter()
+
+    def show(done: int, n: int, done_flag: bool = False, **kw):
+        frac = done / max(n, 1)
+        bar = "#" * int(30 * frac)
+        el = time.perf_counter() - start
+        sys.stderr.write(f"\r  [{bar:<30}] {100 * frac:5.1f} %  {el:5.1f} s")
+        if kw.get("done"):
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show

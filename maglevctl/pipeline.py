@@ -1,0 +1,108 @@
+"""The whole compile pipeline in one call: program file -> IR -> trajectory -> setpoints -> check.
+
+    source text --lang.parse--> AST --lang.lower--> ir.MotionProgram --plan.plan--> Trajectory
+      --plan.sample--> Setpoints (5 kHz) --check.check_trajectory--> CheckReport
+
+Used by the ``check``, ``compile`` and ``run`` commands and by library users.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
+
+
+@dataclass(frozen=True)
+class Build:
+    program: object  # ir.MotionProgram
+    trajectory: object  # plan.Trajectory
+    setpoints: object  # plan.Setpoints
+    check: object  # check.CheckReport
+
+    @property
+    def sources(self) -> dict[str, str]:
+        return self.program.sources
+
+
+def build(path: str | Path, stage) -> Build:
+    """Compile and check the program at ``path``.
+
+    Raises DiagnosticError (with ``.sources`` for caret lines) for errors before the check;
+    a failed check is returned, not raised: ``build.check.ok`` is False and its diagnostics
+    say why.
+    """
+    from maglevctl.check import check_trajectory
+    from maglevctl.lang import load_program
+    from maglevctl.plan import plan, sample
+
+    program = load_program(path, stage)
+    try:
+        traj = plan(program, stage)
+        sp = sample(traj, stage)
+    except DiagnosticError as err:
+        if not hasattr(err, "sources"):
+            err.sources = program.sources  # type: ignore[attr-defined]
+        raise
+    return Build(program, traj, sp, check_trajectory(traj, stage, sp))
+
+
+STREAM_KEYS = ("t", "pos", "vel", "acc", "jerk", "line")
+
+
+def load_stream(path: str | Path, stage):
+    """Setpoints from an ``.npz`` written by ``maglevctl compile`` (or by hand, same keys).
+
+    Checks shapes, finiteness and the 5 kHz sample clock; raises DiagnosticError otherwise.
+    Per-sample ``stmt``, ``iteration`` and ``site`` are used when present.
+    """
+    from maglevctl import ir
+    from maglevctl.plan.sample import Setpoints
+
+    name = str(path)
+
+    def fail(msg):
+        err = DiagnosticError([Diagnostic("error", "E-stream", f"{name}: {msg}", None)])
+        err.sources = {}  # type: ignore[attr-defined]
+        raise err
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same user error
+        fail(f"cannot read setpoint stream: {exc}")
+    missing = [k for k in ("t", "pos") if k not in data]
+    if missing:
+        fail(f"missing array(s) {', '.join(missing)} (need t, pos; vel, acc, line optional)")
+    t = np.asarray(data["t"], dtype=float)
+    n = t.shape[0] if t.ndim == 1 else -1
+    if n < 1:
+        fail(f"t must be a non-empty 1-D array, got shape {data['t'].shape}")
+    arrs = {}
+    for k in ("pos", "vel", "acc", "jerk"):
+        a = np.asarray(data.get(k, np.zeros((n, 6))), dtype=float)
+        if a.shape != (n, 6):
+            fail(f"{k} must have shape ({n}, 6), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            fail(f"{k} holds NaN or infinite values")
+        arrs[k] = a
+    T = stage.sample_period_s
+    if n > 1 and np.max(np.abs(np.diff(t) - T)) > 1e-9:
+        fail(f"samples are not on the {1 / T:.0f} Hz clock (t steps of {T} s)")
+    line = np.asarray(data.get("line", np.full(n, -1)), dtype=np.int32)
+    extra = {k: np.asarray(data[k], dtype=np.int32) if k in data else np.full(n, -1, np.int32)
+             for k in ("stmt", "iteration", "site")}
+    if "stmt" not in data:  # one pseudo-statement per source line
+        lines = sorted(set(line.tolist()) - {-1})
+        index = {ln: i for i, ln in enumerate(lines)}
+        extra["stmt"] = np.array([index.get(int(v), -1) for v in line], dtype=np.int32) if lines else extra["stmt"]
+        statements = tuple(ir.Statement(Span(name, ln, 1), f"(stream, line {ln})") for ln in lines)
+    else:
+        k = int(extra["stmt"].max()) + 1
+        statements = tuple(ir.Statement(Span(name, int(line[np.argmax(extra["stmt"] == i)]), 1), f"(stream, statement {i})")
+                           for i in range(k))
+    return Setpoints(t, arrs["pos"], arrs["vel"], arrs["acc"], arrs["jerk"], extra["stmt"], line,
+                     extra["iteration"], extra["site"], statements, T)

@@ -1,0 +1,156 @@
+"""Streaming reductions of a closed-loop run, chunk by chunk, in bounded memory.
+
+Every accumulator takes chunks of the setpoint stream and the simulation result for the same
+samples and keeps only fixed-size state (or one open site), so a one-hour program holds no
+more than one chunk of samples at a time.
+
+Error is the *actual* (true) pose minus the setpoint, per axis, in m or rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class GroupStats:
+    """Sums per group key (statement, or statement x iteration): n, sum e^2, max |e|, power."""
+
+    n: dict = field(default_factory=dict)
+    sum_e2: dict = field(default_factory=dict)
+    max_e: dict = field(default_factory=dict)
+    sum_p: dict = field(default_factory=dict)
+    max_p: dict = field(default_factory=dict)
+
+    def add(self, keys: np.ndarray, err: np.ndarray, power: np.ndarray) -> None:
+        """keys (n,) int64, err (n, 6), power (n,)."""
+        if len(keys) == 0:
+            return
+        order = np.argsort(keys, kind="stable")
+        k = keys[order]
+        starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+        e = err[order]
+        p = power[order]
+        counts = np.diff(np.r_[starts, len(k)])
+        s2 = np.add.reduceat(e * e, starts, axis=0)
+        mx = np.maximum.reduceat(np.abs(e), starts, axis=0)
+        sp = np.add.reduceat(p, starts)
+        mp = np.maximum.reduceat(p, starts)
+        for j, key in enumerate(k[starts].tolist()):
+            if key in self.n:
+                self.n[key] += int(counts[j])
+                self.sum_e2[key] += s2[j]
+                self.max_e[key] = np.maximum(self.max_e[key], mx[j])
+                self.sum_p[key] += sp[j]
+                self.max_p[key] = max(self.max_p[key], float(mp[j]))
+            else:
+                self.n[key] = int(counts[j])
+                self.sum_e2[key] = s2[j].copy()
+                self.max_e[key] = mx[j].copy()
+                self.sum_p[key] = float(sp[j])
+                self.max_p[key] = float(mp[j])
+
+    def summary(self, key) -> dict:
+        n = self.n[key]
+        return {
+            "n": n,
+            "rms": np.sqrt(self.sum_e2[key] / n),
+            "max": self.max_e[key],
+            "mean_W": self.sum_p[key] / n,
+            "peak_W": self.max_p[key],
+        }
+
+
+@dataclass
+class SiteResult:
+    index: int
+    x_m: float
+    y_m: float
+    line: int
+    move_s: float
+    settle_s: float | None
+    dwell_s: float
+    ma_m: float
+    msd_m: float
+
+
+class SiteTracker:
+    """Per exposure site: move time, settle time into +-window, MA and MSD over the dwell.
+
+    A site is the run of consecutive samples with the same site index >= 0. Its move ends at
+    the last sample with a moving setpoint; the rest is the dwell. Settle time counts from the
+    end of the move until the planar error max(|e_x|, |e_y|) enters the window and stays
+    there to the end of the dwell; None when it never does. MA and MSD are the norms over
+    (x, y) of the mean and standard deviation of the error over the dwell.
+    """
+
+    def __init__(self, window_m: float, period_s: float):
+        self.window = window_m
+        self.T = period_s
+        self.sites: list[SiteResult] = []
+        self._carry: dict | None = None
+
+    def add(self, site: np.ndarray, line: np.ndarray, ref: np.ndarray, moving: np.ndarray, err: np.ndarray) -> None:
+        """site (n,) int, line (n,), ref (n, 6) setpoint, moving (n,) bool, err (n, 6)."""
+        chunk = {"site": site, "line": line, "ref": ref[:, :2], "moving": moving, "err": err[:, :2]}
+        if self._carry is not None:
+            chunk = {k: np.concatenate([self._carry[k], chunk[k]]) for k in chunk}
+            self._carry = None
+        s = chunk["site"]
+        if len(s) == 0:
+            return
+        bounds = np.flatnonzero(np.r_[True, s[1:] != s[:-1], True])
+        for a, b in zip(bounds[:-2], bounds[1:-1]):
+            self._finish(chunk, a, b)
+        a = bounds[-2]
+        self._carry = {k: v[a:] for k, v in chunk.items()}
+
+    def close(self) -> None:
+        if self._carry is not None and len(self._carry["site"]):
+            self._finish(self._carry, 0, len(self._carry["site"]))
+        self._carry = None
+
+    def _finish(self, c: dict, a: int, b: int) -> None:
+        idx = int(c["site"][a])
+        if idx < 0:
+            return
+        moving = c["moving"][a:b]
+        mv = np.flatnonzero(moving)
+        move_end = int(mv[-1]) + 1 if len(mv) else 0
+        err = c["err"][a:b]
+        dwell = err[move_end:]
+        n_dwell = len(dwell)
+        settle = None
+        if n_dwell:
+            outside = np.flatnonzero(np.max(np.abs(dwell), axis=1) > self.window)
+            if len(outside) == 0:
+                settle = 0.0
+            elif outside[-1] < n_dwell - 1:
+                settle = (int(outside[-1]) + 1) * self.T
+        ma = float(np.hypot(*dwell.mean(axis=0))) if n_dwell else float("nan")
+        msd = float(np.hypot(*dwell.std(axis=0))) if n_dwell else float("nan")
+        ref = c["ref"][b - 1]
+        self.sites.append(SiteResult(idx, float(ref[0]), float(ref[1]), int(c["line"][a]),
+                                     move_end * self.T, settle, n_dwell * self.T, ma, msd))
+
+
+class Decimator:
+    """Keeps every k-th sample of named arrays for plots and --save."""
+
+    def __init__(self, every: int):
+        self.every = max(1, int(every))
+        self._offset = 0
+        self.parts: dict[str, list[np.ndarray]] = {}
+
+    def add(self, **arrays: np.ndarray) -> None:
+        n = len(next(iter(arrays.values())))
+        first = (-self._offset) % self.every
+        sel = slice(first, n, self.every)
+        for k, v in arrays.items():
+            self.parts.setdefault(k, []).append(np.asarray(v)[sel])
+        self._offset += n
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.concatenate(v) for k, v in self.parts.items()}

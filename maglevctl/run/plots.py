@@ -1,0 +1,84 @@
+"""`maglevctl run --plot`: XY path, tracking error, coil power and standstill noise spectrum."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from maglevctl.run.report import spectrum
+from maglevctl.run.runner import RunResult
+
+
+def plot_run(r: RunResult, path, title: str = "") -> None:
+    """Write a 2x2 figure (PNG) to ``path``. Uses the decimated trace and the standstill segment."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.axes_grid1.inset_locator import inset_axes
+
+    tr = r.trace
+    t = tr["t"]
+    fig, axs = plt.subplots(2, 2, figsize=(13, 9), constrained_layout=True)
+    fig.suptitle(title or "maglevctl run", fontsize=13)
+
+    ax = axs[0, 0]
+    ax.plot(tr["ref"][:, 0] * 1e3, tr["ref"][:, 1] * 1e3, color="0.6", lw=2.5, label="setpoint")
+    ax.plot(tr["true"][:, 0] * 1e3, tr["true"][:, 1] * 1e3, color="C0", lw=0.9, label="actual")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("XY path")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    ins = inset_axes(ax, width="38%", height="38%", loc="lower right", borderpad=1.2)
+    ins.plot(tr["err"][:, 0] * 1e9, tr["err"][:, 1] * 1e9, ".", ms=1.0, color="C3", alpha=0.5)
+    ins.set_title("error y vs x (nm)", fontsize=7)
+    ins.tick_params(labelsize=6)
+    ins.set_aspect("equal", adjustable="datalim")
+    ins.grid(alpha=0.3)
+
+    ax = axs[0, 1]
+    for i, a in enumerate(("x", "y", "z")):
+        ax.plot(t, tr["err"][:, i] * 1e9, lw=0.7, label=a, color=f"C{i}")
+    _mark_lines(ax, t, tr["line"])
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("actual - setpoint (nm)")
+    ax.set_title("Tracking error (dotted: program lines)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3)
+
+    ax = axs[1, 0]
+    ax.plot(t, tr["power"], lw=0.8, color="C2")
+    ax.axhline(r.power["mean_W"], color="k", ls="--", lw=0.8, label=f"mean {r.power['mean_W']:.2f} W")
+    _mark_lines(ax, t, tr["line"])
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("coil power (W)")
+    ax.set_title(f"Coil power ({r.power['w_per_n']:.3f} W/N)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+
+    ax = axs[1, 1]
+    if r.standstill is not None and len(r.standstill["err"]) >= 64:
+        e = r.standstill["err"]
+        for i, a in enumerate(("x", "y")):
+            f, P = spectrum(e[:, i], r.period_s)
+            ax.semilogy(f[1:], P[1:] * 1e9, lw=0.8, label=f"{a} ({np.std(e[:, i]) * 1e9:.1f} nm rms)", color=f"C{i}")
+        ax.set_xlim(0, 0.5 / r.period_s / 2)
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("amplitude (nm)")
+        ax.set_title(f"Measured error at standstill, {len(e) * r.period_s:.2f} s from line {r.standstill['line']} (cf. Fig. 10b)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+    else:
+        ax.text(0.5, 0.5, "no standstill segment in this program", ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def _mark_lines(ax, t, line):
+    change = np.flatnonzero(np.diff(line) != 0) + 1
+    if len(change) > 60:  # too many to read: mark only the first of each run of distinct lines
+        change = change[:: max(1, len(change) // 60)]
+    for k in change:
+        ax.axvline(t[k], color="0.7", lw=0.5, ls=":")

@@ -1,0 +1,183 @@
+"""The run report: JSON for machines, a text table for people. Pure formatting of RunResult."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from maglevctl.run.runner import RunResult
+from maglevctl.stage.description import AXES
+
+LINEAR = ("x", "y", "z")
+
+
+def _track(summary: dict) -> dict:
+    out = {}
+    for i, a in enumerate(AXES):
+        u = "m" if a in LINEAR else "rad"
+        out[a] = {f"rms_{u}": float(summary["rms"][i]), f"max_{u}": float(summary["max"][i])}
+    return out
+
+
+def _num(v):
+    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+
+
+def to_json(r: RunResult, program: str | None = None, stage_source: str | None = None) -> dict:
+    T = r.period_s
+    statements = []
+    for stmt in sorted(k for k in r.by_statement if k >= 0):
+        s = r.by_statement[stmt]
+        st = r.statements[stmt]
+        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": s["n"] * T,
+               "tracking": _track(s), "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]}}
+        iters = sorted(it for (k, it) in r.by_iteration if k == stmt and it >= 0)
+        if iters:
+            row["iterations"] = [{"iteration": it, "duration_s": r.by_iteration[(stmt, it)]["n"] * T,
+                                  "tracking": _track(r.by_iteration[(stmt, it)])} for it in iters]
+        statements.append(row)
+    if -1 in r.by_statement:  # samples that belong to no statement (the final hold)
+        s = r.by_statement[-1]
+        statements.append({"line": None, "text": "(end of program hold)", "duration_s": s["n"] * T,
+                           "tracking": _track(s), "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]}})
+    sites = [{"index": s.index, "line": s.line, "x_m": s.x_m, "y_m": s.y_m, "move_s": s.move_s,
+              "settle_s": _num(s.settle_s), "dwell_s": s.dwell_s, "ma_m": _num(s.ma_m), "msd_m": _num(s.msd_m)}
+             for s in r.sites]
+    out = {
+        "ok": not r.faults,
+        "program": program,
+        "stage": stage_source,
+        "duration_s": r.n_samples * T,
+        "simulated_s": r.n_run * T,
+        "samples": r.n_samples,
+        "seed": r.seed,
+        "ideal": r.ideal,
+        "feedforward": r.feedforward,
+        "error_definition": "actual (true) pose minus setpoint",
+        "tracking": _track(r.overall) if r.overall else {},
+        "power": r.power,
+        "statements": statements,
+        "sites": sites,
+        "site_totals": site_totals(r),
+        "settle_window_m": r.settle_window_m,
+        "standstill_noise": standstill_noise(r),
+        "faults": r.faults,
+    }
+    return out
+
+
+def site_totals(r: RunResult) -> dict | None:
+    if not r.sites:
+        return None
+    settled = [s.settle_s for s in r.sites if s.settle_s is not None]
+    total_time = sum(s.move_s + s.dwell_s for s in r.sites)
+    return {
+        "sites": len(r.sites),
+        "move_s": sum(s.move_s for s in r.sites),
+        "dwell_s": sum(s.dwell_s for s in r.sites),
+        "settled": len(settled),
+        "never_settled": len(r.sites) - len(settled),
+        "mean_settle_s": float(np.mean(settled)) if settled else None,
+        "max_settle_s": float(np.max(settled)) if settled else None,
+        "site_time_s": total_time,
+        "sites_per_hour": 3600.0 * len(r.sites) / (r.n_samples * r.period_s) if r.n_samples else None,
+    }
+
+
+def standstill_noise(r: RunResult) -> dict | None:
+    """rms of the *measured* error over the longest stretch at rest (what the paper's Fig. 10 shows)."""
+    if not r.standstill or len(r.standstill["err"]) < 64:
+        return None
+    e = r.standstill["err"]
+    e = e - e.mean(axis=0)
+    rms = np.sqrt(np.mean(e * e, axis=0))
+    f, P = spectrum(e[:, 0], r.period_s)
+    return {"t0_s": r.standstill["t0_s"], "duration_s": len(e) * r.period_s, "line": r.standstill["line"],
+            "measured_rms": {a: float(rms[i]) for i, a in enumerate(AXES)},
+            "x_peak_hz": float(f[1:][np.argmax(P[1:])]) if len(f) > 1 else None}
+
+
+def spectrum(x: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided amplitude spectrum (Hann window) of x: (f Hz, amplitude in x's unit)."""
+    n = len(x)
+    w = np.hanning(n)
+    X = np.fft.rfft((x - x.mean()) * w)
+    return np.fft.rfftfreq(n, T), 2.0 * np.abs(X) / w.sum()
+
+
+# ---------------------------------------------------------------------------------------
+# Text
+
+
+def _nm(v: float) -> str:
+    return f"{v * 1e9:9.1f}"
+
+
+def _urad(v: float) -> str:
+    return f"{v * 1e6:8.3f}"
+
+
+def to_text(r: RunResult, program: str | None = None, stage_source: str | None = None) -> str:
+    j = to_json(r, program, stage_source)
+    L = []
+    mode = "ideal (no noise, no quantisation)" if r.ideal else f"noise on, seed {r.seed}"
+    L.append(f"maglevctl run  {program or ''}")
+    L.append(f"  stage {stage_source}; {mode}; {'acceleration feedforward' if r.feedforward else 'feedback only (paper loop)'}")
+    L.append(f"  duration {j['duration_s']:.4f} s, {r.n_samples} samples at {1 / r.period_s:.0f} Hz"
+             + ("" if r.n_run == r.n_samples else f"; STOPPED after {r.n_run * r.period_s:.4f} s"))
+    L.append(f"  tracking error = {j['error_definition']}")
+    L.append("")
+    if r.overall:
+        L.append("Tracking error           x nm      y nm      z nm  theta urad  psi urad  phi urad")
+        L.append("  rms            " + "".join(_nm(r.overall["rms"][i]) + " " for i in range(3))
+                 + "".join(_urad(r.overall["rms"][i]) + "   " for i in range(3, 6)))
+        L.append("  max            " + "".join(_nm(r.overall["max"][i]) + " " for i in range(3))
+                 + "".join(_urad(r.overall["max"][i]) + "   " for i in range(3, 6)))
+        L.append("")
+    p = r.power
+    L.append("Coil power")
+    L.append(f"  mean {p['mean_W']:.2f} W, peak {p['peak_W']:.2f} W, energy {p['energy_J']:.2f} J, "
+             f"{p['w_per_n']:.4f} W/N of levitated weight")
+    L.append("  per motor  " + ", ".join(f"{m}: mean {v['mean_W']:.2f} W peak {v['peak_W']:.2f} W"
+                                         for m, v in p["per_motor"].items()))
+    L.append(f"  phase current: peak {p['peak_phase_A']:.3f} A (limit {p['max_phase_A']:.2f} A), "
+             f"rms {p['rms_phase_A']:.3f} A (nominal {p['nominal_phase_A']:.2f} A); "
+             f"DAC saturations {p['dac_saturations']}, current saturations {p['current_saturations']}")
+    L.append("")
+    L.append("Per statement (repeat iterations summarised: max over all iterations, rms over all)")
+    L.append(f"  {'line':>4}  {'statement':<38} {'dur s':>8} {'x max':>8} {'x rms':>8} {'y max':>8} {'y rms':>8}"
+             f" {'z max':>8} {'mean W':>7}   (nm)")
+    for row in j["statements"]:
+        t = row["tracking"]
+        text = row["text"] if len(row["text"]) <= 38 else row["text"][:35] + "..."
+        it = f" x{len(row['iterations'])}" if row.get("iterations") else ""
+        L.append(f"  {row['line'] if row['line'] is not None else '':>4}  {text + it:<38} {row['duration_s']:8.3f}"
+                 f" {t['x']['max_m'] * 1e9:8.1f} {t['x']['rms_m'] * 1e9:8.1f} {t['y']['max_m'] * 1e9:8.1f}"
+                 f" {t['y']['rms_m'] * 1e9:8.1f} {t['z']['max_m'] * 1e9:8.1f} {row['power']['mean_W']:7.2f}")
+    if r.sites:
+        L.append("")
+        L.append(f"Step and repeat (settle window +-{r.settle_window_m * 1e9:.0f} nm on x and y; MA, MSD over the dwell)")
+        L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'MA nm':>7} {'MSD nm':>7}")
+        for s in r.sites:
+            st = "never" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}"
+            L.append(f"  {s.index:>4} {s.x_m * 1e3:9.3f} {s.y_m * 1e3:9.3f} {s.move_s * 1e3:8.1f} {st:>9}"
+                     f" {s.ma_m * 1e9:7.2f} {s.msd_m * 1e9:7.2f}")
+        tot = j["site_totals"]
+        ms = "n/a" if tot["mean_settle_s"] is None else f"{tot['mean_settle_s'] * 1e3:.1f} ms"
+        L.append(f"  {tot['sites']} sites: moves {tot['move_s']:.3f} s, dwells {tot['dwell_s']:.3f} s, "
+                 f"settled {tot['settled']} (mean {ms}), never {tot['never_settled']}; "
+                 f"throughput {tot['sites_per_hour']:.0f} sites/h")
+    ns = j["standstill_noise"]
+    if ns:
+        L.append("")
+        L.append(f"Standstill noise (measured, {ns['duration_s']:.3f} s from line {ns['line']}): "
+                 f"x {ns['measured_rms']['x'] * 1e9:.2f} nm rms, y {ns['measured_rms']['y'] * 1e9:.2f} nm, "
+                 f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; x spectrum peak {ns['x_peak_hz']:.0f} Hz (paper: 10 nm rms, ~150 Hz)")
+    if r.faults:
+        L.append("")
+        L.append("FAULTS")
+        for f in r.faults:
+            where = f.get("axis") or f.get("motor") or ""
+            L.append(f"  t = {f['t_s']:.4f} s  line {f['line']}: {f['what']} {where} value {f['value']:.6g} (limit {f['limit']:.6g})")
+    return "\n".join(L) + "\n"

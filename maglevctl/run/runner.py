@@ -1,0 +1,194 @@
+"""Execute a setpoint stream on the simulated closed loop, chunk by chunk, and reduce it.
+
+``execute`` drives :class:`maglevctl.sim.Simulator` with chunks of ``chunk_samples`` samples
+(default 100,000 = 20 s of stage time) and feeds each chunk to the streaming accumulators,
+so the memory held is one chunk of simulation output (about 100,000 x 40 float64 = 32 MB)
+plus the decimated trace kept for plots (at most ``trace_points`` samples) and the
+standstill segment kept for the noise spectrum (at most 2^15 samples), whatever the program's
+length.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from maglevctl.plan.sample import Setpoints
+from maglevctl.run.accumulate import Decimator, GroupStats, SiteResult, SiteTracker
+from maglevctl.stage.description import AXES, MOTORS, Stage
+
+DEFAULT_SETTLE_M = 50e-9
+"""Default settle window: +-50 nm on x and y, five times the paper's 10 nm rms noise."""
+
+SPECTRUM_MAX = 1 << 15
+
+
+@dataclass
+class RunResult:
+    """Everything a report needs; arrays are decimated traces, figures are exact reductions."""
+
+    n_samples: int
+    n_run: int  # samples executed (< n_samples when a fault stopped the run)
+    period_s: float
+    seed: int
+    ideal: bool
+    feedforward: bool
+    settle_window_m: float
+    overall: dict  # GroupStats.summary of all samples
+    by_statement: dict  # stmt -> summary
+    by_iteration: dict  # (stmt, iteration) -> summary
+    sites: list[SiteResult]
+    power: dict
+    faults: list[dict]
+    trace: dict[str, np.ndarray]
+    standstill: dict | None  # {"t0_s", "err": (n, 6) measured error at rest, "line"}
+    statements: tuple = ()
+    extra: dict = field(default_factory=dict)
+
+
+def execute(
+    stage: Stage,
+    sp: Setpoints,
+    *,
+    seed: int | None = None,
+    ideal: bool = False,
+    feedforward: bool = False,
+    settle_m: float = DEFAULT_SETTLE_M,
+    chunk_samples: int = 100_000,
+    trace_points: int = 20_000,
+    save_every: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Run ``sp`` on the stage starting levitated at rest at the stream's first pose.
+
+    ``save_every`` keeps a full-rate (1) or decimated (k) time series in ``extra["series"]``.
+    """
+    from maglevctl.sim import Simulator
+
+    seed = stage.noise.seed if seed is None else int(seed)
+    N = len(sp)
+    T = sp.sample_period_s
+    sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.pos[0]))
+    n_iter = int(sp.iteration.max()) + 2 if N else 1
+    stats_stmt, stats_iter, stats_all = GroupStats(), GroupStats(), GroupStats()
+    sites = SiteTracker(settle_m, T)
+    trace = Decimator(max(1, math.ceil(N / trace_points)))
+    series = Decimator(save_every) if save_every else None
+    weight = stage.mass.weight_N
+    acc_p = {"sum": 0.0, "peak": 0.0, "sum_motor": np.zeros(3), "peak_motor": np.zeros(3),
+             "peak_phase": 0.0, "sum_i2": np.zeros(9), "dac_sat": 0, "cur_sat": 0}
+    faults: list[dict] = []
+    best_still: dict | None = None
+    run_still = None  # the still stretch open at the end of the last chunk
+    done = 0
+    for a in range(0, N, chunk_samples):
+        b = min(N, a + chunk_samples)
+        res = sim.run(sp.pos[a:b], sp.vel[a:b], sp.acc[a:b])
+        n = res.n_steps
+        if n:
+            sl = slice(a, a + n)
+            err = res.true[:n] - sp.pos[sl]
+            p = res.power[:n]
+            stmt = sp.stmt[sl].astype(np.int64)
+            it = sp.iteration[sl].astype(np.int64)
+            stats_stmt.add(stmt, err, p)
+            stats_iter.add(stmt * n_iter + (it + 1), err, p)
+            stats_all.add(np.zeros(n, dtype=np.int64), err, p)
+            moving = np.any(sp.vel[sl] != 0.0, axis=1)
+            sites.add(sp.site[sl], sp.line[sl], sp.pos[sl], moving, err)
+            acc_p["sum"] += float(p.sum())
+            acc_p["peak"] = max(acc_p["peak"], float(p.max()))
+            mp = res.motor_power[:n]
+            acc_p["sum_motor"] += mp.sum(axis=0)
+            acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], mp.max(axis=0))
+            ph = res.phase_currents[:n]
+            acc_p["peak_phase"] = max(acc_p["peak_phase"], float(np.abs(ph).max()))
+            acc_p["sum_i2"] += (ph * ph).sum(axis=0)
+            acc_p["dac_sat"] += int(res.dac_saturations)
+            acc_p["cur_sat"] += int(res.current_saturations)
+            meas_err = res.measured[:n] - sp.pos[sl]
+            trace.add(t=sp.t[sl], ref=sp.pos[sl], true=res.true[:n], err=err, meas_err=meas_err,
+                      power=p, line=sp.line[sl])
+            if series is not None:
+                series.add(t=sp.t[sl], ref=sp.pos[sl], measured=res.measured[:n], true=res.true[:n],
+                           control=res.control[:n], phase_currents=ph, power=p, line=sp.line[sl])
+            best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, sp, T)
+        done = a + n
+        if progress:
+            progress(done, N)
+        for f in res.faults:
+            k = min(max(int(f.sample) + a, 0), N - 1)
+            faults.append({"t_s": float(sp.t[k]), "what": f.what, "axis": f.axis, "motor": f.motor,
+                           "value": float(f.value), "limit": float(f.limit), "line": int(sp.line[k])})
+        if res.faults or n < b - a:
+            break
+    best_still, _ = _track_standstill(best_still, run_still, done, np.ones(1, bool), None, sp, T, flush=True)
+    sites.close()
+    n_run = max(done, 1)
+    power = {
+        "mean_W": acc_p["sum"] / n_run,
+        "peak_W": acc_p["peak"],
+        "energy_J": acc_p["sum"] * T,
+        "w_per_n": acc_p["sum"] / n_run / weight,
+        "peak_phase_A": acc_p["peak_phase"],
+        "rms_phase_A": float(np.sqrt(acc_p["sum_i2"].max() / n_run)),
+        "max_phase_A": stage.coils.max_current_A,
+        "nominal_phase_A": stage.coils.nominal_current_A,
+        "dac_saturations": acc_p["dac_sat"],
+        "current_saturations": acc_p["cur_sat"],
+        "per_motor": {m: {"mean_W": float(acc_p["sum_motor"][k] / n_run), "peak_W": float(acc_p["peak_motor"][k]),
+                          "rms_phase_A": float(np.sqrt(acc_p["sum_i2"][3 * k:3 * k + 3].max() / n_run))}
+                      for k, m in enumerate(MOTORS)},
+    }
+    by_iter = {}
+    for key in stats_iter.n:
+        by_iter[(key // n_iter, key % n_iter - 1)] = stats_iter.summary(key)
+    return RunResult(
+        n_samples=N, n_run=done, period_s=T, seed=seed, ideal=ideal, feedforward=feedforward,
+        settle_window_m=settle_m,
+        overall=stats_all.summary(0) if stats_all.n else {},
+        by_statement={k: stats_stmt.summary(k) for k in stats_stmt.n},
+        by_iteration=by_iter, sites=sites.sites, power=power, faults=faults,
+        trace=trace.arrays() if trace.parts else {}, standstill=best_still, statements=sp.statements,
+        extra={"series": series.arrays()} if series is not None and series.parts else {},
+    )
+
+
+def _track_standstill(best, run, offset, moving, meas_err, sp, T, flush=False):
+    """Keep the longest stretch at rest (setpoint velocity zero) for the noise spectrum.
+
+    ``run`` is the still stretch still open at the end of the previous chunk, as
+    ``{"start": sample, "n": samples, "blocks": [err blocks]}`` (or None); a moving sample
+    closes it. The last SPECTRUM_MAX samples of a stretch are kept.
+    """
+
+    def close(run, best):
+        if run is None:
+            return best
+        if best is None or run["n"] > best["n"]:
+            err = np.concatenate(run["blocks"])[-SPECTRUM_MAX:]
+            k0 = run["start"] + run["n"] - len(err)
+            best = {"t0_s": float(sp.t[k0]), "n": run["n"], "err": err, "line": int(sp.line[k0])}
+        return best
+
+    if flush:
+        return close(run, best), None
+    still = ~moving
+    edges = np.flatnonzero(np.diff(np.r_[False, still, False].astype(np.int8)))
+    starts, ends = edges[::2], edges[1::2]
+    if run is not None and (len(starts) == 0 or starts[0] > 0):
+        best, run = close(run, best), None
+    for s, e in zip(starts, ends):
+        if run is None:
+            run = {"start": offset + int(s), "n": 0, "blocks": []}
+        # keep the stretch's tail: its start still carries the settling of the last move
+        run["blocks"].append(meas_err[s:e][-SPECTRUM_MAX:])
+        while sum(len(x) for x in run["blocks"]) - len(run["blocks"][0]) >= SPECTRUM_MAX:
+            run["blocks"].pop(0)
+        run["n"] += int(e - s)
+        if e < len(still):
+            best, run = close(run, best), None
+    return best, run
