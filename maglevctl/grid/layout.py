@@ -421,7 +421,9 @@ def plan_wafer(
     sites = [to_site(t) for t in complete]
     lim = stage.limits
     travel = ((lim.x.min, lim.x.max), (lim.y.min, lim.y.max))
-    inside = lambda s: travel[0][0] <= s.x_m <= travel[0][1] and travel[1][0] <= s.y_m <= travel[1][1]
+    tol = 1e-12  # 1 pm: a site on the travel limit stays reachable despite float rounding
+    inside = lambda s: (travel[0][0] - tol <= s.x_m <= travel[0][1] + tol
+                        and travel[1][0] - tol <= s.y_m <= travel[1][1] + tol)
 
     if cost is None:
         cost = ordering.compiler_cost(stage)
