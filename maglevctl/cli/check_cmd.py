@@ -1,0 +1,53 @@
+"""`maglevctl check`: parse, compile and check a program against every limit."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, stage_option
+
+
+@click.command("check")
+@click.argument("program", type=click.Path(dir_okay=False), metavar="PROGRAM")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (SI units).")
+@stage_option
+def check(program, as_json, stage_path):
+    """Parse, compile and check PROGRAM against every limit of the stage.
+
+    Travel, vertical range and every vertical sensor reading, angles, planar speed, per-axis
+    speed, acceleration and jerk, and the phase currents for the planned accelerations plus
+    gravity are checked at every 5 kHz sample and at the exact extrema between samples.
+    Prints compiler-style diagnostics and a summary of the peaks against their limits.
+
+    Exit status: 0 clean, 1 program error or limit violation, 2 usage error.
+
+    \b
+    Examples:
+      maglevctl check programs/wafer.prog
+      maglevctl check programs/circle.prog --json
+      maglevctl check my.prog --stage heavy.toml
+    """
+    from maglevctl.check.report import diagnostic_json
+    from maglevctl.diagnostics import DiagnosticError, render_all
+    from maglevctl.pipeline import build
+
+    stage = load_stage_or_exit(stage_path)
+    try:
+        b = build(program, stage)
+    except DiagnosticError as err:
+        if as_json:
+            click.echo(json.dumps({"ok": False, "duration_s": None, "samples": 0,
+                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=2))
+            sys.exit(1)
+        fail_with_diagnostics(err, getattr(err, "sources", None))
+    rep = b.check
+    if as_json:
+        click.echo(json.dumps(rep.to_json(), indent=2))
+    else:
+        if rep.diagnostics:
+            click.echo(render_all(rep.diagnostics, b.sources), err=True)
+        click.echo(f"{program}: " + rep.summary())
+    sys.exit(0 if rep.ok else 1)

@@ -1,0 +1,53 @@
+"""`maglevctl compile`: compile a program to its 5 kHz setpoint stream (.npz or .csv)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, stage_option
+
+
+@click.command("compile")
+@click.argument("program", type=click.Path(dir_okay=False), metavar="PROGRAM")
+@click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False), metavar="FILE.npz|FILE.csv",
+              help="Output stream: .npz (arrays t, pos, vel, acc, jerk, line, stmt, iteration, site) or .csv.")
+@stage_option
+def compile(program, output, stage_path):  # noqa: A001 - the command's name
+    """Compile PROGRAM to its 5 kHz setpoint stream and write it to FILE.
+
+    The program is checked first; when the check fails nothing is written. The .npz holds
+    t (N,), pos, vel, acc, jerk (N, 6; SI, axes x y z theta psi phi), line (N,) and also
+    stmt, iteration, site (N,). The .csv has one header row naming each column with its
+    unit. The file is written atomically.
+
+    Exit status: 0 written, 1 program error or limit violation, 2 usage error.
+
+    \b
+    Examples:
+      maglevctl compile programs/circle.prog -o circle.npz
+      maglevctl compile programs/wafer.prog -o wafer.csv --stage heavy.toml
+    """
+    from maglevctl.diagnostics import DiagnosticError, render_all
+    from maglevctl.pipeline import build
+    from maglevctl.plan.export import write_stream
+
+    suffix = Path(output).suffix.lower()
+    if suffix not in (".npz", ".csv"):
+        raise click.UsageError(f"output must end in .npz or .csv, got '{output}'")
+    if not Path(output).resolve().parent.is_dir():
+        raise click.UsageError(f"output folder does not exist: '{Path(output).parent}'")
+    stage = load_stage_or_exit(stage_path)
+    try:
+        b = build(program, stage)
+    except DiagnosticError as err:
+        fail_with_diagnostics(err, getattr(err, "sources", None))
+    if not b.check.ok:
+        click.echo(render_all(b.check.diagnostics, b.sources), err=True)
+        n = sum(d.severity == "error" for d in b.check.diagnostics)
+        click.echo(f"{n} error{'s' if n != 1 else ''}; nothing written", err=True)
+        sys.exit(1)
+    write_stream(b.setpoints, output)
+    click.echo(f"{output}: {len(b.setpoints)} samples, {b.check.duration_s:.4f} s")
