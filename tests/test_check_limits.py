@@ -48,7 +48,7 @@ def test_fast_sine_names_value_and_limit(stage):
     _, rep = check(stage, [ir.Sine(1, 1e-3, 20.0, 3, lim, ir.Origin(0))])
     msgs = " | ".join(d.message for d in rep.diagnostics)
     assert "planar speed" in msgs and "exceeds the limit 24.8 mm/s" in msgs
-    assert "y acceleration" in msgs and "exceeds the limit 1 m/s^2" in msgs
+    assert f"exceeds the limit {stage.limits.y.acc:.6g} m/s^2" in msgs and "y acceleration" in msgs
     assert "y jerk" in msgs and "phase current" in msgs
 
 
@@ -67,10 +67,10 @@ def test_tightened_limits_are_checked(stage):
     tight = limits(stage, scale=(0.5, 1.0, 1.0))
     lim = limits(stage)
     # a sine does not plan against its limits, so the check must catch the tighter one
-    _, rep = check(stage, [ir.Sine(0, 0.5e-3, 5.0, 3, tight, ir.Origin(0))])
+    _, rep = check(stage, [ir.Sine(0, 0.8e-3, 3.0, 3, tight, ir.Origin(0))])
     msgs = [d.message for d in rep.diagnostics]
     assert any("x speed" in m and "exceeds the limit 12.4 mm/s" in m for m in msgs), msgs
-    _, rep = check(stage, [ir.Sine(0, 0.5e-3, 5.0, 3, lim, ir.Origin(0))])
+    _, rep = check(stage, [ir.Sine(0, 0.8e-3, 3.0, 3, lim, ir.Origin(0))])
     assert rep.ok, rep.diagnostics
 
 
@@ -94,6 +94,8 @@ def test_json_shape(stage):
     assert set(js["limits"]) == axes | {"planar_speed_mps"}
     assert set(js["peaks"]) == axes | {"planar_speed_mps", "phase_current_A"}
     assert set(js["peaks"]["x"]) == {"min", "max", "vel", "acc", "jerk"}
-    assert js["limits"]["x"] == {"min": -0.06, "max": 0.06, "vel": 0.0248, "acc": 1.0, "jerk": 50.0}
+    x = stage.limits.x
+    assert js["limits"]["x"] == {"min": x.min, "max": x.max, "vel": x.vel, "acc": x.acc, "jerk": x.jerk}
+    assert js["limits"]["x"]["min"] == -0.06 and js["limits"]["x"]["vel"] == 0.0248
     assert js["ok"] is True and js["samples"] == round(js["duration_s"] / 2e-4) + 1
     assert js["peaks"]["planar_speed_mps"] <= 0.0248

@@ -126,42 +126,48 @@ def _peak_phase_current(stage, acc: np.ndarray, pos: np.ndarray):
 
     The envelope amp*|i_dq| (the maximum over the electrical angle) bounds every phase
     current of a motor and costs little.  The true phase currents
-    (:func:`phase_currents_for_wrench`) are computed for every point whose envelope passes
-    the amplifier limit, then by decreasing envelope until the envelope of all the rest is
-    below the largest true current found.  Points never evaluated get peak -1 (phase -1):
+    (:func:`phase_currents_for_wrench`) are computed for the 8192 largest envelopes, then for
+    every point whose envelope passes the amplifier limit or the largest true current found.  Points never evaluated get peak -1 (phase -1):
     they can neither break the limit nor raise the maximum, so both are exact.
     """
     from maglevctl.physics.motor import phase_currents_for_wrench
     from maglevctl.stage.geometry import allocation_inverse, mass_matrix
 
     M = mass_matrix(stage)
-    wrench = acc @ M.T
-    wrench[:, 2] += stage.mass.weight_N
-    u = wrench @ allocation_inverse(stage).T
+    Tinv = allocation_inverse(stage)
+    g = np.zeros(6)
+    g[2] = stage.mass.weight_N
+    # motor forces u = T^-1 (M acc + weight), computed on (6, n) rows (the sampled arrays are
+    # transposed views of such rows, so this is contiguous)
+    uT = (Tinv @ M) @ np.asarray(acc).T + (Tinv @ g)[:, None]
     # |i_dq| per motor as in motor_forces_to_dq: [i_Q, i_D] = [f_lat, f_z] / K_f
     amp = math.sqrt(2.0 / 3.0) if stage.coils.transform == "power_invariant" else 1.0
-    env = (amp / stage.force_law.force_constant_NpA) * np.max(np.hypot(u[:, :3], u[:, 3:]), axis=1)
+    env = np.maximum(np.maximum(np.hypot(uT[0], uT[3]), np.hypot(uT[1], uT[4])), np.hypot(uT[2], uT[5]))
+    env *= amp / stage.force_law.force_constant_NpA
     imax = stage.coils.max_current_A
     n = env.shape[0]
     peak = np.full(n, -1.0)
     phase = np.full(n, -1, dtype=np.int64)
-    order = np.argsort(-env, kind="stable")
-    # every point whose envelope passes the limit, then by decreasing envelope until the
-    # envelope of the rest is below the largest true current found
-    must = order[env[order] > imax * (1 + REL_TOL)]
-    best = 0.0
-    done = 0
-    while done < n:
-        stop = max(done + CURRENT_CHUNK, must.shape[0]) if done == 0 else done + CURRENT_CHUNK
-        idx = order[done:stop]
-        cur = np.abs(phase_currents_for_wrench(stage, wrench[idx], pos[idx]))
+    if n == 0:
+        return peak, phase
+
+    def evaluate(idx):
+        w = (M @ np.asarray(acc)[idx].T).T
+        w[:, 2] += stage.mass.weight_N
+        cur = np.abs(phase_currents_for_wrench(stage, w, np.asarray(pos)[idx]))
         ph = np.argmax(cur, axis=1)
         peak[idx] = cur[np.arange(idx.shape[0]), ph]
         phase[idx] = ph
-        best = max(best, float(peak[idx].max()))
-        done = stop
-        if done >= n or env[order[done]] <= best:
-            break
+
+    # the largest envelopes first (O(n) partition), then every point whose envelope passes
+    # the limit or the largest true current found: the others can change neither
+    k = min(CURRENT_CHUNK, n)
+    top = np.argpartition(-env, k - 1)[:k]
+    evaluate(top)
+    best = float(peak[top].max())
+    rest = np.flatnonzero((peak < 0) & ((env > best) | (env > imax * (1 + REL_TOL))))
+    if rest.size:
+        evaluate(rest)
     return peak, phase
 
 

@@ -1,0 +1,97 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from maglevctl.cli import cli
+from maglevctl.plan.export import csv_header
+
+PROGRAMS = sorted((Path(__file__).resolve().parent.parent / "programs").glob("*.prog"))
+
+
+def write(tmp_path, text, name="p.prog"):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+def test_programs_exist():
+    names = {p.stem for p in PROGRAMS}
+    assert {"step_x", "step_y", "step_z", "step_50nm", "circle", "star", "scan_x", "scan_y", "sine",
+            "helix", "backforth", "wafer"} <= names
+
+
+@pytest.mark.parametrize("prog", PROGRAMS, ids=lambda p: p.stem)
+def test_every_program_passes_check(prog):
+    r = CliRunner().invoke(cli, ["check", str(prog), "--json"])
+    assert r.exit_code == 0, r.output
+    js = json.loads(r.output)
+    assert js["ok"] is True and js["diagnostics"] == []
+    assert js["peaks"]["planar_speed_mps"] <= js["limits"]["planar_speed_mps"] * (1 + 1e-9)
+
+
+def test_backforth_reaches_max_speed():
+    prog = next(p for p in PROGRAMS if p.stem == "backforth")
+    js = json.loads(CliRunner().invoke(cli, ["check", str(prog), "--json"]).output)
+    assert js["peaks"]["y"]["vel"] == pytest.approx(0.0248, rel=2e-3)
+
+
+def test_check_violation_exit_1_and_json(tmp_path):
+    # a valid program whose stream breaks a limit only the check can see: a tilt that
+    # lifts sensor C out of the vertical range
+    p = write(tmp_path, "move z=90um\nmove theta=0.4mrad\n")
+    r = CliRunner().invoke(cli, ["check", p, "--json"])
+    assert r.exit_code == 1
+    js = json.loads(r.output)
+    assert js["ok"] is False
+    d = js["diagnostics"][0]
+    assert (d["severity"], d["line"], d["code"]) == ("error", 2, "E-limit")
+    assert "vertical sensor C reading reaches" in d["message"] and "100 µm" in d["message"]
+    r = CliRunner().invoke(cli, ["check", p])
+    assert r.exit_code == 1
+    assert f"{p}:2:1: error[E-limit]: vertical sensor C" in r.output
+
+
+def test_check_program_error_exit_1(tmp_path):
+    p = write(tmp_path, "move x=70mm\n")
+    r = CliRunner().invoke(cli, ["check", p])
+    assert r.exit_code == 1 and "70 mm" in r.output and "Traceback" not in r.output
+    r = CliRunner().invoke(cli, ["check", p, "--json"])
+    assert r.exit_code == 1 and json.loads(r.output)["ok"] is False
+
+
+def test_usage_errors_exit_2(tmp_path):
+    p = write(tmp_path, "move rel x=1mm\n")
+    assert CliRunner().invoke(cli, ["check"]).exit_code == 2
+    assert CliRunner().invoke(cli, ["compile", p, "-o", str(tmp_path / "a.txt")]).exit_code == 2
+    assert CliRunner().invoke(cli, ["compile", p]).exit_code == 2
+
+
+def test_compile_npz_and_csv(tmp_path):
+    p = write(tmp_path, "dwell 2ms\nmove rel x=5um\nmove rel y=-20um\n")
+    out = tmp_path / "s.npz"
+    r = CliRunner().invoke(cli, ["compile", p, "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    z = np.load(out)
+    n = z["t"].shape[0]
+    assert z["pos"].shape == (n, 6) and z["jerk"].shape == (n, 6)
+    assert np.allclose(np.diff(z["t"]), 2e-4, atol=1e-15, rtol=0)
+    assert set(np.unique(z["line"])) == {1, 2, 3}
+    assert z["pos"][-1, 0] == pytest.approx(5e-6, abs=1e-18) and z["pos"][-1, 1] == pytest.approx(-20e-6, abs=1e-18)
+    csv = tmp_path / "s.csv"
+    assert CliRunner().invoke(cli, ["compile", p, "-o", str(csv)]).exit_code == 0
+    lines = csv.read_text().splitlines()
+    assert lines[0].split(",") == csv_header() and lines[0].startswith("t_s,x_m,y_m,z_m,theta_rad")
+    assert len(lines) == n + 1
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert np.array_equal(data[:, 1:7], z["pos"]) and np.array_equal(data[:, -1], z["line"])
+
+
+def test_compile_refuses_to_write_on_violation(tmp_path):
+    p = write(tmp_path, "move z=90um\nmove theta=0.4mrad\n")
+    out = tmp_path / "s.npz"
+    r = CliRunner().invoke(cli, ["compile", p, "-o", str(out)])
+    assert r.exit_code == 1 and "nothing written" in r.output
+    assert not out.exists() and list(tmp_path.iterdir()) == [Path(p)]
