@@ -70,6 +70,7 @@ def execute(
 
     seed = stage.noise.seed if seed is None else int(seed)
     N = len(sp)
+    ff_acc = aligned_feedforward(sp.acc, stage.controllers.computation_delay_samples) if feedforward else None
     T = sp.sample_period_s
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.pos[0]))
     n_iter = int(sp.iteration.max()) + 2 if N else 1
@@ -86,7 +87,7 @@ def execute(
     done = 0
     for a in range(0, N, chunk_samples):
         b = min(N, a + chunk_samples)
-        res = sim.run(sp.pos[a:b], sp.vel[a:b], sp.acc[a:b])
+        res = sim.run(sp.pos[a:b], sp.vel[a:b], ff_acc[a:b] if feedforward else None)
         n = res.n_steps
         if n:
             sl = slice(a, a + n)
@@ -155,6 +156,21 @@ def execute(
         trace=trace.arrays() if trace.parts else {}, standstill=best_still, statements=sp.statements,
         extra={"series": series.arrays()} if series is not None and series.parts else {},
     )
+
+
+def aligned_feedforward(acc: np.ndarray, delay: int) -> np.ndarray:
+    """(N, 6) acceleration feedforward aligned with when its force acts.
+
+    The command computed at sample k reaches the coils ``delay`` samples later and is held
+    for one period, so the force it should carry is the mean planned acceleration over
+    [t_(k+d), t_(k+d+1)]; for the piecewise-linear acceleration of a jerk-limited plan that is
+    (a[k+d] + a[k+d+1]) / 2 exactly. Without this alignment the feedforward lags by 1.5
+    samples, which on programs/backforth.prog leaves several hundred nm of error (measured in
+    tests/test_run.py).
+    """
+    n = len(acc)
+    pad = np.vstack([acc, np.repeat(acc[-1:], delay + 1, axis=0)])
+    return 0.5 * (pad[delay:delay + n] + pad[delay + 1:delay + 1 + n])
 
 
 def _track_standstill(best, run, offset, moving, meas_err, sp, T, flush=False):
