@@ -14,6 +14,7 @@ before it is expanded, so ``repeat 1000000000 { ... }`` fails at once.
 from __future__ import annotations
 
 import difflib
+import gc
 import math
 from dataclasses import dataclass
 from pathlib import Path, PurePath
@@ -27,7 +28,7 @@ from maglevctl.units import (ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, DIMEN
                              JERK, LENGTH, SPEED, TIME, Dim, UnitError, parse_unit)
 
 MAX_OPS = 200_000
-MAX_WORK = 1_000_000
+MAX_WORK = 500_000
 MAX_DURATION_S = 2_000.0  # 10,000,000 samples at 5 kHz
 MAX_STAR_POINTS = 1_000
 
@@ -52,7 +53,9 @@ def fmt(v: float, dim: Dim) -> str:
         return f"{v:.6g}"
     unit = _UNITS.get(dim, dim.si_unit())
     a = abs(v)
-    if a == 0 or not math.isfinite(v) or a >= 1:
+    if a == 0:
+        return "0"
+    if not math.isfinite(v) or a >= 1:
         return f"{v:.4g} {unit}"
     for pre, f in (("m", 1e-3), ("µ", 1e-6), ("n", 1e-9)):
         if a >= f or pre == "n":
@@ -85,10 +88,15 @@ def lower_partial(program: ast.Program, stage, *, base_dir: Path | None = None,
                   prior: list[Diagnostic] = ()) -> ir.MotionProgram:
     """Like :func:`lower`, raising also the ``prior`` (syntax) diagnostics, merged in line order."""
     low = _Lowerer(program, stage, base_dir)
+    was_enabled = gc.isenabled()
+    gc.disable()  # the lowering allocates many small frozen objects and no cycles
     try:
         low.block(program.body)
     except _Abort:
         pass
+    finally:
+        if was_enabled:
+            gc.enable()
     items = [(d.span.line if d.span else 0, d) for d in prior] + low.diags
     items.sort(key=lambda it: it[0])  # stable: keeps the order within a line
     diags = [d for _, d in items]
@@ -118,12 +126,15 @@ class _Lowerer:
         self.acc = [lim.axis(a).acc for a in AXES]
         self.jerk = [lim.axis(a).jerk for a in AXES]
         self.mlimits = self._make_limits()
+        self._ranges = [lim.axis(a) for a in AXES]
         self.work = 0
         self.duration = 0.0
         self.iters: list[tuple[int, int]] = []  # (iteration, repeat line), innermost last
         self.site_cache: dict[str, object] = {}
         self.stmt: ast.Command | None = None
         self._hinted: set[int] = set()
+        self._suggested: set[str] = set()
+        self.too_long = False
 
     # ---------------------------------------------------------------- diagnostics
     def err(self, code: str, message: str, span: Span | None, *notes: str) -> None:
@@ -177,20 +188,20 @@ class _Lowerer:
             self.block(node.body)
         finally:
             self.iters.pop()
-        if n is None or n == 1 or len(self.diags) > errs0 and self._too_large_since(errs0):
+        if n is None or n == 1 or self.too_long or len(self.diags) > errs0 and self._too_large_since(errs0):
             return
         k_ops, k_work, k_dur = len(self.ops) - ops0, self.work - work0, self.duration - dur0
         rest = n - 1
         self.stmt = None
         problem = None
         if len(self.ops) + k_ops * rest > MAX_OPS:
-            problem = (f"repeat {n} would make {ops0 + k_ops * n:,} ops; the cap is {MAX_OPS:,}",
+            problem = (f"repeat {_n(n)} would make {_n(ops0 + k_ops * n)} ops; the cap is {MAX_OPS:,}",
                        f"the block makes {k_ops:,} op{'s' if k_ops != 1 else ''} per iteration")
         elif self.work + max(1, k_work) * rest > MAX_WORK:
-            problem = (f"repeat {n} would execute {work0 + max(1, k_work) * n:,} statements and ops; "
+            problem = (f"repeat {_n(n)} would execute {_n(work0 + max(1, k_work) * n)} statements and ops; "
                        f"the cap is {MAX_WORK:,}",)
         elif self.duration + k_dur * rest > MAX_DURATION_S:
-            problem = (f"repeat {n} would take at least {fmt(dur0 + k_dur * n, TIME)}; "
+            problem = (f"repeat {_n(n)} would take at least {fmt(dur0 + k_dur * n, TIME)}; "
                        f"programs are capped at {MAX_DURATION_S:g} s",)
         if problem:  # not expanded; lowering goes on so later statements are still checked
             self.err("E-too-large", problem[0], node.span, *problem[1:])
@@ -207,6 +218,7 @@ class _Lowerer:
 
     def command(self, node: ast.Command) -> None:
         self.stmt = node
+        self._suggested = set()
         handler = getattr(self, "c_" + node.name, None) if node.name in STATEMENTS else None
         if handler is None:
             self.err("E-unknown-stmt", f"unknown statement '{node.name}'" + _dym(node.name, STATEMENTS),
@@ -224,23 +236,28 @@ class _Lowerer:
         return ir.Origin(ix, it, site)
 
     def emit(self, op, duration_lb: float) -> None:
+        """Append ``op`` and follow the pose; past the caps, report once and stop."""
         if len(self.ops) >= MAX_OPS:
             self.err("E-too-large", f"the program has more than {MAX_OPS:,} ops", self.stmt.span)
             raise _Abort
+        if self.duration + duration_lb > MAX_DURATION_S:
+            if not self.too_long:  # report once, at the statement that crosses the cap
+                self.too_long = True
+                self.err("E-too-large", f"the program would take at least {fmt(self.duration + duration_lb, TIME)}; "
+                         f"programs are capped at {MAX_DURATION_S:g} s ({MAX_DURATION_S * 5000:,.0f} samples at 5 kHz)",
+                         self.stmt.span)
+            return
         self.duration += duration_lb
-        if self.duration > MAX_DURATION_S:
-            self.err("E-too-large", f"the program would take at least {fmt(self.duration, TIME)}; "
-                     f"programs are capped at {MAX_DURATION_S:g} s", self.stmt.span)
-            raise _Abort
         self.work += 1
         self.ops.append(op)
         self.pose = list(ir.end_pose(op, tuple(self.pose)))
 
     def room_for(self, n_ops: int, what: str) -> bool:
+        """Would ``n_ops`` more ops fit under MAX_OPS? If not, say so at the statement."""
         if len(self.ops) + n_ops > MAX_OPS:
-            self.err("E-too-large", f"{what} would make {n_ops:,} ops; the program cap is {MAX_OPS:,}",
-                     self.stmt.span)
-            raise _Abort
+            self.err("E-too-large", f"{what} would make {_n(n_ops)} ops; the program cap is {MAX_OPS:,}",
+                     self.stmt.span, *((f"the program has {len(self.ops):,} ops before it",) if self.ops else ()))
+            return False
         return True
 
     # ---------------------------------------------------------------- limits
@@ -273,6 +290,8 @@ class _Lowerer:
                 name = aliases.get(a.name, a.name)
                 if name not in kw:
                     choices = sorted(kw | set(aliases))
+                    close = difflib.get_close_matches(a.name, choices, n=1, cutoff=0.6)
+                    self._suggested.update(aliases.get(c, c) for c in close)
                     self.err("E-unknown-arg", f"'{node.name}' has no argument '{a.name}'" + _dym(a.name, choices),
                              a.name_span, f"'{node.name}' takes: " + " ".join(_order(choices)))
                 elif name in out.kw:
@@ -301,7 +320,7 @@ class _Lowerer:
 
     def require(self, node: ast.Command, b: _Bound, names) -> bool:
         missing = [n for n in names if n not in b.kw]
-        if missing:
+        if missing and not set(missing) <= self._suggested:  # a misspelt name is reported already
             s = "s" if len(missing) > 1 else ""
             self.err("E-missing-arg", f"'{node.name}' needs the argument{s} " + ", ".join(f"{m}=" for m in missing),
                      node.name_span)
@@ -353,21 +372,22 @@ class _Lowerer:
             kind = "a tuple" if isinstance(v, ast.Tuple) else "a string"
             self.err("E-dim", f"{label} must be {dim.describe()}, not {kind}", v.span)
             return None
+        sep = "=" if a.name else " "
         if v.dim != dim:
             notes = ()
             if v.dim == DIMENSIONLESS:
                 notes = (f"every physical value carries a unit, e.g. {label}{'=' if a.name else ' '}{_example(dim)}",)
-            sep = "=" if a.name else " "
             self.err("E-dim", f"{label}{sep}{v.text} is {v.dim.describe()}, expected {dim.describe()}", v.span, *notes)
             return None
+        shown = f"{label}{sep}{v.text}"
         if not math.isfinite(v.value):
-            self.err("E-nonfinite", f"{label}={v.text} is not a finite value", v.span)
+            self.err("E-nonfinite", f"{shown} is not a finite value", v.span)
             return None
         if positive and not v.value > 0:
-            self.err("E-nonpositive", f"{label}={v.text} must be positive", v.span)
+            self.err("E-nonpositive", f"{shown} must be positive", v.span)
             return None
         if nonneg and v.value < 0:
-            self.err("E-nonpositive", f"{label}={v.text} must not be negative", v.span)
+            self.err("E-nonpositive", f"{shown} must not be negative", v.span)
             return None
         return v.value
 
@@ -444,10 +464,14 @@ class _Lowerer:
         return None
 
     # ---------------------------------------------------------------- checks
-    def in_travel(self, i: int, value: float, span: Span, what: str) -> bool:
-        lim = self.stage.limits.axis(AXES[i])
+    def in_travel(self, i: int, value: float, span: Span, what) -> bool:
+        """Is ``value`` within axis ``i``'s range? ``what`` (str or a function giving one)
+        prefixes the message."""
+        lim = self._ranges[i]
         if lim.min - _EPS_POS <= value <= lim.max + _EPS_POS:
             return True
+        if callable(what):
+            what = what()
         d = AXIS_DIM[AXES[i]]
         rng = "the vertical range" if i == 2 else ("the travel" if i < 2 else f"the {AXES[i]} range")
         lo_hi = f"{rng} [{fmt(lim.min, d)}, {fmt(lim.max, d)}]"
@@ -528,7 +552,7 @@ class _Lowerer:
                 ok = False
                 continue
             new[i] = self.pose[i] + v if rel else v
-            what = f"move rel {b.kw[ax].name}={fmt(v, AXIS_DIM[ax])} reaches " if rel else ""
+            what = (lambda a=b.kw[ax], v=v, ax=ax: f"move rel {a.name}={fmt(v, AXIS_DIM[ax])} reaches ") if rel else ""
             ok &= self.in_travel(i, new[i], b.kw[ax].span, what)
         speed = self.q(b.kw.get("speed"), SPEED, positive=True)
         if speed is not None:
@@ -565,7 +589,8 @@ class _Lowerer:
         return dwell, settle, ok
 
     def _expand_sites(self, xy: list[tuple[float, float]], dwell, settle) -> None:
-        self.room_for(len(xy) * (2 if dwell else 1), f"'{self.stmt.name}' with {len(xy):,} sites")
+        if not self.room_for(len(xy) * (2 if dwell else 1), f"'{self.stmt.name}' with {len(xy):,} sites"):
+            return
         for k, (x, y) in enumerate(xy):
             target = list(self.pose)
             target[0], target[1] = x, y
@@ -586,7 +611,8 @@ class _Lowerer:
         if not have or None in (cols, rows, pitch, origin, order) or not ok:
             return
         n = cols * rows
-        self.room_for(n * (2 if dwell else 1), f"a {cols} x {rows} grid")
+        if not self.room_for(n * (2 if dwell else 1), f"a {cols} x {rows} grid"):
+            return
         xy = []
         for r in range(rows):
             cs = range(cols - 1, -1, -1) if (order == "serpentine" and r % 2) else range(cols)
@@ -633,10 +659,10 @@ class _Lowerer:
         ok &= self.rate("E-speed", vxy, lim, SPEED, "planar path speed", name, arg.span,
                         *((f"radius {fmt(radius, LENGTH)} x omega gives the speed",) if "omega" in b.kw else ()))
         a_lim, j_lim = min(self.acc[0], self.acc[1]), min(self.jerk[0], self.jerk[1])
-        ok = ok and self.rate("E-accel", vxy * vxy / radius, a_lim, ACCEL, "centripetal acceleration v^2/r",
-                              "the x/y acceleration limit", arg.span)
-        ok = ok and self.rate("E-jerk", vxy ** 3 / radius ** 2, j_lim, JERK, "jerk v^3/r^2 of the turning",
-                              "the x/y jerk limit", arg.span)
+        ok = ok and self.rate("E-accel", vxy * vxy / radius, a_lim, ACCEL, "centripetal acceleration",
+                              "the x/y acceleration limit", arg.span, "a = v^2/r at the requested speed")
+        ok = ok and self.rate("E-jerk", vxy ** 3 / radius ** 2, j_lim, JERK, "jerk of the turning",
+                              "the x/y jerk limit", arg.span, "j = v^3/r^2 at the requested speed")
         for i, (lo, hi) in enumerate(_arc_extent(start, turns)):
             for val in (center[i] + radius * lo, center[i] + radius * hi):
                 if not self.in_travel(i, val, node.span, f"the {node.name} reaches "):
@@ -736,11 +762,12 @@ class _Lowerer:
         w = 2 * math.pi * freq
         span = b.kw["freq"].span
         vlim = min(self.vel[i], self.planar) if i < 2 else self.vel[i]
-        ok = self.rate("E-speed", w * amp, vlim, vd, f"peak {axis} speed 2 pi f A", f"the {axis} speed limit", span)
-        ok &= self.rate("E-accel", w * w * amp, self.acc[i], ad, f"peak {axis} acceleration (2 pi f)^2 A",
-                        f"the {axis} acceleration limit", span)
-        ok &= self.rate("E-jerk", w ** 3 * amp, self.jerk[i], jd, f"peak {axis} jerk (2 pi f)^3 A",
-                        f"the {axis} jerk limit", span)
+        ok = self.rate("E-speed", w * amp, vlim, vd, f"peak {axis} speed", f"the {axis} speed limit", span,
+                       "A sin(2 pi f t) peaks at 2 pi f A in speed")
+        ok &= self.rate("E-accel", w * w * amp, self.acc[i], ad, f"peak {axis} acceleration",
+                        f"the {axis} acceleration limit", span, "A sin(2 pi f t) peaks at (2 pi f)^2 A in acceleration")
+        ok &= self.rate("E-jerk", w ** 3 * amp, self.jerk[i], jd, f"peak {axis} jerk",
+                        f"the {axis} jerk limit", span, "A sin(2 pi f t) peaks at (2 pi f)^3 A in jerk")
         for val in (self.pose[i] - amp, self.pose[i] + amp):
             if not self.in_travel(i, val, b.kw["amplitude"].span, "the sine reaches "):
                 ok = False
@@ -859,6 +886,11 @@ class _Lowerer:
 
 
 _KIND = {"vel": "speed", "acc": "acceleration", "jerk": "jerk", "accel": "acceleration"}
+
+
+def _n(k: int) -> str:
+    """A count for a message: 1,000,000 or, past 1e12, 1e+30."""
+    return f"{k:,}" if k < 10**12 else f"{k:.3g}"
 
 
 def _dym(word: str, choices) -> str:

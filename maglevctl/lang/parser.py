@@ -44,6 +44,7 @@ _FRIENDLY = {
     "LET": "'let'",
     "REPEAT": "'repeat'",
     "$END": "the end of the line",
+    "<END-OF-FILE>": "the end of the line",
 }
 _VALUE_START = {"QUANTITY", "NAME", "MINUS", "STRING", "LPAR"}
 
@@ -173,9 +174,16 @@ def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagno
             what = "the line ends too early"
         else:
             span = Span(file, lineno, tok.column, lineno, tok.end_column or tok.column + 1)
-            what = f"unexpected {_FRIENDLY.get(tok.type, tok.type)} {str(tok)!r}" if tok.type not in ("LET", "REPEAT") \
-                else f"'{tok}' is a keyword and cannot be used here"
-        diags.append(Diagnostic("error", "E-syntax", what + _expected(exc.expected), span))
+            if tok.type in ("LET", "REPEAT"):
+                what = f"'{tok}' is a keyword and cannot be used here"
+            elif tok.type in ("QUANTITY", "NAME", "STRING"):
+                what = f"unexpected {_FRIENDLY[tok.type]} {str(tok)!r}"
+            else:
+                what = f"unexpected '{tok}'"
+        notes = ()
+        if code.count("{") + code.count("}") > 1 or ("{" in code and not code.rstrip().endswith("{")):
+            notes = ("a '{' ends its line: put each statement of the block on a line of its own",)
+        diags.append(Diagnostic("error", "E-syntax", what + _expected(exc.expected), span, notes))
         return None
     except UnexpectedInput as exc:  # pragma: no cover - other lark errors (none expected for LALR)
         diags.append(Diagnostic("error", "E-syntax", f"cannot parse this line: {exc}", _line_span(file, lineno, line)))
