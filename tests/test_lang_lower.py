@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import sys
 import types
@@ -224,3 +225,20 @@ def test_wafer_errors_from_the_layout(monkeypatch, stage):
     assert ei.value.diagnostics[0].code == "E-range" and "3 wafer sites" in ei.value.diagnostics[0].message
     _fake_grid(monkeypatch, [], error="field larger than wafer")
     assert codes(stage, "wafer diameter=100mm field=10mm edge=3mm\n") == ["E-grid"]
+
+
+def test_every_example_in_the_language_doc_compiles(stage):
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).parent.parent / "docs" / "language.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```\n(.*?)```", doc, flags=re.S)
+    checked = 0
+    for block in blocks:
+        if "error[" in block or block.lstrip().startswith("sites"):
+            continue  # rendered output; needs a CSV file
+        if block.lstrip().startswith("wafer") and importlib.util.find_spec("maglevctl.grid") is None:
+            continue  # the layout library is integrated separately
+        compile_(stage, block)
+        checked += 1
+    assert checked >= 12

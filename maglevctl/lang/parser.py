@@ -46,6 +46,7 @@ _FRIENDLY = {
     "$END": "the end of the line",
     "<END-OF-FILE>": "the end of the line",
 }
+_NOUN = {"QUANTITY": "number", "NAME": "name", "STRING": "string"}
 _VALUE_START = {"QUANTITY", "NAME", "MINUS", "STRING", "LPAR"}
 
 
@@ -177,7 +178,7 @@ def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagno
             if tok.type in ("LET", "REPEAT"):
                 what = f"'{tok}' is a keyword and cannot be used here"
             elif tok.type in ("QUANTITY", "NAME", "STRING"):
-                what = f"unexpected {_FRIENDLY[tok.type]} {str(tok)!r}"
+                what = f"unexpected {_NOUN[tok.type]} {str(tok)!r}"
             else:
                 what = f"unexpected '{tok}'"
         notes = ()
@@ -191,6 +192,12 @@ def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagno
     if not tree.children:
         return None
     return _Builder(file, lineno, line.strip(), diags).stmt(tree.children[0])
+
+
+@lru_cache(maxsize=256)
+def _unit(text: str):
+    """parse_unit, memoised: a program repeats a handful of units many times."""
+    return parse_unit(text)
 
 
 def _scale(value: float, factor: float) -> float:
@@ -273,7 +280,7 @@ class _Builder:
         span = self.span(tok)
         number, unit = m.group(1), m.group(2)
         try:
-            factor, dim = parse_unit(unit)
+            factor, dim = _unit(unit)
         except (UnitError, OverflowError, ValueError) as exc:
             if not isinstance(exc, UnitError):
                 exc = "unit exponent out of range"
