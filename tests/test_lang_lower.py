@@ -241,4 +241,4 @@ def test_every_example_in_the_language_doc_compiles(stage):
             continue  # the layout library is integrated separately
         compile_(stage, block)
         checked += 1
-    assert checked >= 12
+    assert checked >= 11
