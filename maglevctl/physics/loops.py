@@ -104,10 +104,14 @@ def delay_samples(stage: Stage, delay: int | None) -> int:
     return d
 
 
-def discrete_loop(stage: Stage, axis: str, delay: int | None = None,
-                  source: str | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(num, den) in z of L(z) = C(z) P_zoh(z) z^-d."""
-    cn, cd = discrete_controller(stage, axis, source).tf()
+def discrete_loop(stage: Stage, axis: str, delay: int | None = None, source: str | None = None,
+                  controller: controllers.DiscreteLeadLag | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(num, den) in z of L(z) = C(z) P_zoh(z) z^-d.
+
+    ``controller`` (a precomputed discrete controller) takes precedence over ``source``.
+    """
+    ctrl = discrete_controller(stage, axis, source) if controller is None else controller
+    cn, cd = ctrl.tf()
     pn, pd = zoh_plant_tf(stage, axis)
     den = np.polymul(cd, pd)
     d = delay_samples(stage, delay)
@@ -116,19 +120,28 @@ def discrete_loop(stage: Stage, axis: str, delay: int | None = None,
     return np.polymul(cn, pn), den
 
 
+def s_response(num: np.ndarray, den: np.ndarray):
+    """w (rad/s) -> num(jw) / den(jw), vectorised."""
+    return lambda w: np.polyval(num, 1j * np.asarray(w, dtype=float)) / np.polyval(den, 1j * np.asarray(w, dtype=float))
+
+
+def z_response(num: np.ndarray, den: np.ndarray, T: float):
+    """w (rad/s) -> num(z) / den(z) at z = exp(jwT), vectorised."""
+    def f(w):
+        z = np.exp(1j * np.asarray(w, dtype=float) * T)
+        return np.polyval(num, z) / np.polyval(den, z)
+    return f
+
+
 def continuous_response(stage: Stage, axis: str, w: np.ndarray) -> np.ndarray:
     """L(jw) for w (rad/s), complex, same shape as w."""
-    num, den = continuous_loop(stage, axis)
-    s = 1j * np.asarray(w, dtype=float)
-    return np.polyval(num, s) / np.polyval(den, s)
+    return s_response(*continuous_loop(stage, axis))(w)
 
 
 def discrete_response(stage: Stage, axis: str, w: np.ndarray, delay: int | None = None,
                       source: str | None = None) -> np.ndarray:
     """L(e^{jwT}) for w (rad/s) below Nyquist, complex."""
-    num, den = discrete_loop(stage, axis, delay, source)
-    z = np.exp(1j * np.asarray(w, dtype=float) * stage.sample_period_s)
-    return np.polyval(num, z) / np.polyval(den, z)
+    return z_response(*discrete_loop(stage, axis, delay, source), stage.sample_period_s)(w)
 
 
 # ---------------------------------------------------------------------------------------
@@ -226,7 +239,7 @@ def _sort_poles(p: np.ndarray) -> np.ndarray:
 
 def continuous_figures(stage: Stage, axis: str) -> LoopFigures:
     num, den = continuous_loop(stage, axis)
-    wc, pm, gm = margins(lambda w: continuous_response(stage, axis, w), 0.1, math.pi / stage.sample_period_s)
+    wc, pm, gm = margins(s_response(num, den), 0.1, math.pi / stage.sample_period_s)
     poles = _sort_poles(np.roots(np.polyadd(den, num)))
     return LoopFigures(axis, "continuous", "continuous", 0, wc, pm, gm, poles,
                        dominant_pair(poles, np.roots(num)), bool(np.all(poles.real < 0)))
@@ -239,20 +252,20 @@ def z_to_s(z: np.ndarray, T: float) -> np.ndarray:
         return np.log(z) / T
 
 
-def discrete_figures(stage: Stage, axis: str, delay: int | None = None,
-                     source: str | None = None) -> LoopFigures:
-    """Figures of the 5 kHz loop; ``delay``/``source`` override the stage's choices."""
+def discrete_figures(stage: Stage, axis: str, delay: int | None = None, source: str | None = None,
+                     controller: controllers.DiscreteLeadLag | None = None) -> LoopFigures:
+    """Figures of the 5 kHz loop; ``delay``/``source``/``controller`` override the stage's choices."""
     T = stage.sample_period_s
     d = delay_samples(stage, delay)
-    num, den = discrete_loop(stage, axis, d, source)
+    ctrl = discrete_controller(stage, axis, source) if controller is None else controller
+    num, den = discrete_loop(stage, axis, d, controller=ctrl)
     w_nyq = math.pi / T
-    wc, pm, gm = margins(lambda w: discrete_response(stage, axis, w, d, source), 0.1, 0.999 * w_nyq)
+    wc, pm, gm = margins(z_response(num, den, T), 0.1, 0.999 * w_nyq)
     zp = np.roots(np.polyadd(den, num))
     poles = _sort_poles(z_to_s(zp, T))
     zz = np.roots(num)
     zeros = z_to_s(zz[np.abs(zz) > 1e-12], T)
-    ctrl = discrete_controller(stage, axis, source).source
-    return LoopFigures(axis, "discrete", ctrl, d, wc, pm, gm, poles,
+    return LoopFigures(axis, "discrete", ctrl.source, d, wc, pm, gm, poles,
                        dominant_pair(poles, zeros, w_nyq), bool(np.all(np.abs(zp) < 1.0)))
 
 

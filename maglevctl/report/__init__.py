@@ -1,0 +1,1 @@
+"""Reports built from the library: figures beside their references, plots."""
