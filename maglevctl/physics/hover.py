@@ -61,3 +61,21 @@ def hover(stage: Stage, force_constant_NpA: float | None = None) -> Hover:
 def paper_power_W(stage: Stage) -> float:
     """Eq. 18's reckoning: nominal phase current in all nine phases, 9 i_nom^2 R (W)."""
     return 9.0 * stage.coils.nominal_current_A**2 * stage.coils.resistance_ohm
+
+
+def gap_stiffness(stage: Stage) -> np.ndarray:
+    """(3, 3) stiffness of the gap law at hover for [z, theta, psi] (N/m, N, N*m/rad).
+
+    Each motor's vertical force is F_k e^(-gamma1 dgap_k) at fixed i_D, with
+    dgap_k = v_k . [z, theta, psi] and v_k = [1, y_k, -x_k] (motor.motor_gaps), so the wrench
+    [f_z, tau_theta, tau_psi] = sum v_k f_k falls off as K = gamma1 sum F_k v_k v_k^T: a
+    restoring spring at hover. Its z entry is gamma1 M g. This is the term of eq. 19; the
+    paper's measured K of eq. 20 is a separate stage key (springs.kz_Npm).
+    """
+    u = hover_forces(stage)
+    g1 = stage.force_law.gamma1_per_m
+    K = np.zeros((3, 3))
+    for k, m in enumerate(stage.motors):
+        v = np.array([1.0, m.y_m, -m.x_m])
+        K += g1 * u[3 + k] * np.outer(v, v)
+    return K

@@ -194,33 +194,37 @@ def nonlinear_available() -> bool:
 @dataclass(frozen=True, slots=True)
 class NonlinearStep:
     metrics: StepMetrics
-    t: np.ndarray  # (N,) s
+    t: np.ndarray  # (N,) s, 0 at the step
     measured: np.ndarray  # (N,) m, the step axis as the sensors report it
     true: np.ndarray  # (N,) m
-    t_step_s: float
     ideal: bool
 
 
-def nonlinear_step(stage: Stage, exp: StepExperiment, duration_s: float = 0.3, t_step_s: float = 0.02,
-                   ideal: bool = True, seed: int | None = None) -> NonlinearStep:
+def nonlinear_step(stage: Stage, exp: StepExperiment, duration_s: float = 0.3, settle_s: float = 1.0,
+                   ideal: bool = True, seed: int | None = None, keep_before_s: float = 0.02) -> NonlinearStep:
     """One paper step on the full nonlinear 6-DOF simulator (maglevctl.sim).
 
-    The record starts ``t_step_s`` before the step at the initial pose, so the loop is at rest
-    when the step comes; metrics are taken on the true position (measured carries the noise).
+    The simulator starts at rest at the initial pose with empty integrators, which is not an
+    equilibrium away from home (the springs pull towards home; at z = 1.5 um the integrator
+    must take up K_z * 48.5 um), so the loop first holds the initial pose for ``settle_s``
+    and the step comes after that. Metrics: on the true position when ``ideal`` (the sensors
+    then read it exactly), on the measured position otherwise (what the paper's sensors
+    show). The returned traces start ``keep_before_s`` before the step; t = 0 at the step.
     """
     from maglevctl.sim import simulate
 
-    _, ref = step_reference(stage, exp, duration_s + t_step_s, t_step_s)
+    _, ref = step_reference(stage, exp, settle_s + duration_s, settle_s)
     res = simulate(stage, ref, initial_pose=ref[0].copy(), ideal=ideal,
                    seed=stage.noise.seed if seed is None else seed)
     fault = getattr(res, "fault", None)
     if fault is not None:
         raise StepError(f"the {exp.axis} step of {exp.size_m * 1e6:g} um stopped: {fault.message()}")
     i = AXES.index(exp.axis)
-    t = np.asarray(res.t, dtype=float)
+    t = np.asarray(res.t, dtype=float) - settle_s
     true = np.asarray(res.true, dtype=float)[:, i]
     meas = np.asarray(res.measured, dtype=float)[:, i]
-    m = step_metrics(t, true, t_step_s, initial_position(stage, exp), exp.size_m)
+    m = step_metrics(t, true if ideal else meas, 0.0, initial_position(stage, exp), exp.size_m)
     if not math.isfinite(m.steady_state_error_m):
         raise StepError(f"the {exp.axis} step simulation returned non-finite positions")
-    return NonlinearStep(m, t, meas, true, t_step_s, ideal)
+    keep = t >= -keep_before_s - 1e-12
+    return NonlinearStep(m, t[keep], meas[keep], true[keep], ideal)

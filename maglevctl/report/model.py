@@ -167,6 +167,12 @@ def _figures(r: ModelReport) -> list[Figure]:
     kz, mz = stiffness_vector(s)[2], s.mass.mass_kg
     F.append(Figure("constants.z_resonance_hz", "constants", "z magnetic-spring resonance", "Hz",
                     ref.Z_RESONANCE_HZ, math.sqrt(kz / mz) / (2 * math.pi), source="paper Fig. 7"))
+    kg = hover.gap_stiffness(s)
+    F.append(Figure("constants.gap_stiffness_z_Npm", "constants", "z stiffness of the gap law, gamma1 M g", "N/m",
+                    ref.KZ_NPM, float(kg[0, 0]),
+                    note=f"eq. 19's spring term = {kg[0, 0] / kz:.3f} x K_z; the nonlinear model adds it to "
+                         f"K_z: {kz + kg[0, 0]:.0f} N/m, {math.sqrt((kz + kg[0, 0]) / mz) / (2 * math.pi):.2f} Hz",
+                    source="paper eqs. 19-20"))
 
     h, hp = r.hover, r.hover_paper_kf
     for k, m in enumerate(MOTORS):
@@ -280,6 +286,8 @@ def to_json(r: ModelReport) -> dict:
                                  "phase_rms_A": hp.per_motor("phase_rms_A"),
                                  "power_W": hp.power_W, "w_per_n": hp.w_per_n},
         "eq18_power_W": hover.paper_power_W(s),
+        "gap_stiffness": dict(zip(("z_Npm", "theta_Nmprad", "psi_Nmprad"),
+                                  np.diag(hover.gap_stiffness(s)).tolist())),
     }
     out["loops"] = {}
     for a in AXES:

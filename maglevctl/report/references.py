@@ -43,6 +43,8 @@ WEIGHT_N = 57.98
 PHASE_CURRENT_A = 0.56
 POWER_W = 54.8675
 W_PER_N = 0.946
+# [paper eq. 20] magnetic spring "obtained by experiment".
+KZ_NPM = 2382.0
 # [paper §4.1, Fig. 7] resonance peak of the z loop at 3.18 Hz.
 Z_RESONANCE_HZ = 3.18
 
