@@ -138,10 +138,10 @@ def continuous_response(stage: Stage, axis: str, w: np.ndarray) -> np.ndarray:
     return s_response(*continuous_loop(stage, axis))(w)
 
 
-def discrete_response(stage: Stage, axis: str, w: np.ndarray, delay: int | None = None,
-                      source: str | None = None) -> np.ndarray:
+def discrete_response(stage: Stage, axis: str, w: np.ndarray, delay: int | None = None, source: str | None = None,
+                      controller: controllers.DiscreteLeadLag | None = None) -> np.ndarray:
     """L(e^{jwT}) for w (rad/s) below Nyquist, complex."""
-    return z_response(*discrete_loop(stage, axis, delay, source), stage.sample_period_s)(w)
+    return z_response(*discrete_loop(stage, axis, delay, source, controller), stage.sample_period_s)(w)
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,0 +1,61 @@
+"""`maglevctl model`: the paper's figures beside the model's, computed from the stage."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from maglevctl.cli.common import load_stage_or_exit, stage_option
+
+
+@click.command("model")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON instead of the table.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True), default=None,
+              metavar="FILE.png", help="Also draw Bode plots of the loops and the step responses.")
+@click.option("--linear-only", is_flag=True,
+              help="Skip the nonlinear step simulations; step figures come from the linear 5 kHz loop.")
+@click.option("--noisy", is_flag=True, help="Also run the steps with noise on (the stage's seed).")
+@stage_option
+def model(as_json, plot_path, linear_only, noisy, stage_path):
+    """Put every figure the paper states beside the model's own, computed at run time.
+
+    Constants (force constant, force quantum), hover forces, phase currents, coil power
+    and W/N, the six loops (phase margin, crossover, dominant closed-loop poles) for the
+    continuous design and for the loop as implemented at 5 kHz (ZOH plant, computation
+    delay), the discrete root mapping, and the paper's step responses (5 um in x, 20 um in
+    y, 10 um in z from 1.5 um) on the full nonlinear model, with the linear loop beside.
+
+    \b
+    Examples:
+      maglevctl model
+      maglevctl model --json > model.json
+      maglevctl model --plot loops.png
+      maglevctl model --stage heavy.toml --json
+    """
+    from maglevctl.physics.loops import LoopError
+    from maglevctl.report import model as report
+
+    if plot_path is not None and not plot_path.lower().endswith(".png"):
+        raise click.BadParameter(f"{plot_path!r} does not end in .png", param_hint="--plot")
+    stage = load_stage_or_exit(stage_path)
+    try:
+        rep = report.build(stage, nonlinear=not linear_only, noisy=noisy)
+    except LoopError as exc:
+        click.echo(f"error: stage {stage.source}: {exc}", err=True)
+        sys.exit(1)
+    if plot_path is not None:
+        from maglevctl.report.plots_model import plot
+
+        try:
+            plot(rep, plot_path)
+        except OSError as exc:
+            click.echo(f"error: cannot write {plot_path}: {exc.strerror or exc}", err=True)
+            sys.exit(1)
+    if as_json:
+        click.echo(json.dumps(rep.to_json(), indent=1, allow_nan=False))
+    else:
+        click.echo(report.format_table(rep), nl=False)
+        if plot_path is not None:
+            click.echo(f"wrote {plot_path}")
