@@ -42,7 +42,7 @@ def model(as_json, plot_path, linear_only, noisy, stage_path):
     stage = load_stage_or_exit(stage_path)
     try:
         rep = report.build(stage, nonlinear=not linear_only, noisy=noisy)
-    except LoopError as exc:
+    except (LoopError, ValueError) as exc:  # e.g. a loop without crossover: the stage cannot be analysed
         click.echo(f"error: stage {stage.source}: {exc}", err=True)
         sys.exit(1)
     if plot_path is not None:

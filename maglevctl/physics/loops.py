@@ -239,7 +239,10 @@ def _sort_poles(p: np.ndarray) -> np.ndarray:
 
 def continuous_figures(stage: Stage, axis: str) -> LoopFigures:
     num, den = continuous_loop(stage, axis)
-    wc, pm, gm = margins(s_response(num, den), 0.1, math.pi / stage.sample_period_s)
+    try:
+        wc, pm, gm = margins(s_response(num, den), 0.1, math.pi / stage.sample_period_s)
+    except LoopError as exc:
+        raise LoopError(f"continuous {axis} loop: {exc}") from None
     poles = _sort_poles(np.roots(np.polyadd(den, num)))
     return LoopFigures(axis, "continuous", "continuous", 0, wc, pm, gm, poles,
                        dominant_pair(poles, np.roots(num)), bool(np.all(poles.real < 0)))
@@ -260,7 +263,10 @@ def discrete_figures(stage: Stage, axis: str, delay: int | None = None, source: 
     ctrl = discrete_controller(stage, axis, source) if controller is None else controller
     num, den = discrete_loop(stage, axis, d, controller=ctrl)
     w_nyq = math.pi / T
-    wc, pm, gm = margins(z_response(num, den, T), 0.1, 0.999 * w_nyq)
+    try:
+        wc, pm, gm = margins(z_response(num, den, T), 0.1, 0.999 * w_nyq)
+    except LoopError as exc:
+        raise LoopError(f"5 kHz {axis} loop: {exc}") from None
     zp = np.roots(np.polyadd(den, num))
     poles = _sort_poles(z_to_s(zp, T))
     zz = np.roots(num)

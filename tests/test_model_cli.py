@@ -1,0 +1,71 @@
+"""`maglevctl model` through click's CliRunner."""
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from maglevctl.cli import cli
+
+
+def run(*args):
+    return CliRunner().invoke(cli, ["model", *args])
+
+
+def test_model_json_linear_only():
+    r = run("--json", "--linear-only")
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert d["stage"] and d["stage_source"] == "builtin:paper"
+    assert set(d) >= {"figures", "hover", "loops", "steps"}
+    assert d["loops"]["z"]["continuous"]["phase_margin_deg"] == pytest.approx(48.5, abs=0.05)
+    assert d["hover"]["w_per_n"] == pytest.approx(0.928, abs=1e-3)
+    assert d["steps"]["z"]["model"] == "linear"
+
+
+def test_model_table():
+    r = run("--linear-only")
+    assert r.exit_code == 0, r.output
+    assert "force constant K_f" in r.output
+    assert "20.3695" in r.output and "20.14" in r.output
+    assert "z PM, 5 kHz" in r.output
+
+
+def test_model_plot(tmp_path):
+    out = tmp_path / "m.png"
+    r = run("--linear-only", "--plot", str(out))
+    assert r.exit_code == 0, r.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert f"wrote {out}" in r.output
+
+
+def test_model_bad_plot_name_is_a_usage_error(tmp_path):
+    r = run("--plot", str(tmp_path / "m.txt"))
+    assert r.exit_code == 2
+    assert "does not end in .png" in r.output
+
+
+def test_model_bad_stage_is_a_usage_error(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("[mass]\nmas_kg = 3\n")
+    r = run("--stage", str(p))
+    assert r.exit_code == 2
+    assert "mass.mas_kg" in r.output and "Traceback" not in r.output
+
+
+def test_model_unanalysable_loop_is_a_clean_error(tmp_path):
+    p = tmp_path / "weak.toml"
+    p.write_text("[controllers.x]\ngain = 1e-9\n")
+    r = run("--stage", str(p), "--linear-only")
+    assert r.exit_code == 1
+    assert "error:" in r.output and "x" in r.output and "Traceback" not in r.output
+
+
+def test_model_stage_file_changes_the_json(tmp_path):
+    p = tmp_path / "heavy.toml"
+    p.write_text("[mass]\nmass_kg = 7.5\n")
+    base = json.loads(run("--json", "--linear-only").output)
+    heavy = json.loads(run("--json", "--linear-only", "--stage", str(p)).output)
+    assert heavy["stage_source"].endswith("heavy.toml")
+    assert heavy["hover"]["power_W"] == pytest.approx(base["hover"]["power_W"] * (7.5 / 5.91) ** 2, rel=1e-9)
+    assert heavy["loops"]["x"]["continuous"]["crossover_hz"] < base["loops"]["x"]["continuous"]["crossover_hz"]
