@@ -118,11 +118,24 @@ def test_gains_and_delay_move_the_loops(tmp_path, base):
     assert r.continuous["z"].phase_margin_deg == base.continuous["z"].phase_margin_deg
 
 
-def test_nonlinear_steps_are_the_headline(stage):
+@pytest.fixture(scope="module")
+def full(stage):
     pytest.importorskip("maglevctl.sim")
-    r = report.build(stage)
+    return report.build(stage)
+
+
+def test_nonlinear_steps_are_the_headline(full):
+    r = full
     d = r.to_json()["steps"]
     for a in ("x", "y", "z"):
         assert d[a]["model"] == "nonlinear"
         assert d[a]["linear"]["rise_s"] == pytest.approx(d[a]["rise_s"], rel=0.05)
     assert fig(r, "steps.z.rise_s").note.startswith("nonlinear")
+
+
+def test_gap_spring_explains_the_nonlinear_z_step(full):
+    z = full.steps["z"]
+    assert z.linear_gap is not None
+    # the nonlinear model carries the gap-law spring on top of K_z; the linear loop with it agrees
+    assert z.nonlinear.metrics.settling_s == pytest.approx(z.linear_gap.settling_s, rel=0.05)
+    assert z.nonlinear.metrics.overshoot_pct == pytest.approx(z.linear_gap.overshoot_pct, abs=1.0)

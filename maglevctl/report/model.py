@@ -12,6 +12,7 @@ figure: "=" printed value, "<" an upper bound, "~" an approximate figure.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -58,6 +59,7 @@ class StepRun:
     linear: steps.StepMetrics
     linear_t: np.ndarray
     linear_y: np.ndarray  # absolute position (m)
+    linear_gap: steps.StepMetrics | None = None  # z only: plant spring K_z + gamma1 M g
     nonlinear: steps.NonlinearStep | None = None
     noisy: steps.NonlinearStep | None = None
     error: str | None = None  # why the nonlinear run is missing
@@ -134,6 +136,13 @@ def _steps(stage, ctrl, nonlinear, noisy, duration_s) -> dict[str, StepRun]:
         x0 = steps.initial_position(stage, exp)
         t, y = steps.linear_step(stage, exp.axis, exp.size_m, duration_s, controller=ctrl[exp.axis])
         run = StepRun(exp, steps.step_metrics(t, y + x0, 0.0, x0, exp.size_m), t, y + x0)
+        if exp.axis == "z" and stage.force_law.gap_dependence:
+            # the same controller against the plant stiffened by the gap law (hover.gap_stiffness),
+            # which the nonlinear model carries on top of K_z: it explains most of their difference
+            kz = stage.springs.kz_Npm + hover.gap_stiffness(stage)[0, 0]
+            stiff = dataclasses.replace(stage, springs=dataclasses.replace(stage.springs, kz_Npm=kz))
+            tg, yg = steps.linear_step(stiff, "z", exp.size_m, duration_s, controller=ctrl["z"])
+            run.linear_gap = steps.step_metrics(tg, yg + x0, 0.0, x0, exp.size_m)
         if have_sim:
             try:
                 run.nonlinear = steps.nonlinear_step(stage, exp, duration_s, ideal=True)
@@ -231,6 +240,8 @@ def _figures(r: ModelReport) -> list[Figure]:
 
     for a, run in r.steps.items():
         kind, m = run.headline
+        if run.error and run.nonlinear is None:
+            kind = "linear (no nonlinear run: see notes)"
         src = "paper §5.2, " + run.experiment.figure
         tag = f"{a} {run.experiment.size_m * 1e6:g} um step"
         F.append(Figure(f"steps.{a}.rise_s", "steps", f"{tag}: rise 10-90 %", "s", ref.STEP_RISE_MAX_S, m.rise_s,
@@ -252,6 +263,13 @@ def _figures(r: ModelReport) -> list[Figure]:
             F.append(Figure(f"steps.{a}.linear.settling_s", "steps", f"{tag}: settling, linear loop", "s",
                             ref.STEP_SETTLING_S, lm.settling_s, relation="~", note="linear discrete loop",
                             source=src))
+        if run.linear_gap is not None:
+            g = run.linear_gap
+            note = "linear loop, plant spring K_z + gamma1 M g (the gap law)"
+            F.append(Figure(f"steps.{a}.linear_gap.overshoot_pct", "steps", f"{tag}: overshoot, linear + gap spring",
+                            "%", ref.STEP_OVERSHOOT_PCT, g.overshoot_pct, relation="~", note=note, source=src))
+            F.append(Figure(f"steps.{a}.linear_gap.settling_s", "steps", f"{tag}: settling, linear + gap spring",
+                            "s", ref.STEP_SETTLING_S, g.settling_s, relation="~", note=note, source=src))
     return F
 
 
@@ -313,6 +331,8 @@ def to_json(r: ModelReport) -> dict:
             d["nonlinear"] = _metrics_json(run.nonlinear.metrics)
         if run.noisy is not None:
             d["noisy"] = _metrics_json(run.noisy.metrics)
+        if run.linear_gap is not None:
+            d["linear_gap_spring"] = _metrics_json(run.linear_gap)
         if run.error:
             d["nonlinear_error"] = run.error
         out["steps"][a] = d
