@@ -10,7 +10,9 @@ One control period T (200 us) at global sample g, true state x = [q - home, q'] 
 2. Control. Six biquads on e = ref - m give the modal wrench; plus M g in z (the DSP's hover
    bias at the nominal gap) and, with feedforward, M ref_acc (the full mass matrix).
 3. Currents. u = T^-1 w -> [i_Q, i_D] = u / K_f -> inverse DQ at the commutation angle of
-   the MEASURED pose -> Clarke inverse -> 9 phase demands. A demand beyond trip_current_A is
+   the MEASURED pose -> Clarke inverse -> 9 phase demands. (cos, sin) of that angle are
+   last period's rotated by the angle step (series), re-anchored on math.sin/cos every 256
+   periods and whenever the step exceeds 0.05 rad: a few ulp from libm, 6 libm calls saved. A demand beyond trip_current_A is
    an over-current fault. 12-bit DAC rounding, clipping to +-max_current_A (counted; a phase
    clipped for more than trip_saturated_s is an over-current fault).
 4. Delay. The phase currents (with the angle they were commutated at) enter a ring buffer
@@ -90,8 +92,9 @@ def comm_angle(k, x, y, sphi, cphi, mxy, latx, gamma1):
 
 
 @njit(inline="always", cache=True)
-def quantise(v, q):
-    return math.floor(v / q + 0.5) * q
+def quantise(v, q, inv_q):
+    """v rounded to the nearest multiple of q (inv_q = 1 / q); rint, no division in the loop."""
+    return np.rint(v * inv_q) * q
 
 
 @njit(cache=True)
@@ -122,11 +125,12 @@ def command_phases(w, pose, sc, Tinv, mxy, latx, Cinv, slot):
 @njit(cache=True, nogil=True, fastmath=False)
 def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, Cinv, Pcl,
         Ad, Bd, gnb, gw, ki, wi, fi, home,
-        xs, ce, cu, dbuf, satc, rng, ar, step,
+        xs, ce, cu, dbuf, cm, satc, rng, ar, step,
         r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault):
     """Advance the loop over ref (n, 6) (acc (n, 6) or (1, 6) when fl[F_FF] == 0).
 
     State arrays (xs (12,), ce/cu (6, 2) controller e/u history, dbuf (D+1, 18) delay ring,
+    cm (3, 3) last commutation [angle, cos, sin] per motor,
     satc (9,) int64 saturation run lengths, rng (4,) uint64, ar (6, 2) AR(2) history,
     step (1,) int64 global sample index) are advanced in place. Recording arrays r_* have
     one row per recorded sample; summ (N_SUMM,) accumulates; fault (N_FAULT,) is filled on a
@@ -159,6 +163,10 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     ff = fl[F_FF] != 0
     dec = fl[F_DECIMATE]
     nslot = D + 1
+    ikf = 1.0 / kf
+    ilres = 1.0 / lres if lres > 0 else 0.0
+    ivres = 1.0 / vres if vres > 0 else 0.0
+    idq = 1.0 / dq
 
     s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
     pose = np.empty(6)  # true pose (absolute), updated per substep
@@ -172,15 +180,18 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     xn = np.empty(12)
     ph = np.empty(9)
     g = step[0]
+    slot = g % nslot  # ring slot written this period
+    rslot = (g + 1) % nslot  # slot read: written D periods ago
+    dcnt = g % dec  # record when 0
+    anchor = g % 256  # exact commutation trig when 0
     ri = 0
     done = 0
     for n_i in range(n):
         # ---- 1. true pose, numeric and travel checks ----------------------------------------
-        finite = True
+        z0 = 0.0
         for i in range(12):
-            if not math.isfinite(xs[i]):
-                finite = False
-        if not finite:
+            z0 += xs[i] * 0.0  # NaN if any state is inf or NaN
+        if z0 != 0.0:
             fault[0] = FAULT_NUMERIC
             fault[1] = g
             fault[2] = -1
@@ -206,7 +217,7 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         pl2 = pose[5] + nz[5]
         for j in range(3):
             v = Sl[j, 0] * pl0 + Sl[j, 1] * pl1 + Sl[j, 2] * pl2
-            rd[j] = quantise(v, lres) if qsens else v
+            rd[j] = quantise(v, lres, ilres) if qsens else v
         for j in range(3):
             v = Sl_inv[j, 0] * rd[0] + Sl_inv[j, 1] * rd[1] + Sl_inv[j, 2] * rd[2]
             meas[0 if j == 0 else (1 if j == 1 else 5)] = v
@@ -216,7 +227,7 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         vfault = -1
         for j in range(3):
             v = Sv[j, 0] * pv0 + Sv[j, 1] * pv1 + Sv[j, 2] * pv2
-            rd[j] = quantise(v, vres) if qsens else v
+            rd[j] = quantise(v, vres, ivres) if qsens else v
             if vfault < 0 and not (sc[S_VLO] <= rd[j] <= sc[S_VHI]):
                 vfault = j
         for j in range(3):
@@ -266,7 +277,6 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
                     a_i += Mm[i, j] * acc[n_i, j]
                 w[i] += a_i
         # ---- 3. allocation -> DQ -> phases at the measured pose -> DAC -> saturation ---------
-        slot = g % nslot
         sphi, cphi = sincos(meas[5])
         ofault = -1
         oval = 0.0
@@ -278,11 +288,22 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
             for j in range(6):
                 fq += Tinv[k, j] * w[j]
                 fd += Tinv[3 + k, j] * w[j]
-            iq = fq / kf
-            idd = fd / kf
+            iq = fq * ikf
+            idd = fd * ikf
             a = comm_angle(k, meas[0], meas[1], sphi, cphi, mxy, latx, gamma1)
-            sa = math.sin(a)
-            ca = math.cos(a)
+            da = a - cm[k, 0]
+            if anchor != 0 and abs(da) < 0.05:
+                # rotate last period's (cos, sin) by the small angle step: exact to a few
+                # ulp, re-anchored on math.sin/cos every 256 periods (saves 6 libm calls)
+                sd, cd = sincos(da)
+                ca = cm[k, 1] * cd - cm[k, 2] * sd
+                sa = cm[k, 2] * cd + cm[k, 1] * sd
+            else:
+                sa = math.sin(a)
+                ca = math.cos(a)
+            cm[k, 0] = a
+            cm[k, 1] = ca
+            cm[k, 2] = sa
             ia = ca * iq - sa * idd
             ib = sa * iq + ca * idd
             dbuf[slot, DB_A + k] = a
@@ -296,7 +317,7 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
                     oval = p
                     olim = itrip
                 if qdac:
-                    p = quantise(p, dq)
+                    p = quantise(p, dq, idq)
                 if sat:
                     if abs(p) > imax:
                         if ofault < 0 and satc[pi] >= tripsat:
@@ -321,7 +342,6 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         if any_clip:
             summ[U_DACSAT] += 1.0
         # ---- 4. delay: the coils get the currents of D samples ago ---------------------------
-        rslot = (g + 1) % nslot
         for j in range(9):
             ph[j] = dbuf[rslot, DB_PH + j]
         # ---- 5./6. force at the true pose, ZOH plant (S substeps) ----------------------------
@@ -392,7 +412,7 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         for j in range(9):
             if abs(ph[j]) > summ[U_PHPEAK + j]:
                 summ[U_PHPEAK + j] = abs(ph[j])
-        if g % dec == 0:
+        if dcnt == 0:
             r_t[ri] = g * T
             for i in range(6):
                 r_meas[ri, i] = meas[i]
@@ -407,6 +427,10 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
             ri += 1
         g += 1
         done += 1
+        slot = rslot
+        rslot = rslot + 1 if rslot + 1 < nslot else 0
+        dcnt = dcnt + 1 if dcnt + 1 < dec else 0
+        anchor = anchor + 1 if anchor < 255 else 0
     rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
     step[0] = g
     return done

@@ -158,13 +158,14 @@ class LoopState:
     ce: np.ndarray  # (6, 2) controller error history e[n-1], e[n-2]
     cu: np.ndarray  # (6, 2) controller output history
     dbuf: np.ndarray  # (D + 1, 18) delay ring: phases, angles, cos, sin
+    cm: np.ndarray  # (3, 3) last commutation [angle, cos, sin] per motor
     satc: np.ndarray  # (9,) int64 consecutive clipped periods per phase
     rng: np.ndarray  # (4,) uint64 generator state
     ar: np.ndarray  # (6, 2) AR(2) noise history
     step: np.ndarray  # (1,) int64 global sample index
 
     def args(self) -> tuple:
-        return (self.xs, self.ce, self.cu, self.dbuf, self.satc, self.rng, self.ar, self.step)
+        return (self.xs, self.ce, self.cu, self.dbuf, self.cm, self.satc, self.rng, self.ar, self.step)
 
 
 def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed: int) -> LoopState:
@@ -185,7 +186,8 @@ def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed:
     if p.fl[K.F_SAT]:
         np.clip(ph, -p.sc[K.S_IMAX], p.sc[K.S_IMAX], out=ph)
     dbuf[:] = slot
+    cm = np.column_stack([slot[K.DB_A:K.DB_A + 3], slot[K.DB_C:K.DB_C + 3], slot[K.DB_S:K.DB_S + 3]])
     rng = seed_state(seed)
     ar = stationary_start(noise_model(stage), rng)
-    return LoopState(xs=xs, ce=np.zeros((6, 2)), cu=np.zeros((6, 2)), dbuf=dbuf,
+    return LoopState(xs=xs, ce=np.zeros((6, 2)), cu=np.zeros((6, 2)), dbuf=dbuf, cm=np.ascontiguousarray(cm),
                      satc=np.zeros(9, dtype=np.int64), rng=rng, ar=ar, step=np.zeros(1, dtype=np.int64))
