@@ -74,6 +74,7 @@ class _Bound:
     kw: dict[str, ast.Arg]
     pos: list[ast.Arg]
     flags: set[str]
+    unknown: bool = False  # an unknown or extra argument was reported
 
 
 def lower(program: ast.Program, stage, *, base_dir: Path | None = None) -> ir.MotionProgram:
@@ -270,7 +271,7 @@ class _Lowerer:
 
     # ---------------------------------------------------------------- arguments
     def bind(self, node: ast.Command, kw: set[str], npos: int = 0, flags: set[str] = frozenset(),
-             aliases: dict[str, str] | None = None) -> _Bound:
+             aliases: dict[str, str] | None = None, takes: str | None = None) -> _Bound:
         aliases = aliases or {}
         out = _Bound({}, [], set())
         prev = None
@@ -284,6 +285,7 @@ class _Lowerer:
                 elif len(out.pos) < npos:
                     out.pos.append(a)
                 else:
+                    out.unknown = True
                     if self.extra(node, a, prev, kw, flags):
                         self._hinted.add(id(prev))
             else:
@@ -292,8 +294,9 @@ class _Lowerer:
                     choices = sorted(kw | set(aliases))
                     close = difflib.get_close_matches(a.name, choices, n=1, cutoff=0.6)
                     self._suggested.update(aliases.get(c, c) for c in close)
+                    out.unknown = True
                     self.err("E-unknown-arg", f"'{node.name}' has no argument '{a.name}'" + _dym(a.name, choices),
-                             a.name_span, f"'{node.name}' takes: " + " ".join(_order(choices)))
+                             a.name_span, f"'{node.name}' takes: " + (takes or " ".join(_order(choices))))
                 elif name in out.kw:
                     self.err("E-duplicate-arg", f"argument '{a.name}' is given twice"
                              + (f" (as '{out.kw[name].name}' too)" if out.kw[name].name != a.name else ""),
@@ -492,9 +495,10 @@ class _Lowerer:
     def c_limits(self, node: ast.Command) -> None:
         kw = {"speed", "accel", "jerk"} | {f"{a}.{r}" for a in AXES for r in ("vel", "acc", "jerk")}
         aliases = {f"{al}.{r}": f"{ax}.{r}" for al, ax in ALIASES.items() for r in ("vel", "acc", "jerk")}
-        b = self.bind(node, kw, aliases=aliases)
+        b = self.bind(node, kw, aliases=aliases, takes="speed accel jerk, and AXIS.vel AXIS.acc AXIS.jerk "
+                      "for AXIS in x y z theta psi phi (or rx ry rz)")
         if not b.kw:
-            if not any(a.name is None for a in node.args):
+            if not b.unknown:
                 self.err("E-missing-arg", "'limits' needs at least one of speed=, accel=, jerk= or AXIS.vel/acc/jerk=",
                          node.name_span)
             return
@@ -540,7 +544,7 @@ class _Lowerer:
         rel = "rel" in b.flags
         axes = [ax for ax in AXES if ax in b.kw]
         if not axes:
-            if not any(a.name is not None for a in node.args):
+            if not b.unknown:
                 self.err("E-missing-arg", "'move' needs at least one of x= y= z= theta= psi= phi=", node.name_span)
             return
         new = list(self.pose)
@@ -783,7 +787,9 @@ class _Lowerer:
             self.err("E-missing-arg", "'sites' needs a CSV file name, e.g. sites \"sites.csv\" dwell=20ms",
                      node.name_span)
             return
-        f = b.pos[0].value
+        f = self.resolve(b.pos[0].value)
+        if f is None:
+            return
         if not isinstance(f, ast.Str):
             self.err("E-dim", "the site file must be a quoted file name, e.g. \"sites.csv\"", f.span)
             return
