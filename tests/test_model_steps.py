@@ -29,7 +29,7 @@ def test_metrics_of_a_second_order_step(zeta):
     assert m.overshoot_pct == pytest.approx(100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), abs=1e-3)
     assert m.peak_s == pytest.approx(tp, abs=2e-5)
     # 2 % settling: the last exit from the band, found on a fine grid independently
-    tt = np.arange(0, 1.0, 1e-7)
+    tt = np.arange(0, 1.0, 1e-6)
     out = np.nonzero(np.abs(second_order(zeta, wn, tt) - 1) > 0.02)[0]
     assert m.settling_s == pytest.approx(tt[out[-1]], abs=2e-5)
     assert abs(m.steady_state_error_m) < 1e-12
