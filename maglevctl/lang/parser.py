@@ -44,7 +44,9 @@ _FRIENDLY = {
     "LET": "'let'",
     "REPEAT": "'repeat'",
     "$END": "the end of the line",
+    "<END-OF-FILE>": "the end of the line",
 }
+_NOUN = {"QUANTITY": "number", "NAME": "name", "STRING": "string"}
 _VALUE_START = {"QUANTITY", "NAME", "MINUS", "STRING", "LPAR"}
 
 
@@ -173,9 +175,16 @@ def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagno
             what = "the line ends too early"
         else:
             span = Span(file, lineno, tok.column, lineno, tok.end_column or tok.column + 1)
-            what = f"unexpected {_FRIENDLY.get(tok.type, tok.type)} {str(tok)!r}" if tok.type not in ("LET", "REPEAT") \
-                else f"'{tok}' is a keyword and cannot be used here"
-        diags.append(Diagnostic("error", "E-syntax", what + _expected(exc.expected), span))
+            if tok.type in ("LET", "REPEAT"):
+                what = f"'{tok}' is a keyword and cannot be used here"
+            elif tok.type in ("QUANTITY", "NAME", "STRING"):
+                what = f"unexpected {_NOUN[tok.type]} {str(tok)!r}"
+            else:
+                what = f"unexpected '{tok}'"
+        notes = ()
+        if code.count("{") + code.count("}") > 1 or ("{" in code and not code.rstrip().endswith("{")):
+            notes = ("a '{' ends its line: put each statement of the block on a line of its own",)
+        diags.append(Diagnostic("error", "E-syntax", what + _expected(exc.expected), span, notes))
         return None
     except UnexpectedInput as exc:  # pragma: no cover - other lark errors (none expected for LALR)
         diags.append(Diagnostic("error", "E-syntax", f"cannot parse this line: {exc}", _line_span(file, lineno, line)))
@@ -183,6 +192,12 @@ def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagno
     if not tree.children:
         return None
     return _Builder(file, lineno, line.strip(), diags).stmt(tree.children[0])
+
+
+@lru_cache(maxsize=256)
+def _unit(text: str):
+    """parse_unit, memoised: a program repeats a handful of units many times."""
+    return parse_unit(text)
 
 
 def _scale(value: float, factor: float) -> float:
@@ -265,7 +280,7 @@ class _Builder:
         span = self.span(tok)
         number, unit = m.group(1), m.group(2)
         try:
-            factor, dim = parse_unit(unit)
+            factor, dim = _unit(unit)
         except (UnitError, OverflowError, ValueError) as exc:
             if not isinstance(exc, UnitError):
                 exc = "unit exponent out of range"
