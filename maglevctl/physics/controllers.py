@@ -67,18 +67,18 @@ def continuous_crossover(stage: Stage, axis: str) -> float:
     num, den = plant_tf(stage, axis)
 
     def mag(w):
-        s = 1j * w
-        return abs(continuous_response(ll, np.array([w]))[0] * np.polyval(num, s) / np.polyval(den, s))
+        s = 1j * np.asarray(w, dtype=float)
+        return np.abs(continuous_response(ll, w) * np.polyval(num, s) / np.polyval(den, s))
 
     w = np.logspace(-1, math.log10(math.pi / stage.sample_period_s), 4000)
-    m = np.array([mag(x) for x in w])
+    m = mag(w)
     above = np.nonzero(m >= 1.0)[0]
     if len(above) == 0 or above[-1] == len(w) - 1:
         raise ValueError(f"{axis} loop has no gain crossover below Nyquist")
     lo, hi = w[above[-1]], w[above[-1] + 1]
     for _ in range(80):  # bisection in log w
         mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if mag(mid) >= 1.0 else (lo, mid)
+        lo, hi = (mid, hi) if mag(np.array([mid]))[0] >= 1.0 else (lo, mid)
     return math.sqrt(lo * hi)
 
 
