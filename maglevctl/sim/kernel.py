@@ -17,7 +17,8 @@ One control period T (200 us) at global sample g, true state x = [q - home, q'] 
    clipped for more than trip_saturated_s is an over-current fault).
 4. Delay. The phase currents (with the angle they were commutated at) enter a ring buffer
    of computation_delay_samples + 1 slots; the coils get the currents computed D samples ago.
-5. Force. From the applied phase currents at the TRUE pose: Clarke -> Rot(gamma1 s_true) ->
+5. Force. From the applied phase currents at the TRUE pose (taken mid-period, q + q' T/2,
+   so the commutation is not biased by half a period of motion): Clarke -> Rot(gamma1 s_true) ->
    K_f e^(-gamma1 dgap) per motor (motor.phases_to_forces), modal wrench T u, minus M g.
    cos/sin of the true angle come from the stored commutation angle by angle addition with
    a small-angle series (exact to rounding for |delta| < 0.05 rad, math.cos/sin beyond).
@@ -163,6 +164,7 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     ff = fl[F_FF] != 0
     dec = fl[F_DECIMATE]
     nslot = D + 1
+    hdt = 0.5 * T / nsub
     ikf = 1.0 / kf
     ilres = 1.0 / lres if lres > 0 else 0.0
     ivres = 1.0 / vres if vres > 0 else 0.0
@@ -346,9 +348,11 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
             ph[j] = dbuf[rslot, DB_PH + j]
         # ---- 5./6. force at the true pose, ZOH plant (S substeps) ----------------------------
         for sub in range(nsub):
-            if sub > 0:
-                for i in range(6):
-                    pose[i] = home[i] + xs[i]
+            # force at the mid-(sub)period pose: the platen moves up to 5 um per period, and
+            # evaluating at its start biased the commutation by half a period of motion
+            # (84 nm of y error at 31 mm/s against 10 sub-steps; see tests/test_sim_substeps.py)
+            for i in range(6):
+                pose[i] = home[i] + xs[i] + hdt * xs[6 + i]
             sphi_t, cphi_t = sincos(pose[5])
             for k in range(3):
                 ia = Pcl[0, 0] * ph[3 * k] + Pcl[0, 1] * ph[3 * k + 1] + Pcl[0, 2] * ph[3 * k + 2]
