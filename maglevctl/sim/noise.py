@@ -205,9 +205,13 @@ def noise_model(stage: Stage) -> NoiseModel:
                       phi1=phi1, phi2=phi2, c=c, rho1=phi1 / (1.0 - phi2))
 
 
-def stationary_start(model: NoiseModel, state: np.ndarray) -> np.ndarray:
-    """(6, 2) [s[-1], s[-2]] per axis drawn from the stationary AR(2) law (unit variance)."""
-    z = normal(state, 12).reshape(6, 2)
+def stationary_start(model: NoiseModel, rng: np.random.Generator) -> np.ndarray:
+    """(6, 2) [s[-1], s[-2]] per axis drawn from the stationary AR(2) law (unit variance).
+
+    Drawn from a numpy Generator on a second SeedSequence branch of the seed, so the kernel's
+    own stream starts untouched and no extra numba function loads at start-up.
+    """
+    z = rng.standard_normal((6, 2))
     rho = model.rho1
     out = np.empty((6, 2))
     out[:, 0] = z[:, 0]

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from maglevctl.physics.controllers import biquads
-from maglevctl.physics.motor import clarke_inverse_matrix, clarke_matrix
+from maglevctl.physics.motor import (clarke_inverse_matrix, clarke_matrix, commutation_angles,
+                                     phase_currents_for_wrench)
 from maglevctl.physics.plant import axis_inertia, zoh_axis
 from maglevctl.sim import kernel as K
 from maglevctl.sim.noise import noise_model, seed_state, stationary_start, ziggurat_tables
@@ -178,16 +179,21 @@ def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed:
     dbuf = np.zeros((D + 1, K.DB_W))
     w = np.zeros(6)
     w[2] = stage.mass.weight_N
+    # hover currents in numpy (motor.py), so a warm start loads one cached numba function only
     slot = np.zeros(K.DB_W)
-    K.command_phases(w, pose, p.sc, p.Tinv, p.mxy, p.latx, p.Cinv, slot)
-    ph = slot[:9]
+    ang = commutation_angles(stage, pose)
+    slot[K.DB_A:K.DB_A + 3] = ang
+    slot[K.DB_C:K.DB_C + 3] = np.cos(ang)
+    slot[K.DB_S:K.DB_S + 3] = np.sin(ang)
+    ph = phase_currents_for_wrench(stage, w, pose)
     if p.fl[K.F_QDAC]:
-        ph[:] = np.floor(ph / p.sc[K.S_DACQ] + 0.5) * p.sc[K.S_DACQ]
+        ph = np.rint(ph * (1.0 / p.sc[K.S_DACQ])) * p.sc[K.S_DACQ]
     if p.fl[K.F_SAT]:
-        np.clip(ph, -p.sc[K.S_IMAX], p.sc[K.S_IMAX], out=ph)
+        ph = np.clip(ph, -p.sc[K.S_IMAX], p.sc[K.S_IMAX])
+    slot[K.DB_PH:K.DB_PH + 9] = ph
     dbuf[:] = slot
     cm = np.column_stack([slot[K.DB_A:K.DB_A + 3], slot[K.DB_C:K.DB_C + 3], slot[K.DB_S:K.DB_S + 3]])
     rng = seed_state(seed)
-    ar = stationary_start(noise_model(stage), rng)
+    ar = stationary_start(noise_model(stage), np.random.default_rng(np.random.SeedSequence([int(seed), 1])))
     return LoopState(xs=xs, ce=np.zeros((6, 2)), cu=np.zeros((6, 2)), dbuf=dbuf, cm=np.ascontiguousarray(cm),
                      satc=np.zeros(9, dtype=np.int64), rng=rng, ar=ar, step=np.zeros(1, dtype=np.int64))
