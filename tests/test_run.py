@@ -1,0 +1,168 @@
+"""`maglevctl run` (issue 4): hover power, determinism, paper programs, feedforward, faults."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from maglevctl.cli import cli
+from maglevctl.physics.hover import hover
+from maglevctl.pipeline import build
+from maglevctl.run import execute, to_json
+from maglevctl.run.runner import aligned_feedforward
+
+PROGRAMS = Path(__file__).resolve().parent.parent / "programs"
+
+
+def write(tmp_path, text, name="p.prog"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def hover_1s(tmp_path_factory):
+    return write(tmp_path_factory.mktemp("hover"), "dwell 1s\n")
+
+
+def test_hover_power_matches_model_hover_figure(stage, hover_1s):
+    sp = build(hover_1s, stage).setpoints
+    h = hover(stage)
+    ideal = to_json(execute(stage, sp, ideal=True))
+    assert ideal["power"]["w_per_n"] == pytest.approx(h.w_per_n, rel=1e-4)
+    assert ideal["power"]["mean_W"] == pytest.approx(h.power_W, rel=1e-4)
+    for m in "ABC":
+        assert ideal["power"]["per_motor"][m]["mean_W"] == pytest.approx(h.per_motor("motor_power_W")[m], rel=1e-4)
+    noisy = to_json(execute(stage, sp, seed=3))
+    # noise and DAC quantisation only dither the currents around the hover values
+    assert noisy["power"]["w_per_n"] == pytest.approx(h.w_per_n, rel=2e-3)
+    assert noisy["power"]["energy_J"] == pytest.approx(noisy["power"]["mean_W"] * noisy["duration_s"], rel=1e-3)
+
+
+def test_same_seed_same_report_and_chunking_invariant(stage, hover_1s):
+    sp = build(PROGRAMS / "step_x.prog", stage).setpoints
+    a = to_json(execute(stage, sp, seed=7))
+    b = to_json(execute(stage, sp, seed=7, chunk_samples=997))
+    c = to_json(execute(stage, sp, seed=8))
+    assert json.dumps(a, default=float) == json.dumps(b, default=float)
+    assert a["tracking"]["x"]["rms_m"] != c["tracking"]["x"]["rms_m"]
+
+
+def _arc_error(stage, name):
+    """Actual - setpoint on the constant-speed middle of a paper program's arc.
+
+    The arc starts and ends at rest; its first and last second (the tangential ramps and
+    the loop forgetting the approach move) are left out.
+    """
+    b = build(PROGRAMS / name, stage)
+    traj, sp = b.trajectory, b.setpoints
+    from maglevctl.sim import simulate
+
+    res = simulate(stage, sp.pos, seed=0)
+    seg = traj.segment_index(sp.t)
+    kinds = np.array([s.kind for s in traj.segments])[seg]
+    arc = np.flatnonzero(kinds == "arc")
+    assert len(arc) > 20000
+    arc = arc[5000:-5000]
+    return res.true[arc] - sp.pos[arc]
+
+
+@pytest.mark.parametrize("name, radius_m, omega", [("circle.prog", 5e-3, 0.5), ("helix.prog", 500e-6, 2.3)])
+def test_paper_paths_track_as_the_loop_sensitivity_predicts(stage, name, radius_m, omega):
+    # On the arc's constant-speed middle x and y are sinusoids of amplitude r at omega. The
+    # 5 kHz loop (ZOH plant, controller, one-sample delay) leaves |S(j omega)| r of it as
+    # error, r |S| / sqrt(2) rms, with 10 nm of sensor noise on top of that.
+    from maglevctl.physics.loops import discrete_response
+
+    L = discrete_response(stage, "x", np.array([omega]))[0]
+    predicted_rms = radius_m * abs(1.0 / (1.0 + L)) / np.sqrt(2.0)
+    e = _arc_error(stage, name)
+    rms = np.sqrt(np.mean(e[:, :2] ** 2, axis=0))
+    noise = 15e-9
+    assert np.all(rms > 0.7 * predicted_rms), (rms, predicted_rms)
+    assert np.all(rms < 1.3 * predicted_rms + noise), (rms, predicted_rms)
+
+
+def test_feedforward_reduces_backforth_error(stage):
+    sp = build(PROGRAMS / "backforth.prog", stage).setpoints
+    fb = to_json(execute(stage, sp, ideal=True))
+    ff = to_json(execute(stage, sp, ideal=True, feedforward=True))
+    assert fb["tracking"]["y"]["max_m"] > 10e-6  # feedback alone lags ~a/wc^2 behind the moves
+    assert ff["tracking"]["y"]["max_m"] < 0.05 * fb["tracking"]["y"]["max_m"]
+    assert ff["tracking"]["y"]["rms_m"] < 0.05 * fb["tracking"]["y"]["rms_m"]
+
+
+def test_aligned_feedforward_is_exact_for_linear_acceleration():
+    a = np.outer(np.arange(10.0), np.ones(6))
+    f = aligned_feedforward(a, 1)
+    assert f[:8, 0] == pytest.approx(np.arange(8) + 1.5)
+
+
+def test_stream_past_travel_faults_cleanly(tmp_path, stage):
+    T = stage.sample_period_s
+    n = int(4.0 / T)
+    t = np.arange(n) * T
+    pos = np.tile(np.array(stage.home.pose), (n, 1))
+    pos[:, 0] = np.minimum(t * 0.02, 0.07)  # 20 mm/s towards x = 70 mm
+    p = tmp_path / "far.npz"
+    np.savez(p, t=t, pos=pos, vel=np.zeros_like(pos), acc=np.zeros_like(pos), jerk=np.zeros_like(pos),
+             line=np.ones(n, dtype=np.int32))
+    r = CliRunner().invoke(cli, ["run", str(p), "--json", "--ideal"])
+    assert r.exit_code == 1, r.output
+    j = json.loads(r.output)
+    assert not j["ok"]
+    f = j["faults"][0]
+    assert f["axis"] == "x" and f["what"] == "travel"
+    assert f["line"] == 1
+    assert 2.95 < f["t_s"] < 3.1  # the ramp crosses 60 mm at 3 s; the type-3 loop has no velocity lag
+    assert j["simulated_s"] < 3.1
+    assert np.isfinite(j["tracking"]["x"]["max_m"])
+
+
+def test_run_refuses_a_violating_program(tmp_path):
+    p = write(tmp_path, "move x=10mm\nmove x=70mm\n")
+    r = CliRunner().invoke(cli, ["run", str(p)])
+    assert r.exit_code == 1
+    assert f"{p}:2:" in r.output and "error" in r.output
+    assert "Tracking error" not in r.output
+
+
+def test_bad_stream_is_an_error_not_a_traceback(tmp_path):
+    p = tmp_path / "bad.npz"
+    np.savez(p, t=np.arange(10) * 1e-3, pos=np.zeros((10, 6)))
+    r = CliRunner().invoke(cli, ["run", str(p)])
+    assert r.exit_code == 1
+    assert "5000 Hz" in r.output
+    assert r.exception is None or isinstance(r.exception, SystemExit)
+
+
+def test_sites_report_and_outputs(tmp_path, stage):
+    p = write(tmp_path, "grid cols=3 rows=2 pitch=2mm origin=(-2mm,-1mm) order=serpentine dwell=150ms\n")
+    png, npz = tmp_path / "r.png", tmp_path / "r.npz"
+    r = CliRunner().invoke(cli, ["run", str(p), "--json", "--plot", str(png), "--save", str(npz), "--save-every", "10",
+                                 "--settle", "200nm"])
+    assert r.exit_code == 0, r.output
+    j = json.loads(r.output)
+    assert [s["index"] for s in j["sites"]] == list(range(6))
+    xy = [(round(s["x_m"] * 1e3, 6), round(s["y_m"] * 1e3, 6)) for s in j["sites"]]
+    assert xy == [(-2, -1), (0, -1), (2, -1), (2, 1), (0, 1), (-2, 1)]
+    for s in j["sites"][1:]:
+        assert s["move_s"] > 0.05
+        assert s["dwell_s"] == pytest.approx(0.15, abs=2.01e-4)  # within one sample of the 150 ms dwell
+    tot = j["site_totals"]
+    assert tot["sites_per_hour"] == pytest.approx(6 * 3600 / j["duration_s"])
+    assert j["settle_window_m"] == pytest.approx(200e-9)
+    assert png.stat().st_size > 10_000
+    with np.load(npz) as z:
+        assert z["true"].shape == (len(range(0, j["samples"], 10)), 6)
+        assert z["phase_currents"].shape[1] == 9
+
+
+def test_text_report_names_lines(tmp_path):
+    p = write(tmp_path, "move x=1mm\ndwell 100ms\n")
+    r = CliRunner().invoke(cli, ["run", str(p), "--seed", "1"])
+    assert r.exit_code == 0, r.output
+    assert "move x=1mm" in r.output and "dwell 100ms" in r.output
+    assert "W/N" in r.output
