@@ -133,9 +133,10 @@ def test_nonlinear_steps_are_the_headline(full):
     assert fig(r, "steps.z.rise_s").note.startswith("nonlinear")
 
 
-def test_gap_spring_explains_the_nonlinear_z_step(full):
+def test_nonlinear_z_step_keeps_the_measured_spring(full):
+    # the simulator takes the gap law's hover stiffness out of the plant spring, so the
+    # nonlinear z step follows the linear loop built on the measured K_z (eq. 20)
     z = full.steps["z"]
-    assert z.linear_gap is not None
-    # the nonlinear model carries the gap-law spring on top of K_z; the linear loop with it agrees
-    assert z.nonlinear.metrics.settling_s == pytest.approx(z.linear_gap.settling_s, rel=0.05)
-    assert z.nonlinear.metrics.overshoot_pct == pytest.approx(z.linear_gap.overshoot_pct, abs=1.0)
+    assert z.nonlinear.metrics.settling_s == pytest.approx(z.linear.settling_s, rel=0.1)
+    assert z.nonlinear.metrics.overshoot_pct == pytest.approx(z.linear.overshoot_pct, abs=2.0)
+

@@ -35,7 +35,14 @@ def test_power_is_sum_i2R_of_recorded_currents(stage):
 def test_kernel_currents_and_forces_match_motor_module(stage):
     """Ideal mode, moving: phase currents = motor.phase_currents_for_wrench(control, measured)
     one delay earlier, and the plant step equals ZOH of motor.phases_to_forces at the true
-    mid-period pose (approximated here by the mean of two samples: O(a T^2) = 1e-10 m)."""
+    mid-period pose (approximated here by the mean of two samples: O(a T^2) = 1e-10 m).
+
+    The gap law is off here so that the plant stays per-axis (with it, the gap-law share of
+    the springs couples z, theta, psi: sim.params.plant_stiffness); its force is tested below.
+    """
+    import dataclasses
+
+    stage = dataclasses.replace(stage, force_law=dataclasses.replace(stage.force_law, gap_dependence=False))
     n = 1500
     ref = hold(stage, n)
     ref[:, 1] += 10e-3 * smooth_step(n, 0, n)  # up to ~21 mm/s in y
@@ -72,6 +79,11 @@ def test_gap_dependence_changes_force_as_exp(stage):
     res = simulate(stage, ref, ideal=True)
     fz = res.control[-1, 2]
     g1 = stage.force_law.gamma1_per_m
-    assert fz == pytest.approx(stage.mass.weight_N * np.exp(g1 * 40e-6) + stage.springs.kz_Npm * 40e-6, rel=2e-4)
+    # the plant carries the measured spring less the gap law's hover share (sim.params.plant_stiffness)
+    residual = stage.springs.kz_Npm - g1 * stage.mass.weight_N
+    assert fz == pytest.approx(stage.mass.weight_N * np.exp(g1 * 40e-6) + residual * 40e-6, rel=2e-4)
+    # linearised, that is M g + K_z dz again: the measured total spring
+    assert stage.mass.weight_N * (1 + g1 * 40e-6) + residual * 40e-6 == pytest.approx(
+        stage.mass.weight_N + stage.springs.kz_Npm * 40e-6, rel=1e-12)
     lin = simulate(stage, ref, linear=True).control[-1, 2]
     assert lin == pytest.approx(stage.mass.weight_N + stage.springs.kz_Npm * 40e-6, rel=2e-4)

@@ -59,7 +59,6 @@ class StepRun:
     linear: steps.StepMetrics
     linear_t: np.ndarray
     linear_y: np.ndarray  # absolute position (m)
-    linear_gap: steps.StepMetrics | None = None  # z only: plant spring K_z + gamma1 M g
     nonlinear: steps.NonlinearStep | None = None
     noisy: steps.NonlinearStep | None = None
     error: str | None = None  # why the nonlinear run is missing
@@ -136,13 +135,6 @@ def _steps(stage, ctrl, nonlinear, noisy, duration_s) -> dict[str, StepRun]:
         x0 = steps.initial_position(stage, exp)
         t, y = steps.linear_step(stage, exp.axis, exp.size_m, duration_s, controller=ctrl[exp.axis])
         run = StepRun(exp, steps.step_metrics(t, y + x0, 0.0, x0, exp.size_m), t, y + x0)
-        if exp.axis == "z" and stage.force_law.gap_dependence:
-            # the same controller against the plant stiffened by the gap law (hover.gap_stiffness),
-            # which the nonlinear model carries on top of K_z: it explains most of their difference
-            kz = stage.springs.kz_Npm + hover.gap_stiffness(stage)[0, 0]
-            stiff = dataclasses.replace(stage, springs=dataclasses.replace(stage.springs, kz_Npm=kz))
-            tg, yg = steps.linear_step(stiff, "z", exp.size_m, duration_s, controller=ctrl["z"])
-            run.linear_gap = steps.step_metrics(tg, yg + x0, 0.0, x0, exp.size_m)
         if have_sim:
             try:
                 run.nonlinear = steps.nonlinear_step(stage, exp, duration_s, ideal=True)
@@ -179,8 +171,8 @@ def _figures(r: ModelReport) -> list[Figure]:
     kg = hover.gap_stiffness(s)
     F.append(Figure("constants.gap_stiffness_z_Npm", "constants", "z stiffness of the gap law, gamma1 M g", "N/m",
                     ref.KZ_NPM, float(kg[0, 0]),
-                    note=f"eq. 19's spring term = {kg[0, 0] / kz:.3f} x K_z; the nonlinear model adds it to "
-                         f"K_z: {kz + kg[0, 0]:.0f} N/m, {math.sqrt((kz + kg[0, 0]) / mz) / (2 * math.pi):.2f} Hz",
+                    note=f"eq. 19's spring term = {kg[0, 0] / kz:.3f} x K_z; the simulator takes it out of the "
+                         f"plant spring, so the hover stiffness stays K_z (sim.params.plant_stiffness)",
                     source="paper eqs. 19-20"))
 
     h, hp = r.hover, r.hover_paper_kf
@@ -263,13 +255,6 @@ def _figures(r: ModelReport) -> list[Figure]:
             F.append(Figure(f"steps.{a}.linear.settling_s", "steps", f"{tag}: settling, linear loop", "s",
                             ref.STEP_SETTLING_S, lm.settling_s, relation="~", note="linear discrete loop",
                             source=src))
-        if run.linear_gap is not None:
-            g = run.linear_gap
-            note = "linear loop, plant spring K_z + gamma1 M g (the gap law)"
-            F.append(Figure(f"steps.{a}.linear_gap.overshoot_pct", "steps", f"{tag}: overshoot, linear + gap spring",
-                            "%", ref.STEP_OVERSHOOT_PCT, g.overshoot_pct, relation="~", note=note, source=src))
-            F.append(Figure(f"steps.{a}.linear_gap.settling_s", "steps", f"{tag}: settling, linear + gap spring",
-                            "s", ref.STEP_SETTLING_S, g.settling_s, relation="~", note=note, source=src))
     return F
 
 
@@ -331,8 +316,6 @@ def to_json(r: ModelReport) -> dict:
             d["nonlinear"] = _metrics_json(run.nonlinear.metrics)
         if run.noisy is not None:
             d["noisy"] = _metrics_json(run.noisy.metrics)
-        if run.linear_gap is not None:
-            d["linear_gap_spring"] = _metrics_json(run.linear_gap)
         if run.error:
             d["nonlinear_error"] = run.error
         out["steps"][a] = d

@@ -68,16 +68,36 @@ class KernelParams:
                 self.gnb, self.gw, self.ki, self.wi, self.fi, self.home)
 
 
-def plant_zoh(stage: Stage, dt: float) -> tuple[np.ndarray, np.ndarray, bool]:
+def plant_stiffness(stage: Stage, gap_law: bool) -> np.ndarray:
+    """(6, 6) stiffness matrix of the simulated plant about the home pose.
+
+    The paper's springs (eq. 10) are the *measured* total stiffness in z, theta, psi. Eq. 19
+    derives that spring from the gap law e^(-gamma1 dgap), which the simulator applies in
+    the force itself when ``gap_law`` is on; its hover stiffness (physics.hover.gap_stiffness,
+    gamma1 M g = 7146 N/m in z, three times the measured 2382 N/m) is then taken out of the
+    plant's spring, so the linearised stiffness at hover is exactly the measured one and the
+    spring is not counted twice. The remainder is a (negative) residual spring.
+    """
+    K = np.diag(stiffness_vector(stage))
+    if gap_law:
+        from maglevctl.physics.hover import gap_stiffness
+
+        K[2:5, 2:5] -= gap_stiffness(stage)
+    return K
+
+
+def plant_zoh(stage: Stage, dt: float, gap_law: bool = False) -> tuple[np.ndarray, np.ndarray, bool]:
     """(Ad (12, 12), Bd (12, 6), coupled) for state [q - home (6), q' (6)] over dt.
 
-    Decoupled axes use plant.zoh_axis exactly; with mass.use_products the full system
+    Decoupled axes use plant.zoh_axis exactly; with mass.use_products, or with the gap-law
+    share taken out of the springs (``gap_law``, see plant_stiffness), the full system
     M q'' + K q = f is discretised with one matrix exponential.
     """
     Ad = np.zeros((12, 12))
     Bd = np.zeros((12, 6))
-    k = stiffness_vector(stage)
-    if not stage.mass.use_products:
+    Kmat = plant_stiffness(stage, gap_law)
+    k = np.diag(Kmat)
+    if not stage.mass.use_products and not gap_law:
         m = axis_inertia(stage)
         for i in range(6):
             a, b = zoh_axis(float(m[i]), float(k[i]), dt)
@@ -89,7 +109,7 @@ def plant_zoh(stage: Stage, dt: float) -> tuple[np.ndarray, np.ndarray, bool]:
     Minv = np.linalg.inv(mass_matrix(stage))
     A = np.zeros((12, 12))
     A[:6, 6:] = np.eye(6)
-    A[6:, :6] = -Minv @ np.diag(k)
+    A[6:, :6] = -Minv @ Kmat
     B = np.zeros((12, 6))
     B[6:, :] = Minv
     E = np.zeros((18, 18))
@@ -121,12 +141,13 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     sc[K.S_PHI1], sc[K.S_PHI2], sc[K.S_NOISEC] = nm.phi1, nm.phi2, nm.c
     sc[K.S_MG] = stage.mass.weight_N
     ideal = mode.ideal or mode.linear
-    Ad, Bd, coupled = plant_zoh(stage, T / substeps)
+    gap_law = fl_.gap_dependence and not mode.linear
+    Ad, Bd, coupled = plant_zoh(stage, T / substeps, gap_law)
     fl = np.zeros(K.N_FL, dtype=np.int64)
     fl[K.F_NOISE] = not ideal and bool(np.any(nm.sigma > 0))
     fl[K.F_QSENS] = not ideal and (se.interferometer_resolution_m > 0 or se.vertical_resolution_m > 0)
     fl[K.F_QDAC] = not ideal
-    fl[K.F_GAPDEP] = fl_.gap_dependence and not mode.linear
+    fl[K.F_GAPDEP] = gap_law
     fl[K.F_COMMERR] = not mode.linear
     fl[K.F_SAT] = not mode.linear
     fl[K.F_DELAY] = stage.controllers.computation_delay_samples
