@@ -65,7 +65,10 @@ def to_json(layout: WaferLayout) -> str:
 
 
 def to_prog(layout: WaferLayout, dwell_s: float = 20e-3) -> str:
-    """A motion program visiting every site in order: ``move`` then ``dwell`` per site.
+    """A motion program visiting every site in order: one ``site`` statement per site.
+
+    ``site x= y= dwell=`` moves there and dwells, and `maglevctl run` reports each one
+    (move time, settle, MA/MSD).
 
     Raises GridError when a site lies outside the stage travel: such a program cannot run.
     """
@@ -81,9 +84,7 @@ def to_prog(layout: WaferLayout, dwell_s: float = 20e-3) -> str:
     ]
     dwell = f"{dwell_s * 1e3:g}ms"
     for i, s in enumerate(layout.sites):
-        lines.append(f"# site {i}: col {s.col} row {s.row}")
-        lines.append(f"move x={s.x_m * 1e3:.6f}mm y={s.y_m * 1e3:.6f}mm")
-        lines.append(f"dwell {dwell}")
+        lines.append(f"site x={s.x_m * 1e3:.6f}mm y={s.y_m * 1e3:.6f}mm dwell={dwell}   # {i}: col {s.col} row {s.row}")
     return "\n".join(lines) + "\n"
 
 

@@ -39,7 +39,7 @@ _EPS_POS = 1e-12  # m or rad: float round-off allowed at a travel limit
 _REL = 1e-9  # relative slack on rate limits
 
 STATEMENTS = ("let", "repeat", "limits", "move", "dwell", "grid", "circle", "star", "helix", "sine",
-              "sites", "wafer")
+              "site", "sites", "wafer")
 
 _UNITS = {LENGTH: "m", ANGLE: "rad", TIME: "s", SPEED: "m/s", ACCEL: "m/s^2", JERK: "m/s^3",
           ANG_SPEED: "rad/s", ANG_ACCEL: "rad/s^2", ANG_JERK: "rad/s^3"}
@@ -136,6 +136,7 @@ class _Lowerer:
         self._hinted: set[int] = set()
         self._suggested: set[str] = set()
         self.too_long = False
+        self.n_site_stmts = 0  # 'site' statements so far: each is its own exposure site
 
     # ---------------------------------------------------------------- diagnostics
     def err(self, code: str, message: str, span: Span | None, *notes: str) -> None:
@@ -602,6 +603,25 @@ class _Lowerer:
             self.emit(ir.Move(tuple(target), self.mlimits, org), self._move_time(target, None))
             if dwell:
                 self.emit(ir.Dwell(dwell, org, settle), dwell)
+
+    def c_site(self, node: ast.Command) -> None:
+        """One exposure site: a move to x, y, then an optional dwell, reported per site by run."""
+        b = self.bind(node, {"x", "y", "dwell", "settle"})
+        have = self.require(node, b, ("x", "y"))
+        x = self.q(b.kw.get("x"), LENGTH)
+        y = self.q(b.kw.get("y"), LENGTH)
+        dwell, settle, ok = self._site_opts(b)
+        if not have or x is None or y is None or not ok:
+            return
+        if not (self.in_travel(0, x, b.kw["x"].span, "site ") & self.in_travel(1, y, b.kw["y"].span, "site ")):
+            return
+        target = list(self.pose)
+        target[0], target[1] = x, y
+        org = self.origin(site=self.n_site_stmts)
+        self.n_site_stmts += 1
+        self.emit(ir.Move(tuple(target), self.mlimits, org), self._move_time(target, None))
+        if dwell:
+            self.emit(ir.Dwell(dwell, org, settle), dwell)
 
     def c_grid(self, node: ast.Command) -> None:
         b = self.bind(node, {"cols", "rows", "pitch", "origin", "order", "dwell", "settle"})

@@ -1,0 +1,55 @@
+"""grid -> prog -> check -> run, and the `wafer` statement against `maglevctl grid`."""
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from maglevctl.cli import cli
+from maglevctl.grid import plan_wafer
+from maglevctl.lang import compile_text
+
+
+def test_prog_check_run_round_trip(tmp_path):
+    prog = tmp_path / "w.prog"
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "50mm", "--field", "10mm", "--edge", "3mm", "--order", "fastest",
+                                 "--format", "prog", "--dwell", "300ms", "-o", str(prog)])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(cli, ["check", str(prog), "--json"])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "50mm", "--field", "10mm", "--edge", "3mm", "--order", "fastest",
+                                 "--format", "json"])
+    layout = json.loads(r.stdout)
+    r = CliRunner().invoke(cli, ["run", str(prog), "--json", "--ideal", "--feedforward", "--settle", "300nm"])
+    assert r.exit_code == 0, r.output
+    run = json.loads(r.stdout)
+    assert len(run["sites"]) == layout["count"] > 0
+    for site, want in zip(run["sites"], layout["sites"]):
+        assert site["x_m"] * 1e3 == pytest.approx(want["x_mm"], abs=1e-6)
+        assert site["y_m"] * 1e3 == pytest.approx(want["y_mm"], abs=1e-6)
+        assert site["dwell_s"] == pytest.approx(0.3, abs=2.01e-4)
+    # the move times run reports are the compiler's, which grid summed up for its order
+    assert sum(s["move_s"] for s in run["sites"][1:]) == pytest.approx(layout["move_time_s"], abs=1e-6)
+    # with feedforward the ideal loop settles into +-300 nm within the 300 ms dwell (measured ~0.2 s)
+    assert all(s["settle_s"] is not None for s in run["sites"])
+
+
+def test_wafer_statement_expands_to_the_grid_command_sites(stage):
+    text = "wafer diameter=100mm field=(10mm,10mm) edge=3mm order=serpentine dwell=20ms settle=20nm\n"
+    prog = compile_text(text, "w.prog", stage)
+    layout = plan_wafer(stage, 100e-3, (10e-3, 10e-3), edge_m=3e-3, order="serpentine")
+    moves = [op for op in prog.ops if type(op).__name__ == "Move"]
+    got = [v for m in moves for v in m.target[:2]]
+    assert got == pytest.approx([v for s in layout.sites for v in (s.x_m, s.y_m)], abs=1e-12)
+    assert [m.origin.site for m in moves] == list(range(layout.count))
+    dwells = [op for op in prog.ops if type(op).__name__ == "Dwell"]
+    assert all(d.settle_m == pytest.approx(20e-9) for d in dwells)
+
+
+def test_unreachable_wafer_is_an_error(stage):
+    from maglevctl.diagnostics import DiagnosticError
+
+    with pytest.raises(DiagnosticError) as exc:
+        compile_text("wafer diameter=150mm field=(10mm,10mm) edge=3mm\n", "big.prog", stage)
+    assert any(d.code == "E-range" and "unreachable" in d.message or "outside" in d.message
+               for d in exc.value.diagnostics)
