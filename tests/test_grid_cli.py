@@ -45,7 +45,7 @@ def test_g85_and_prog(tmp_path):
     p = tmp_path / "w.prog"
     r = run("--wafer", "100mm", "--field", "10mm", "--format", "prog", "--dwell", "50ms", "-o", str(p))
     assert r.exit_code == 0, r.output
-    assert "dwell 50ms" in p.read_text()
+    assert "dwell=50ms" in p.read_text()
 
 
 def test_prog_with_unreachable_sites_is_an_error(tmp_path):

@@ -78,12 +78,12 @@ def test_g85_header(lay):
 
 def test_prog_lists_every_site(lay):
     text = formats.to_prog(lay, dwell_s=20e-3)
-    moves = re.findall(r"^move x=(-?\d+\.\d+)mm y=(-?\d+\.\d+)mm$", text, flags=re.M)
-    assert len(moves) == lay.count
-    assert text.count("\ndwell 20ms\n") == lay.count
-    for (x, y), s in zip(moves, lay.sites):
+    sites = re.findall(r"^site x=(-?\d+\.\d+)mm y=(-?\d+\.\d+)mm dwell=20ms\s+# \d+: col -?\d+ row -?\d+$",
+                       text, flags=re.M)
+    assert len(sites) == lay.count
+    for (x, y), s in zip(sites, lay.sites):
         assert (float(x), float(y)) == pytest.approx((s.x_m / mm, s.y_m / mm), abs=1e-6)
-    assert all(line.startswith(("#", "move ", "dwell ")) for line in text.splitlines())
+    assert all(line.startswith(("#", "site ")) for line in text.splitlines())
 
 
 def test_prog_refuses_unreachable_sites(far):
@@ -108,4 +108,4 @@ def test_example_script_runs(tmp_path, capsys):
     assert "complete fields" in out and "fastest" in out
     rows = formats.read_csv((tmp_path / "wafer_grid.csv").read_text())
     assert len(rows) == int(out.split()[0])
-    assert (tmp_path / "wafer_grid.prog").read_text().count("\nmove ") == len(rows)
+    assert (tmp_path / "wafer_grid.prog").read_text().count("\nsite ") == len(rows)
