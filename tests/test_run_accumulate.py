@@ -55,7 +55,7 @@ def test_site_tracker_settle_and_ma(chunk):
         assert s.move_s == pytest.approx(100 * 2e-4)
         assert s.settle_s == pytest.approx(150 * 2e-4)
         assert s.dwell_s == pytest.approx(400 * 2e-4)
-        e1 = 1e-6 * np.exp(-np.arange(400) / 50.0)
+        e1 = 1e-6 * np.exp(-np.arange(150, 400) / 50.0)  # the exposure: the dwell after settling
         assert s.ma_m == pytest.approx(e1.mean())
         assert s.msd_m == pytest.approx(e1.std())
     assert tr.sites[1].x_m == 0.01

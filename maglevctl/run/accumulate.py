@@ -83,7 +83,8 @@ class SiteTracker:
     the last sample with a moving setpoint; the rest is the dwell. Settle time counts from the
     end of the move until the planar error max(|e_x|, |e_y|) enters the window and stays
     there to the end of the dwell; None when it never does. MA and MSD are the norms over
-    (x, y) of the mean and standard deviation of the error over the dwell.
+    (x, y) of the mean and standard deviation of the error over the exposure, i.e. the
+    dwell after settling (the whole dwell when the site never settles).
     """
 
     def __init__(self, window_m: float, period_s: float):
@@ -129,8 +130,10 @@ class SiteTracker:
                 settle = 0.0
             elif outside[-1] < n_dwell - 1:
                 settle = (int(outside[-1]) + 1) * self.T
-        ma = float(np.hypot(*dwell.mean(axis=0))) if n_dwell else float("nan")
-        msd = float(np.hypot(*dwell.std(axis=0))) if n_dwell else float("nan")
+        # MA and MSD over the exposure: the dwell after settling (all of it if it never settles)
+        expo = dwell[int(round(settle / self.T)):] if settle is not None else dwell
+        ma = float(np.hypot(*expo.mean(axis=0))) if len(expo) else float("nan")
+        msd = float(np.hypot(*expo.std(axis=0))) if len(expo) else float("nan")
         ref = c["ref"][b - 1]
         self.sites.append(SiteResult(idx, float(ref[0]), float(ref[1]), int(c["line"][a]),
                                      move_end * self.T, settle, n_dwell * self.T, ma, msd))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from maglevctl.run.report import spectrum
+from maglevctl.run.report import detrend, spectrum, standstill_tail
 from maglevctl.run.runner import RunResult
 
 
@@ -42,7 +42,8 @@ def plot_run(r: RunResult, path, title: str = "") -> None:
         ax.plot(t, tr["err"][:, i] * 1e9, lw=0.7, label=a, color=f"C{i}")
     _mark_lines(ax, t, tr["line"])
     ax.set_xlabel("t (s)")
-    ax.set_ylabel("actual - setpoint (nm)")
+    ax.set_yscale("symlog", linthresh=20.0)  # nm: linear inside +-20 nm, the noise band
+    ax.set_ylabel("actual - setpoint (nm, symlog)")
     ax.set_title("Tracking error (dotted: program lines)")
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3)
@@ -58,15 +59,16 @@ def plot_run(r: RunResult, path, title: str = "") -> None:
     ax.grid(alpha=0.3)
 
     ax = axs[1, 1]
-    if r.standstill is not None and len(r.standstill["err"]) >= 64:
-        e = r.standstill["err"]
+    if r.standstill is not None and len(r.standstill["err"]) >= 128:
+        e = detrend(standstill_tail(r))
         for i, a in enumerate(("x", "y")):
             f, P = spectrum(e[:, i], r.period_s)
             ax.semilogy(f[1:], P[1:] * 1e9, lw=0.8, label=f"{a} ({np.std(e[:, i]) * 1e9:.1f} nm rms)", color=f"C{i}")
         ax.set_xlim(0, 0.5 / r.period_s / 2)
         ax.set_xlabel("frequency (Hz)")
         ax.set_ylabel("amplitude (nm)")
-        ax.set_title(f"Measured error at standstill, {len(e) * r.period_s:.2f} s from line {r.standstill['line']} (cf. Fig. 10b)")
+        ax.set_title(f"Measured error at rest, {len(e) * r.period_s:.2f} s from line {r.standstill['line']},"
+                     " second half, trend removed (cf. Fig. 10b)", fontsize=10)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, which="both")
     else:

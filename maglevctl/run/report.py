@@ -86,16 +86,35 @@ def site_totals(r: RunResult) -> dict | None:
 
 
 def standstill_noise(r: RunResult) -> dict | None:
-    """rms of the *measured* error over the longest stretch at rest (what the paper's Fig. 10 shows)."""
-    if not r.standstill or len(r.standstill["err"]) < 64:
+    """rms of the *measured* error over the longest stretch at rest (what the paper's Fig. 10
+    shows): its second half, with a quadratic trend (the settling tail) removed."""
+    if not r.standstill or len(r.standstill["err"]) < 128:
         return None
-    e = r.standstill["err"]
-    e = e - e.mean(axis=0)
+    e = detrend(standstill_tail(r))
     rms = np.sqrt(np.mean(e * e, axis=0))
     f, P = spectrum(e[:, 0], r.period_s)
-    return {"t0_s": r.standstill["t0_s"], "duration_s": len(e) * r.period_s, "line": r.standstill["line"],
+    t0 = r.standstill["t0_s"] + (len(r.standstill["err"]) - len(e)) * r.period_s
+    return {"t0_s": t0, "duration_s": len(e) * r.period_s, "line": r.standstill["line"],
             "measured_rms": {a: float(rms[i]) for i, a in enumerate(AXES)},
             "x_peak_hz": float(f[1:][np.argmax(P[1:])]) if len(f) > 1 else None}
+
+
+def standstill_tail(r: RunResult) -> np.ndarray:
+    """The second half of the longest stretch at rest: the first half still settles."""
+    e = r.standstill["err"]
+    return e[len(e) // 2:]
+
+
+def detrend(e: np.ndarray, degree: int = 2) -> np.ndarray:
+    """(n, k) with a least-squares polynomial of ``degree`` removed per column.
+
+    A stretch at rest often still carries the slow settling tail of the move before it
+    (the loop's pole near -10 rad/s); removing a quadratic leaves the noise.
+    """
+    t = np.linspace(-1.0, 1.0, len(e))
+    V = np.vander(t, degree + 1)
+    coef, *_ = np.linalg.lstsq(V, e, rcond=None)
+    return e - V @ coef
 
 
 def spectrum(x: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -157,7 +176,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
                  f" {t['y']['rms_m'] * 1e9:8.1f} {t['z']['max_m'] * 1e9:8.1f} {row['power']['mean_W']:7.2f}")
     if r.sites:
         L.append("")
-        L.append(f"Step and repeat (settle window +-{r.settle_window_m * 1e9:.0f} nm on x and y; MA, MSD over the dwell)")
+        L.append(f"Step and repeat (settle window +-{r.settle_window_m * 1e9:.0f} nm on x and y; MA, MSD over the dwell after settling)")
         L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'MA nm':>7} {'MSD nm':>7}")
         for s in r.sites:
             st = "never" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}"
@@ -171,7 +190,8 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     ns = j["standstill_noise"]
     if ns:
         L.append("")
-        L.append(f"Standstill noise (measured, {ns['duration_s']:.3f} s from line {ns['line']}): "
+        L.append(f"Standstill noise (measured error at rest, second half, quadratic trend removed, {ns['duration_s']:.3f} s"
+                 f" from line {ns['line']}): "
                  f"x {ns['measured_rms']['x'] * 1e9:.2f} nm rms, y {ns['measured_rms']['y'] * 1e9:.2f} nm, "
                  f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; x spectrum peak {ns['x_peak_hz']:.0f} Hz (paper: 10 nm rms, ~150 Hz)")
     if r.faults:
