@@ -16,16 +16,30 @@ import numpy as np
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
 
 
-@dataclass(frozen=True)
+IN_MEMORY_SAMPLES = 2_000_000
+"""Streams up to this many samples (400 s, ~400 MB) are sampled once and kept; longer ones are
+sampled block by block (plan.sample.LazySetpoints) by the check and by run."""
+
+
+@dataclass
 class Build:
     program: object  # ir.MotionProgram
     trajectory: object  # plan.Trajectory
-    setpoints: object  # plan.Setpoints
+    stream: object  # plan.Setpoints, or plan.sample.LazySetpoints for long programs
     check: object  # check.CheckReport
 
     @property
     def sources(self) -> dict[str, str]:
         return self.program.sources
+
+    @property
+    def setpoints(self):
+        """The whole stream in memory (compile, analysis); long programs pay for it here."""
+        from maglevctl.plan.sample import Setpoints
+
+        if not isinstance(self.stream, Setpoints):
+            self.stream = self.stream.chunk(0, len(self.stream))
+        return self.stream
 
 
 def build(path: str | Path, stage) -> Build:
@@ -37,17 +51,20 @@ def build(path: str | Path, stage) -> Build:
     """
     from maglevctl.check import check_trajectory
     from maglevctl.lang import load_program
-    from maglevctl.plan import plan, sample
+    from maglevctl.plan import plan
+    from maglevctl.plan.sample import LazySetpoints
 
     program = load_program(path, stage)
     try:
         traj = plan(program, stage)
-        sp = sample(traj, stage)
+        stream = LazySetpoints(traj, stage)
+        if len(stream) <= IN_MEMORY_SAMPLES:
+            stream = stream.chunk(0, len(stream))
     except DiagnosticError as err:
         if not hasattr(err, "sources"):
             err.sources = program.sources  # type: ignore[attr-defined]
         raise
-    return Build(program, traj, sp, check_trajectory(traj, stage, sp))
+    return Build(program, traj, stream, check_trajectory(traj, stage, stream))
 
 
 STREAM_KEYS = ("t", "pos", "vel", "acc", "jerk", "line")

@@ -53,3 +53,14 @@ def test_unreachable_wafer_is_an_error(stage):
         compile_text("wafer diameter=150mm field=(10mm,10mm) edge=3mm\n", "big.prog", stage)
     assert any(d.code == "E-range" and "unreachable" in d.message or "outside" in d.message
                for d in exc.value.diagnostics)
+
+
+def test_tiny_fields_are_refused_before_allocating(stage):
+    # 10 um fields on 100 mm would be 1e8 cells (GBs of arrays); a hypothesis fuzz run found it
+    from maglevctl.diagnostics import DiagnosticError
+    from maglevctl.grid.layout import GridError
+
+    with pytest.raises(GridError, match="at most 300,000"):
+        plan_wafer(stage, 100e-3, (10e-6, 10e-6), edge_m=3e-3)
+    with pytest.raises(DiagnosticError):
+        compile_text("wafer diameter=100mm field=(10um,10um) edge=3mm\n", "w.prog", stage)

@@ -242,20 +242,26 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
     }
 
 
+CHUNK_SAMPLES = 1_000_000  # samples checked per block (about 200 MB of arrays)
+
+
 def check_trajectory(traj: Trajectory, stage, setpoints=None) -> CheckReport:
     """Check ``traj`` on ``stage``; ``setpoints`` (its 5 kHz samples) are computed if not given.
 
     The samples are checked, then the between-sample points of :mod:`maglevctl.check.points`.
     Returns a :class:`CheckReport`; its diagnostics hold every violation (``ok`` is False then).
     """
-    from maglevctl.plan.sample import sample
+    from maglevctl.plan.sample import LazySetpoints
 
-    sp = setpoints if setpoints is not None else sample(traj, stage)
+    sp = setpoints if setpoints is not None else LazySetpoints(traj, stage)
     L = _Limits(traj, stage)
     col = _Collector(traj)
     S = len(traj.segments)
-    seg = traj.segment_index(sp.t) if S else np.zeros(len(sp), dtype=np.int64)
-    blocks = [_check_block(col, L, stage, seg, sp.pos, sp.vel, sp.acc, sp.jerk, ordered=True)]
+    blocks = []
+    for a in range(0, len(sp), CHUNK_SAMPLES):  # blocks in order, so memory stays bounded
+        c = sp.chunk(a, a + CHUNK_SAMPLES)
+        seg = traj.segment_index(c.t) if S else np.zeros(len(c), dtype=np.int64)
+        blocks.append(_check_block(col, L, stage, seg, c.pos, c.vel, c.acc, c.jerk, ordered=True))
     te = extra_times(traj, L.arc)
     if te.shape[0]:
         seg_e = traj.segment_index(te)

@@ -72,7 +72,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
             b = build(source, stage)
             if not b.check.ok:
                 fail_with_diagnostics(DiagnosticError(b.check.diagnostics), b.sources)
-            sp = b.setpoints
+            sp = b.stream
     except DiagnosticError as err:
         fail_with_diagnostics(err, getattr(err, "sources", None))
 

@@ -362,6 +362,10 @@ def layout_cells(wafer: Wafer, pitch, field_wh, offset) -> tuple[list[tuple[int,
     return pick(comp), pick(touch)
 
 
+MAX_CELLS = 300_000
+"""Cap on the grid cells a layout examines (about a 300 mm wafer with 0.55 mm fields), so memory stays small."""
+
+
 def plan_wafer(
     stage,
     diameter_m: float,
@@ -410,6 +414,10 @@ def plan_wafer(
         raise GridError(f"wafer offset must be a (dx, dy) pair, got {wafer_offset_m!r}") from None
 
     pitch = (w + scribe_m, h + scribe_m)
+    cells = (diameter_m / pitch[0] + 2) * (diameter_m / pitch[1] + 2)
+    if cells > MAX_CELLS:
+        raise GridError(f"a {w * 1e3:g} x {h * 1e3:g} mm field on a {diameter_m * 1e3:g} mm wafer gives about "
+                        f"{cells:.3g} cells; at most {MAX_CELLS:,} are laid out (fields of a few mm and up are usual)")
     off, mode, tried = choose_offset(wafer, pitch, (w, h), offset)
     complete, partial = layout_cells(wafer, pitch, (w, h), off)
     if not complete:

@@ -39,17 +39,34 @@ class Setpoints:
     def __len__(self) -> int:
         return self.t.shape[0]
 
+    def chunk(self, start: int, stop: int) -> "Setpoints":
+        """Samples start .. stop-1 as a Setpoints view (no copy)."""
+        sl = slice(start, stop)
+        return Setpoints(self.t[sl], self.pos[sl], self.vel[sl], self.acc[sl], self.jerk[sl], self.stmt[sl],
+                         self.line[sl], self.iteration[sl], self.site[sl], self.statements, self.sample_period_s)
 
-def sample(traj: Trajectory, stage=None, max_samples: int = MAX_SAMPLES) -> Setpoints:
-    """Sample ``traj`` at its cycle (the stage's 5 kHz); E-too-large past ``max_samples``."""
+
+def _check_clock(traj: Trajectory, stage) -> float:
     T = traj.cycle_s if stage is None else stage.sample_period_s
     if abs(T - traj.cycle_s) > 1e-15:
         raise ValueError(f"trajectory planned at {traj.cycle_s} s cycles, stage samples at {T} s")
+    return T
+
+
+def sample(traj: Trajectory, stage=None, max_samples: int = MAX_SAMPLES) -> Setpoints:
+    """Sample ``traj`` at its cycle (the stage's 5 kHz); E-too-large past ``max_samples``."""
+    T = _check_clock(traj, stage)
     n = traj.total_cycles + 1
     if n > max_samples:
         prog = ir.MotionProgram((), tuple(traj.start_pose), traj.statements)
         raise too_large(prog, traj.segments[-1].origin if traj.segments else None, n - 1, T, max_samples)
-    k = np.arange(n, dtype=np.int64)
+    return sample_range(traj, T, 0, n)
+
+
+def sample_range(traj: Trajectory, T: float, start: int, stop: int) -> Setpoints:
+    """Samples k = start .. stop-1 of ``traj`` (t = k T) as a Setpoints block."""
+    k = np.arange(start, stop, dtype=np.int64)
+    n = len(k)
     t = k * T
     pos, vel, acc, jerk = traj.evaluate(t)
     S = len(traj.segments)
@@ -67,3 +84,28 @@ def sample(traj: Trajectory, stage=None, max_samples: int = MAX_SAMPLES) -> Setp
         stmt = np.full(n, -1, dtype=np.int32)
         line, iteration, site = stmt.copy(), stmt.copy(), stmt.copy()
     return Setpoints(t, pos, vel, acc, jerk, stmt, line, iteration, site, traj.statements, T)
+
+
+class LazySetpoints:
+    """The setpoint stream of ``traj``, sampled block by block on demand.
+
+    Behaves like :class:`Setpoints` for streaming consumers (``len``, ``chunk``,
+    ``statements``, ``sample_period_s``) without holding the whole stream: a one-hour
+    program is 18 million samples, about 3.7 GB as full Setpoints.
+    """
+
+    def __init__(self, traj: Trajectory, stage=None, max_samples: int = MAX_SAMPLES):
+        self.traj = traj
+        self.sample_period_s = _check_clock(traj, stage)
+        self.n = traj.total_cycles + 1
+        if self.n > max_samples:
+            prog = ir.MotionProgram((), tuple(traj.start_pose), traj.statements)
+            raise too_large(prog, traj.segments[-1].origin if traj.segments else None, self.n - 1,
+                            self.sample_period_s, max_samples)
+        self.statements = traj.statements
+
+    def __len__(self) -> int:
+        return self.n
+
+    def chunk(self, start: int, stop: int) -> Setpoints:
+        return sample_range(self.traj, self.sample_period_s, start, min(stop, self.n))

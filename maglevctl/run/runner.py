@@ -70,10 +70,10 @@ def execute(
 
     seed = stage.noise.seed if seed is None else int(seed)
     N = len(sp)
-    ff_acc = aligned_feedforward(sp.acc, stage.controllers.computation_delay_samples) if feedforward else None
+    delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
-    sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.pos[0]))
-    n_iter = int(sp.iteration.max()) + 2 if N else 1
+    sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]))
+    n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_stmt, stats_iter, stats_all = GroupStats(), GroupStats(), GroupStats()
     sites = SiteTracker(settle_m, T)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
@@ -87,19 +87,21 @@ def execute(
     done = 0
     for a in range(0, N, chunk_samples):
         b = min(N, a + chunk_samples)
-        res = sim.run(sp.pos[a:b], sp.vel[a:b], ff_acc[a:b] if feedforward else None)
+        look = sp.chunk(a, b + delay + 1)  # the feedforward looks `delay` + 1 samples ahead
+        c = look.chunk(0, b - a)
+        ff = aligned_feedforward(look.acc, delay, end=N - a)[: b - a] if feedforward else None
+        res = sim.run(c.pos, c.vel, ff)
         n = res.n_steps
         if n:
-            sl = slice(a, a + n)
-            err = res.true[:n] - sp.pos[sl]
+            c = c.chunk(0, n)
+            err = res.true[:n] - c.pos
             p = res.power[:n]
-            stmt = sp.stmt[sl].astype(np.int64)
-            it = sp.iteration[sl].astype(np.int64)
+            stmt = c.stmt.astype(np.int64)
             stats_stmt.add(stmt, err, p)
-            stats_iter.add(stmt * n_iter + (it + 1), err, p)
+            stats_iter.add(stmt * n_iter + (c.iteration.astype(np.int64) + 1), err, p)
             stats_all.add(np.zeros(n, dtype=np.int64), err, p)
-            moving = np.any(sp.vel[sl] != 0.0, axis=1)
-            sites.add(sp.site[sl], sp.line[sl], sp.pos[sl], moving, err)
+            moving = np.any(c.vel != 0.0, axis=1)
+            sites.add(c.site, c.line, c.pos, moving, err)
             acc_p["sum"] += float(p.sum())
             acc_p["peak"] = max(acc_p["peak"], float(p.max()))
             mp = res.motor_power[:n]
@@ -110,23 +112,22 @@ def execute(
             acc_p["sum_i2"] += (ph * ph).sum(axis=0)
             acc_p["dac_sat"] += int(res.dac_saturations)
             acc_p["cur_sat"] += int(res.current_saturations)
-            meas_err = res.measured[:n] - sp.pos[sl]
-            trace.add(t=sp.t[sl], ref=sp.pos[sl], true=res.true[:n], err=err, meas_err=meas_err,
-                      power=p, line=sp.line[sl])
+            meas_err = res.measured[:n] - c.pos
+            trace.add(t=c.t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
             if series is not None:
-                series.add(t=sp.t[sl], ref=sp.pos[sl], measured=res.measured[:n], true=res.true[:n],
-                           control=res.control[:n], phase_currents=ph, power=p, line=sp.line[sl])
-            best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, sp, T)
+                series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
+                           control=res.control[:n], phase_currents=ph, power=p, line=c.line)
+            best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, c, T)
         done = a + n
         if progress:
             progress(done, N)
         for f in res.faults:
-            k = min(max(int(f.sample) + a, 0), N - 1)
-            faults.append({"t_s": float(sp.t[k]), "what": f.what, "axis": f.axis, "motor": f.motor,
-                           "value": float(f.value), "limit": float(f.limit), "line": int(sp.line[k])})
+            k = min(max(int(f.sample) - a, 0), len(look) - 1)  # Fault.sample counts from the run's start
+            faults.append({"t_s": float(look.t[k]), "what": f.what, "axis": f.axis, "motor": f.motor,
+                           "value": float(f.value), "limit": float(f.limit), "line": int(look.line[k])})
         if res.faults or n < b - a:
             break
-    best_still, _ = _track_standstill(best_still, run_still, done, np.ones(1, bool), None, sp, T, flush=True)
+    best_still, _ = _track_standstill(best_still, run_still, done, np.ones(1, bool), None, None, T, flush=True)
     sites.close()
     n_run = max(done, 1)
     power = {
@@ -158,22 +159,24 @@ def execute(
     )
 
 
-def aligned_feedforward(acc: np.ndarray, delay: int) -> np.ndarray:
-    """(N, 6) acceleration feedforward aligned with when its force acts.
+def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> np.ndarray:
+    """(n, 6) acceleration feedforward aligned with when its force acts.
 
     The command computed at sample k reaches the coils ``delay`` samples later and is held
     for one period, so the force it should carry is the mean planned acceleration over
     [t_(k+d), t_(k+d+1)]; for the piecewise-linear acceleration of a jerk-limited plan that is
-    (a[k+d] + a[k+d+1]) / 2 exactly. Without this alignment the feedforward lags by 1.5
-    samples, which on programs/backforth.prog leaves several hundred nm of error (measured in
-    tests/test_run.py).
+    (a[k+d] + a[k+d+1]) / 2 exactly. ``acc`` may run ahead of the samples wanted; past
+    ``end`` (the stream's end) the last acceleration is held. Without this alignment the
+    feedforward lags by 1.5 samples, which on programs/backforth.prog leaves twice the error.
     """
+    end = len(acc) if end is None else min(end, len(acc))
+    acc = acc[:end]
     n = len(acc)
     pad = np.vstack([acc, np.repeat(acc[-1:], delay + 1, axis=0)])
     return 0.5 * (pad[delay:delay + n] + pad[delay + 1:delay + 1 + n])
 
 
-def _track_standstill(best, run, offset, moving, meas_err, sp, T, flush=False):
+def _track_standstill(best, run, offset, moving, meas_err, block, T, flush=False):
     """Keep the longest stretch at rest (setpoint velocity zero) for the noise spectrum.
 
     ``run`` is the still stretch still open at the end of the previous chunk, as
@@ -187,7 +190,7 @@ def _track_standstill(best, run, offset, moving, meas_err, sp, T, flush=False):
         if best is None or run["n"] > best["n"]:
             err = np.concatenate(run["blocks"])[-SPECTRUM_MAX:]
             k0 = run["start"] + run["n"] - len(err)
-            best = {"t0_s": float(sp.t[k0]), "n": run["n"], "err": err, "line": int(sp.line[k0])}
+            best = {"t0_s": k0 * T, "n": run["n"], "err": err, "line": run["line"]}
         return best
 
     if flush:
@@ -199,7 +202,7 @@ def _track_standstill(best, run, offset, moving, meas_err, sp, T, flush=False):
         best, run = close(run, best), None
     for s, e in zip(starts, ends):
         if run is None:
-            run = {"start": offset + int(s), "n": 0, "blocks": []}
+            run = {"start": offset + int(s), "n": 0, "blocks": [], "line": int(block.line[s])}
         # keep the stretch's tail: its start still carries the settling of the last move
         run["blocks"].append(meas_err[s:e][-SPECTRUM_MAX:])
         while sum(len(x) for x in run["blocks"]) - len(run["blocks"][0]) >= SPECTRUM_MAX:
