@@ -161,7 +161,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     L.append("  per motor  " + ", ".join(f"{m}: mean {v['mean_W']:.2f} W peak {v['peak_W']:.2f} W"
                                          for m, v in p["per_motor"].items()))
     L.append(f"  phase current: peak {p['peak_phase_A']:.3f} A (limit {p['max_phase_A']:.2f} A), "
-             f"rms {p['rms_phase_A']:.3f} A (nominal {p['nominal_phase_A']:.2f} A); "
+             f"rms {p['rms_phase_A']:.3f} A in the most loaded phase (nominal {p['nominal_phase_A']:.2f} A); "
              f"DAC saturations {p['dac_saturations']}, current saturations {p['current_saturations']}")
     L.append("")
     L.append("Per statement (repeat iterations summarised: max over all iterations, rms over all)")
