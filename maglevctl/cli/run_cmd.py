@@ -76,7 +76,8 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     except DiagnosticError as err:
         fail_with_diagnostics(err, getattr(err, "sources", None))
 
-    progress = _progress_bar(len(sp)) if sys.stderr.isatty() and len(sp) > 2_000_000 else None
+    # about a second of simulation and up: a progress bar on an interactive terminal
+    progress = _progress_bar(len(sp)) if sys.stderr.isatty() and len(sp) > 1_000_000 else None
     t0 = time.perf_counter()
     result = execute(stage, sp, seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m,
                      save_every=save_every if save_path else None, progress=progress)

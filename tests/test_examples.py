@@ -1,0 +1,38 @@
+"""The scripts in examples/ run as a user would run them, and say what they should."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run(script, *args, cwd=ROOT):
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / script), *args], cwd=cwd,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+def test_compile_program():
+    out = run("compile_program.py")
+    assert "circle.prog" in out and "check ok" in out
+    assert "peak planar speed" in out
+
+
+def test_simulate_step():
+    out = run("simulate_step.py")
+    # the x loop crosses over at 22.8 Hz: a rise of about 7.6 ms (docs/model.md)
+    lines = [line for line in out.splitlines() if line.startswith(("ideal", "noisy"))]
+    assert len(lines) == 2
+    rise = float(lines[0].split("rise ")[1].split(" ms")[0])
+    assert rise == pytest.approx(7.6, abs=0.3)
+
+
+def test_run_report(tmp_path):
+    prog = tmp_path / "small.prog"
+    prog.write_text("grid cols=2 rows=2 pitch=2mm origin=(-1mm,-1mm) order=serpentine dwell=100ms\n")
+    out = run("run_report.py", str(prog))
+    assert "W/N" in out and "4 sites" in out
