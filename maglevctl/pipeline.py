@@ -112,7 +112,12 @@ def load_stream(path: str | Path, stage):
     line = np.asarray(data.get("line", np.full(n, -1)), dtype=np.int32)
     extra = {k: np.asarray(data[k], dtype=np.int32) if k in data else np.full(n, -1, np.int32)
              for k in ("stmt", "iteration", "site")}
-    if "stmt" not in data:  # one pseudo-statement per source line
+    if "statement_text" in data and "stmt" in data:  # written by `maglevctl compile`
+        files, lines_, texts = data["statement_file"], data["statement_line"], data["statement_text"]
+        statements = tuple(ir.Statement(Span(str(f), int(ln), 1), str(tx)) for f, ln, tx in zip(files, lines_, texts))
+        if extra["stmt"].max(initial=-1) >= len(statements):
+            fail("stmt indexes past the statement table")
+    elif "stmt" not in data:  # one pseudo-statement per source line
         lines = sorted(set(line.tolist()) - {-1})
         index = {ln: i for i, ln in enumerate(lines)}
         extra["stmt"] = np.array([index.get(int(v), -1) for v in line], dtype=np.int32) if lines else extra["stmt"]

@@ -166,3 +166,14 @@ def test_text_report_names_lines(tmp_path):
     assert r.exit_code == 0, r.output
     assert "move x=1mm" in r.output and "dwell 100ms" in r.output
     assert "W/N" in r.output
+
+
+def test_compiled_stream_runs_like_the_program(tmp_path):
+    p = write(tmp_path, "move x=2mm\ndwell 100ms\nsite x=0mm y=1mm dwell=100ms\n")
+    npz = tmp_path / "p.npz"
+    r = CliRunner().invoke(cli, ["compile", str(p), "-o", str(npz)])
+    assert r.exit_code == 0, r.output
+    a = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "2"]).stdout)
+    b = json.loads(CliRunner().invoke(cli, ["run", str(npz), "--json", "--seed", "2"]).stdout)
+    assert [s["text"] for s in b["statements"]] == ["move x=2mm", "dwell 100ms", "site x=0mm y=1mm dwell=100ms"]
+    assert b["tracking"] == a["tracking"] and b["power"] == a["power"] and b["sites"] == a["sites"]

@@ -1,7 +1,9 @@
 """Write a :class:`~maglevctl.plan.sample.Setpoints` stream to .npz or .csv, atomically.
 
 * ``.npz``: arrays t (N,), pos, vel, acc, jerk (N, 6) in SI units, axis order
-  x y z theta psi phi, line (N,) the source line per sample, plus stmt, iteration, site.
+  x y z theta psi phi, line (N,) the source line per sample, plus stmt, iteration, site,
+  and the statement table (statement_file, statement_line, statement_text: one entry per
+  stmt index, plain unicode arrays, so `maglevctl run` reports a stream by statement).
 * ``.csv``: header ``t_s, x_m, y_m, z_m, theta_rad, psi_rad, phi_rad, vx_mps, ...,
   jphi_radps3, line``, then one row per sample (17 significant digits).
 """
@@ -26,6 +28,15 @@ def csv_header() -> list[str]:
     return cols + ["line"]
 
 
+def statement_table(statements) -> dict[str, np.ndarray]:
+    """Unicode/int arrays naming each statement; loadable without pickle."""
+    return {
+        "statement_file": np.array([s.span.file for s in statements], dtype=str),
+        "statement_line": np.array([s.span.line for s in statements], dtype=np.int32),
+        "statement_text": np.array([s.text for s in statements], dtype=str),
+    }
+
+
 def write_stream(sp, path) -> None:
     path = Path(path)
     if path.suffix.lower() == ".npz":
@@ -33,7 +44,8 @@ def write_stream(sp, path) -> None:
             with open(tmp, "wb") as fh:
                 np.savez(fh, t=sp.t, pos=np.ascontiguousarray(sp.pos), vel=np.ascontiguousarray(sp.vel),
                          acc=np.ascontiguousarray(sp.acc), jerk=np.ascontiguousarray(sp.jerk),
-                         line=sp.line, stmt=sp.stmt, iteration=sp.iteration, site=sp.site)
+                         line=sp.line, stmt=sp.stmt, iteration=sp.iteration, site=sp.site,
+                         **statement_table(sp.statements))
         return
     if path.suffix.lower() == ".csv":
         data = np.column_stack([sp.t, sp.pos, sp.vel, sp.acc, sp.jerk])
