@@ -453,8 +453,52 @@ def _validate(s: Stage, where: str) -> None:
     for a, v in zip(AXES, s.home.pose):
         al = L.axis(a)
         need(al.min <= v <= al.max, "home.pose", f"{a} = {v} lies outside limits.{a} [{al.min}, {al.max}]")
-    from maglevctl.stage.geometry import allocation_matrix, check_geometry
-
     problem = check_geometry(s)
     need(problem is None, "motors", f"give a singular force allocation: {problem}")
-    _ = allocation_matrix(s)
+
+
+# ---------------------------------------------------------------------------------------
+# Allocation geometry (pure Python, so that loading a stage does not import numpy)
+
+
+def allocation_rows(stage: Stage) -> list[list[float]]:
+    """Rows of T (6 x 6): modal wrench w = T @ u, u = [f_Ay, f_By, f_Cx, f_Az, f_Bz, f_Cz].
+
+    See maglevctl.stage.geometry for the sign conventions.
+    """
+    T = [[0.0] * 6 for _ in range(6)]
+    for k, mot in enumerate(stage.motors):
+        x, y = mot.x_m, mot.y_m
+        if mot.lateral_axis == "x":
+            T[0][k] = 1.0
+            T[5][k] = -y
+        else:
+            T[1][k] = 1.0
+            T[5][k] = x
+        T[2][3 + k] = 1.0
+        T[3][3 + k] = y
+        T[4][3 + k] = -x
+    return T
+
+
+def check_geometry(stage: Stage) -> str | None:
+    """None when the allocation is invertible, else a sentence saying why not.
+
+    Gaussian elimination with partial pivoting on T with its rows scaled to unit length;
+    a pivot below 1e-9 means the motors cannot produce every wrench.
+    """
+    lat = tuple(m.lateral_axis for m in stage.motors)
+    if lat.count("x") == 0 or lat.count("y") == 0:
+        return f"lateral axes {lat} leave x or y without a motor"
+    A = [[v / (math.sqrt(sum(c * c for c in row)) or 1.0) for v in row] for row in allocation_rows(stage)]
+    n = len(A)
+    for col in range(n):
+        piv = max(range(col, n), key=lambda r: abs(A[r][col]))
+        if abs(A[piv][col]) < 1e-9:
+            return "the motors are collinear or coincident (the 6 x 6 allocation is singular)"
+        A[col], A[piv] = A[piv], A[col]
+        for r in range(col + 1, n):
+            f = A[r][col] / A[col][col]
+            for c in range(col, n):
+                A[r][c] -= f * A[col][c]
+    return None

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from maglevctl.stage.description import AXES, MOTORS, Mass, Stage
+from maglevctl.stage.description import AXES, MOTORS, Mass, Stage, allocation_rows, check_geometry
 
 MOTOR_FORCES: tuple[str, ...] = ("A_lat", "B_lat", "C_lat", "A_z", "B_z", "C_z")
 
@@ -32,31 +32,7 @@ def lateral_axes(stage: Stage) -> tuple[str, str, str]:
 
 def allocation_matrix(stage: Stage) -> np.ndarray:
     """T (6, 6): modal wrench w = T @ u for motor forces u (see module docstring)."""
-    T = np.zeros((6, 6))
-    for k, mot in enumerate(stage.motors):
-        x, y = mot.x_m, mot.y_m
-        if mot.lateral_axis == "x":
-            T[0, k] = 1.0
-            T[5, k] = -y
-        else:
-            T[1, k] = 1.0
-            T[5, k] = x
-        T[2, 3 + k] = 1.0
-        T[3, 3 + k] = y
-        T[4, 3 + k] = -x
-    return T
-
-
-def check_geometry(stage: Stage) -> str | None:
-    """None when the allocation is invertible, else a sentence saying why not."""
-    T = allocation_matrix(stage)
-    cond = np.linalg.cond(T)
-    if not np.isfinite(cond) or cond > 1e8:
-        lat = lateral_axes(stage)
-        if lat.count("x") == 0 or lat.count("y") == 0:
-            return f"lateral axes {lat} leave x or y without a motor"
-        return f"condition number {cond:.3g} (motors collinear or coincident)"
-    return None
+    return np.array(allocation_rows(stage))
 
 
 def allocation_inverse(stage: Stage) -> np.ndarray:
