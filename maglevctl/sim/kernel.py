@@ -22,8 +22,10 @@ One control period T (200 us) at global sample g, true state x = [q - home, q'] 
    K_f e^(-gamma1 dgap) per motor (motor.phases_to_forces), modal wrench T u, minus M g.
    cos/sin of the true angle come from the stored commutation angle by angle addition with
    a small-angle series (exact to rounding for |delta| < 0.05 rad, math.cos/sin beyond).
-6. Plant. Exact ZOH over T of m q'' + k (q - home) = f per axis (plant.zoh_axis), or of the
-   coupled rotational block when mass.use_products. With ``substeps`` S > 1 the period is
+6. Plant. Exact ZOH over T of M q'' + K (q - home) = f. Decoupled axes (no gap law, no
+   products of inertia) are 2x2 each; with the gap law's spring taken out of K, z, theta, psi
+   couple into one 6x6 block while x, y, phi stay 2x2 (PLANT_VBLOCK, params.plant_structure);
+   with mass.use_products the dense 12x12 step. With ``substeps`` S > 1 the period is
    split in S ZOH steps and the force (step 5) is recomputed at each, currents held: the
    test of this against S = 1 measures what the one-evaluation-per-period choice costs.
 7. Power sum(i^2 R) over the 9 applied phase currents; per motor.
@@ -50,8 +52,10 @@ S_PHI1, S_PHI2, S_NOISEC, S_MG = 16, 17, 18, 19
 N_SC = 20
 # integer flags fl[...]
 F_NOISE, F_QSENS, F_QDAC, F_GAPDEP, F_COMMERR, F_SAT = 0, 1, 2, 3, 4, 5
-F_DELAY, F_SUBSTEPS, F_COUPLED, F_TRIPSAT, F_FF, F_DECIMATE = 6, 7, 8, 9, 10, 11
+F_DELAY, F_SUBSTEPS, F_PLANT, F_TRIPSAT, F_FF, F_DECIMATE = 6, 7, 8, 9, 10, 11
 N_FL = 12
+# plant structure fl[F_PLANT]: decoupled axes, vertical 6x6 block + lateral 2x2, dense 12x12
+PLANT_AXIS, PLANT_VBLOCK, PLANT_DENSE = 0, 1, 2
 # summary accumulators summ[...]
 U_ERRMAX, U_ERRSQ, U_TERRMAX, U_TERRSQ = 0, 6, 12, 18
 U_PSUM, U_PPEAK, U_PHPEAK, U_DACSAT, U_CURSAT = 24, 25, 26, 35, 36
@@ -159,7 +163,7 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     sat = fl[F_SAT] != 0
     D = fl[F_DELAY]
     nsub = fl[F_SUBSTEPS]
-    coupled = fl[F_COUPLED] != 0
+    plant = fl[F_PLANT]
     tripsat = fl[F_TRIPSAT]
     ff = fl[F_FF] != 0
     dec = fl[F_DECIMATE]
@@ -379,7 +383,28 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
                     fi_ += Tm[i, j] * u[j]
                 f[i] = fi_
             f[2] -= mg
-            if coupled:
+            if plant == PLANT_AXIS:
+                for i in range(6):
+                    q = xs[i]
+                    v = xs[6 + i]
+                    xs[i] = Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * f[i]
+                    xs[6 + i] = Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * f[i]
+            elif plant == PLANT_VBLOCK:
+                # lateral x, y, phi: 2x2 per axis; vertical [z, theta, psi, z', theta', psi']:
+                # one 6x6 block (the gap law's spring couples them). The terms are summed in
+                # the dense order with the exact zeros left out, so this equals the 12x12 path.
+                for i in (0, 1, 5):
+                    q = xs[i]
+                    v = xs[6 + i]
+                    xs[i] = Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * f[i]
+                    xs[6 + i] = Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * f[i]
+                v0, v1, v2, v3, v4, v5 = xs[2], xs[3], xs[4], xs[8], xs[9], xs[10]
+                f2, f3, f4 = f[2], f[3], f[4]
+                for i in (2, 3, 4, 8, 9, 10):
+                    xs[i] = (Ad[i, 2] * v0 + Ad[i, 3] * v1 + Ad[i, 4] * v2 + Ad[i, 8] * v3
+                             + Ad[i, 9] * v4 + Ad[i, 10] * v5
+                             + Bd[i, 2] * f2 + Bd[i, 3] * f3 + Bd[i, 4] * f4)
+            else:
                 for i in range(12):
                     v = 0.0
                     for j in range(12):
@@ -389,12 +414,6 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
                     xn[i] = v
                 for i in range(12):
                     xs[i] = xn[i]
-            else:
-                for i in range(6):
-                    q = xs[i]
-                    v = xs[6 + i]
-                    xs[i] = Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * f[i]
-                    xs[6 + i] = Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * f[i]
         # ---- 7. power ------------------------------------------------------------------------
         pm0 = R * (ph[0] * ph[0] + ph[1] * ph[1] + ph[2] * ph[2])
         pm1 = R * (ph[3] * ph[3] + ph[4] * ph[4] + ph[5] * ph[5])

@@ -116,7 +116,30 @@ def plant_zoh(stage: Stage, dt: float, gap_law: bool = False) -> tuple[np.ndarra
     E[:12, :12] = A * dt
     E[:12, 12:] = B * dt
     X = expm(E)
-    return X[:12, :12], X[:12, 12:], True
+    # contiguous copies: a strided view would make numba compile the kernel for 'A' layout
+    return np.ascontiguousarray(X[:12, :12]), np.ascontiguousarray(X[:12, 12:]), True
+
+
+_LAT = (0, 1, 5)  # x, y, phi
+_VERT = (2, 3, 4)  # z, theta, psi
+
+
+def plant_structure(Ad: np.ndarray, Bd: np.ndarray) -> int:
+    """kernel.PLANT_VBLOCK when (Ad, Bd) couple nothing but [z, theta, psi] (the gap-law spring:
+    each lateral axis its own 2x2, exact zeros elsewhere), else kernel.PLANT_DENSE (e.g. the
+    products of inertia couple phi with the tilts)."""
+    mask_a = np.zeros((12, 12), dtype=bool)
+    mask_b = np.zeros((12, 6), dtype=bool)
+    for i in _LAT:
+        for r in (i, 6 + i):
+            mask_a[r, [i, 6 + i]] = True
+            mask_b[r, i] = True
+    vs = [*_VERT, *(6 + i for i in _VERT)]
+    mask_a[np.ix_(vs, vs)] = True
+    mask_b[np.ix_(vs, list(_VERT))] = True
+    if np.all(Ad[~mask_a] == 0.0) and np.all(Bd[~mask_b] == 0.0):
+        return K.PLANT_VBLOCK
+    return K.PLANT_DENSE
 
 
 def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps: int = 1) -> KernelParams:
@@ -143,6 +166,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     ideal = mode.ideal or mode.linear
     gap_law = fl_.gap_dependence and not mode.linear
     Ad, Bd, coupled = plant_zoh(stage, T / substeps, gap_law)
+    plant = plant_structure(Ad, Bd) if coupled else K.PLANT_AXIS
     fl = np.zeros(K.N_FL, dtype=np.int64)
     fl[K.F_NOISE] = not ideal and bool(np.any(nm.sigma > 0))
     fl[K.F_QSENS] = not ideal and (se.interferometer_resolution_m > 0 or se.vertical_resolution_m > 0)
@@ -152,7 +176,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     fl[K.F_SAT] = not mode.linear
     fl[K.F_DELAY] = stage.controllers.computation_delay_samples
     fl[K.F_SUBSTEPS] = substeps
-    fl[K.F_COUPLED] = coupled
+    fl[K.F_PLANT] = plant
     # a phase may sit clipped for trip_saturated_s; the next clipped period trips
     fl[K.F_TRIPSAT] = max(1, int(math.floor(co.trip_saturated_s / T + 1e-9)))
     fl[K.F_FF] = feedforward
