@@ -289,11 +289,10 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         olim = 0.0
         any_clip = False
         for k in range(3):
-            fq = 0.0
-            fd = 0.0
-            for j in range(6):
-                fq += Tinv[k, j] * w[j]
-                fd += Tinv[3 + k, j] * w[j]
+            # T is block diagonal (lateral forces -> x, y, phi; vertical -> z, theta, psi,
+            # params.check_allocation_blocks): the 3x3 blocks, dense order minus exact zeros
+            fq = Tinv[k, 0] * w[0] + Tinv[k, 1] * w[1] + Tinv[k, 5] * w[5]
+            fd = Tinv[3 + k, 2] * w[2] + Tinv[3 + k, 3] * w[3] + Tinv[3 + k, 4] * w[4]
             iq = fq * ikf
             idd = fd * ikf
             a = comm_angle(k, meas[0], meas[1], sphi, cphi, mxy, latx, gamma1)
@@ -377,11 +376,10 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
                     kk = kf * exp_small(-gamma1 * dgap)
                 u[k] = kk * (ct * ia + st * ib)
                 u[3 + k] = kk * (-st * ia + ct * ib)
-            for i in range(6):
-                fi_ = 0.0
-                for j in range(6):
-                    fi_ += Tm[i, j] * u[j]
-                f[i] = fi_
+            for i in (0, 1, 5):
+                f[i] = Tm[i, 0] * u[0] + Tm[i, 1] * u[1] + Tm[i, 2] * u[2]
+            for i in (2, 3, 4):
+                f[i] = Tm[i, 3] * u[3] + Tm[i, 4] * u[4] + Tm[i, 5] * u[5]
             f[2] -= mg
             if plant == PLANT_AXIS:
                 for i in range(6):

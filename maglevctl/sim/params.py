@@ -142,6 +142,16 @@ def plant_structure(Ad: np.ndarray, Bd: np.ndarray) -> int:
     return K.PLANT_DENSE
 
 
+def check_allocation_blocks(Tm: np.ndarray, Tinv: np.ndarray) -> None:
+    """The kernel uses T and T^-1 as two 3x3 blocks: the lateral forces u[0:3] act on x, y,
+    phi only and the vertical ones u[3:6] on z, theta, psi only (geometry.allocation_matrix
+    builds T so); anything else is a geometry bug, not a stage to simulate."""
+    lat, vert = list(_LAT), list(_VERT)
+    if (np.any(Tm[np.ix_(vert, [0, 1, 2])] != 0.0) or np.any(Tm[np.ix_(lat, [3, 4, 5])] != 0.0)
+            or np.any(Tinv[np.ix_([0, 1, 2], vert)] != 0.0) or np.any(Tinv[np.ix_([3, 4, 5], lat)] != 0.0)):
+        raise ValueError("allocation matrix is not lateral/vertical block diagonal")
+
+
 def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps: int = 1) -> KernelParams:
     T = stage.sample_period_s
     se, co, fl_ = stage.sensors, stage.coils, stage.force_law
@@ -184,9 +194,10 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     if fl[K.F_QSENS] and (se.interferometer_resolution_m <= 0 or se.vertical_resolution_m <= 0):
         raise ValueError("sensor resolutions must both be positive to quantise (or both zero)")
     ki, wi, fi = ziggurat_tables()
+    Tm, Tinv = allocation_matrix(stage), allocation_inverse(stage)
+    check_allocation_blocks(Tm, Tinv)
     return KernelParams(
-        sc=sc, fl=fl, bq=np.ascontiguousarray(biquads(stage)), Tm=allocation_matrix(stage),
-        Tinv=allocation_inverse(stage), Mm=mass_matrix(stage), mxy=motor_positions(stage),
+        sc=sc, fl=fl, bq=np.ascontiguousarray(biquads(stage)), Tm=Tm, Tinv=Tinv, Mm=mass_matrix(stage), mxy=motor_positions(stage),
         latx=np.array([m.lateral_axis == "x" for m in stage.motors]),
         Sl=lateral_sensor_matrix(stage), Sl_inv=np.linalg.inv(lateral_sensor_matrix(stage)),
         Sv=vertical_sensor_matrix(stage), Sv_inv=np.linalg.inv(vertical_sensor_matrix(stage)),
