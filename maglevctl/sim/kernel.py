@@ -67,13 +67,20 @@ N_FAULT = 6
 DB_PH, DB_A, DB_C, DB_S, DB_W = 0, 9, 12, 15, 18
 
 
+# reciprocals of the series' denominators: a multiply instead of a divide (vdivsd has ~4x the
+# reciprocal throughput of vmulsd, and these series run 11 times a period: 66 divides were a
+# quarter of the loop's time). Differs from dividing by at most an ulp per term.
+_R3, _R4, _R5, _R6, _R7, _R8 = 1.0 / 3.0, 1.0 / 4.0, 1.0 / 5.0, 1.0 / 6.0, 1.0 / 7.0, 1.0 / 8.0
+_R12, _R20, _R30, _R42, _R56 = 1.0 / 12.0, 1.0 / 20.0, 1.0 / 30.0, 1.0 / 42.0, 1.0 / 56.0
+
+
 @njit(inline="always", cache=True)
 def sincos(a):
     """(sin a, cos a); a 7th/8th-order series for |a| < 0.05 (error < 1e-17), else math."""
     if abs(a) < 0.05:
         a2 = a * a
-        s = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0)))
-        c = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0)))
+        s = a * (1.0 - a2 * _R6 * (1.0 - a2 * _R20 * (1.0 - a2 * _R42)))
+        c = 1.0 - a2 * 0.5 * (1.0 - a2 * _R12 * (1.0 - a2 * _R30 * (1.0 - a2 * _R56)))
         return s, c
     return math.sin(a), math.cos(a)
 
@@ -82,8 +89,8 @@ def sincos(a):
 def exp_small(x):
     """e^x; an 8th-order series for |x| < 0.02 (error < 1e-19), else math.exp."""
     if abs(x) < 0.02:
-        return 1.0 + x * (1.0 + x / 2.0 * (1.0 + x / 3.0 * (1.0 + x / 4.0 * (1.0 + x / 5.0 * (
-            1.0 + x / 6.0 * (1.0 + x / 7.0 * (1.0 + x / 8.0)))))))
+        return 1.0 + x * (1.0 + x * 0.5 * (1.0 + x * _R3 * (1.0 + x * _R4 * (1.0 + x * _R5 * (
+            1.0 + x * _R6 * (1.0 + x * _R7 * (1.0 + x * _R8)))))))
     return math.exp(x)
 
 
