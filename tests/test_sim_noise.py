@@ -50,3 +50,27 @@ def test_measured_noise_rms_and_150hz_peak_at_standstill(stage):
 def test_ideal_mode_is_noise_free(stage):
     res = simulate(stage, hold(stage, 500), ideal=True)
     assert np.array_equal(res.measured, res.true) or np.max(np.abs(res.measured - res.true)) < 1e-18
+
+
+@pytest.mark.parametrize("f", [0.0, 0.05, 0.3, 0.9, 1.0])
+def test_innovations_form_has_the_ar2_plus_white_autocovariance(stage, f):
+    # the kernel draws sqrt(1 - f^2) s + f w as one ARMA(2, 2) per axis: same law iff the same
+    # autocovariance at every lag, (1 - f^2) rho_s(k) + f^2 delta(k)
+    m = noise.noise_model(stage)
+    b1, b2, sv = noise.innovations(m.phi1, m.phi2, m.c, f)
+    m = noise.NoiseModel(sigma=m.sigma, g_nb=m.g_nb, g_w=m.g_w, phi1=m.phi1, phi2=m.phi2, c=m.c,
+                         rho1=m.rho1, b1=b1, b2=b2, sv=sv)
+    assert np.all(np.abs(np.roots([1.0, b1, b2])) < 1.0)  # minimum phase
+    lags = 200
+    rho = np.empty(lags)
+    rho[0], rho[1] = 1.0, m.rho1
+    for k in range(2, lags):
+        rho[k] = m.phi1 * rho[k - 1] + m.phi2 * rho[k - 2]
+    want = (1.0 - f * f) * rho
+    want[0] += f * f
+    assert np.max(np.abs(noise.autocovariance(m, lags) - want)) < 1e-12
+    # and the filter, run on unit white noise, gives that autocovariance
+    y = signal.lfilter(sv * np.array([1.0, b1, b2]), [1.0, -m.phi1, -m.phi2],
+                       np.random.default_rng(1).standard_normal(400_000))[2000:]
+    assert y.var() == pytest.approx(1.0, rel=0.03)
+    assert np.mean(y[1:] * y[:-1]) == pytest.approx(want[1], abs=0.02)

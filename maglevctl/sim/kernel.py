@@ -48,8 +48,8 @@ from maglevctl.sim.noise import gauss
 # scalar parameters sc[...]
 S_T, S_KF, S_GAMMA1, S_ZHOME, S_R, S_DACQ, S_IMAX, S_ITRIP = 0, 1, 2, 3, 4, 5, 6, 7
 S_LATRES, S_VERTRES, S_VLO, S_VHI, S_XMIN, S_XMAX, S_YMIN, S_YMAX = 8, 9, 10, 11, 12, 13, 14, 15
-S_PHI1, S_PHI2, S_NOISEC, S_MG = 16, 17, 18, 19
-N_SC = 20
+S_PHI1, S_PHI2, S_NOISESV, S_MG, S_NOISEB1, S_NOISEB2 = 16, 17, 18, 19, 20, 21
+N_SC = 22
 # integer flags fl[...]
 F_NOISE, F_QSENS, F_QDAC, F_GAPDEP, F_COMMERR, F_SAT = 0, 1, 2, 3, 4, 5
 F_DELAY, F_SUBSTEPS, F_PLANT, F_TRIPSAT, F_FF, F_DECIMATE = 6, 7, 8, 9, 10, 11
@@ -136,14 +136,14 @@ def command_phases(w, pose, sc, Tinv, mxy, latx, Cinv, slot):
 
 @njit(cache=True, nogil=True, fastmath=False)
 def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, Cinv, Pcl,
-        Ad, Bd, gnb, gw, ki, wi, fi, home,
+        Ad, Bd, gn, ki, wi, fi, home,
         xs, ce, cu, dbuf, cm, satc, rng, ar, step,
         r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault):
     """Advance the loop over ref (n, 6) (acc (n, 6) or (1, 6) when fl[F_FF] == 0).
 
     State arrays (xs (12,), ce/cu (6, 2) controller e/u history, dbuf (D+1, 18) delay ring,
     cm (3, 3) last commutation [angle, cos, sin] per motor,
-    satc (9,) int64 saturation run lengths, rng (4,) uint64, ar (6, 2) AR(2) history,
+    satc (9,) int64 saturation run lengths, rng (4,) uint64, ar (6, 2) noise filter state,
     step (1,) int64 global sample index) are advanced in place. Recording arrays r_* have
     one row per recorded sample; summ (N_SUMM,) accumulates; fault (N_FAULT,) is filled on a
     fault. Returns the number of periods completed (== n unless a fault stopped the run).
@@ -160,7 +160,9 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     vres = sc[S_VERTRES]
     phi1 = sc[S_PHI1]
     phi2 = sc[S_PHI2]
-    nc = sc[S_NOISEC]
+    sv = sc[S_NOISESV]
+    svb1 = sv * sc[S_NOISEB1]
+    svb2 = sv * sc[S_NOISEB2]
     mg = sc[S_MG]
     use_noise = fl[F_NOISE] != 0
     qsens = fl[F_QSENS] != 0
@@ -217,13 +219,13 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
             tp[i] = pose[i]
         # ---- sensors --------------------------------------------------------------------------
         if use_noise:
+            # AR(2) + white per axis as the equivalent ARMA(2, 2): one variate (noise.py)
             for i in range(6):
                 ev, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
-                wv, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
-                sn = phi1 * ar[i, 0] + phi2 * ar[i, 1] + nc * ev
-                ar[i, 1] = ar[i, 0]
-                ar[i, 0] = sn
-                nz[i] = gnb[i] * sn + gw[i] * wv
+                y = ar[i, 0] + sv * ev
+                ar[i, 0] = phi1 * y + svb1 * ev + ar[i, 1]
+                ar[i, 1] = phi2 * y + svb2 * ev
+                nz[i] = gn[i] * y
         # lateral: [x, y, phi] = indices 0, 1, 5
         pl0 = pose[0] + nz[0]
         pl1 = pose[1] + nz[1]

@@ -16,22 +16,29 @@ Model (per axis i in AXES order, MODEL.md §8, paper Fig. 10):
   gamma0 = (1 - phi2) / ((1 + phi2) ((1 - phi2)^2 - phi1^2)), and the state starts from its
   stationary distribution, so the rms is sigma_i from the first sample.
 
-The noise is added to the *pose* before the sensor geometry: the kernel maps it through the
-interferometer and vertical-sensor matrices, adds it to the readings, quantises, and inverts
-the geometry, so the measured pose is true + n + quantisation. The closed loop then feeds the
-in-band part of n into the true position (true = -T(z) n at standstill); ``tests`` and the
-report give both rms figures.
+Simulated in one filter per axis. The sum of the AR(2) part and the independent white part
+is a Gaussian ARMA(2, 2) process, and the loop draws it as exactly that, in innovations form:
 
+    y[k] = (B(q) / A(q)) sv v[k],   A = 1 - phi1 q^-1 - phi2 q^-2,   B = 1 + b1 q^-1 + b2 q^-2,
+
+with one unit white variate v per axis and period, where sv^2 B(z) B(1/z) = (1 - f^2) c^2 +
+f^2 A(z) A(1/z) (spectral factorisation, B minimum phase; ``innovations``). Both forms have
+the same spectrum, hence (Gaussian, zero mean) the same law: the same autocovariance at every
+lag, and the same rms sigma_i. Only the draws are fewer, 6 instead of 12 per period. The filter
+(direct form II transposed, two states per axis) starts from its stationary distribution.
+
+The noise is added to the *pose* before the sensor geometry: the kernel maps it through the
 Random numbers: xoshiro256** (Blackman & Vigna) seeded from ``numpy.random.SeedSequence(seed)``
 and Gaussian variates by the 256-layer ziggurat (Marsaglia & Tsang, tables as numpy's
 ``Generator.standard_normal``). The generator state is an explicit (4,) uint64 array carried
 in the simulator, so runs are bit-identical for the same seed and chunk-invariant. It is
-written in numba because 12 variates per 200 us period at numpy's ~10 ns each would alone
-cost more than half of the 200 ns budget per period.
+written in numba because 6 variates per 200 us period at numpy's ~10 ns each would alone
+cost a third of the 200 ns budget per period.
 """
 
 from __future__ import annotations
 
+import cmath
 import functools
 import math
 from dataclasses import dataclass
@@ -173,7 +180,8 @@ class NoiseModel:
 
     sigma (6,) rms per axis (m or rad); g_nb, g_w (6,) gains of the unit narrow-band and
     white parts; phi1, phi2 AR(2) coefficients; c the innovation gain giving unit variance;
-    rho1 the lag-1 autocorrelation of s (for the stationary start).
+    rho1 the lag-1 autocorrelation of s. b1, b2, sv: the ARMA(2, 2) innovations form of the
+    unit sum sqrt(1 - f^2) s + f w that the kernel simulates (``innovations``).
     """
 
     sigma: np.ndarray
@@ -183,11 +191,41 @@ class NoiseModel:
     phi2: float
     c: float
     rho1: float
+    b1: float
+    b2: float
+    sv: float
 
 
 def ar2_variance(phi1: float, phi2: float) -> float:
     """Stationary variance of s[k] = phi1 s[k-1] + phi2 s[k-2] + e[k], unit-variance e."""
     return (1.0 - phi2) / ((1.0 + phi2) * ((1.0 - phi2) ** 2 - phi1**2))
+
+
+def innovations(phi1: float, phi2: float, c: float, f: float) -> tuple[float, float, float]:
+    """(b1, b2, sv): y = sqrt(1 - f^2) s + f w (s the AR(2) with innovation gain c, w unit
+    white, independent) as y = sv (1 + b1 q^-1 + b2 q^-2) / (1 - phi1 q^-1 - phi2 q^-2) v.
+
+    Matches the MA part's autocovariance r0, r1, r2 = (1 - f^2) c^2 + f^2 (1 + phi1^2 +
+    phi2^2), f^2 phi1 (phi2 - 1), -f^2 phi2, with the two roots of the palindromic
+    r2 z^4 + r1 z^3 + r0 z^2 + r1 z + r2 inside the unit circle (minimum phase).
+    """
+    if f == 0.0:
+        return 0.0, 0.0, c
+    f2 = f * f
+    r0 = (1.0 - f2) * c * c + f2 * (1.0 + phi1 * phi1 + phi2 * phi2)
+    r1 = f2 * phi1 * (phi2 - 1.0)
+    r2 = -f2 * phi2
+    # z + 1/z = t turns the palindromic quartic into r2 t^2 + r1 t + (r0 - 2 r2) = 0; each t
+    # gives the pair z, 1/z, of which the root inside the unit circle goes into B
+    disc = cmath.sqrt(r1 * r1 - 4.0 * r2 * (r0 - 2.0 * r2))
+    zs = []
+    for t in ((-r1 + disc) / (2.0 * r2), (-r1 - disc) / (2.0 * r2)):
+        w = cmath.sqrt(t * t - 4.0)
+        z = (t + w) / 2.0 if abs(t + w) < abs(t - w) else (t - w) / 2.0
+        zs.append(z)
+    b1 = -(zs[0] + zs[1]).real
+    b2 = (zs[0] * zs[1]).real
+    return b1, b2, math.sqrt(r2 / b2)
 
 
 def noise_model(stage: Stage) -> NoiseModel:
@@ -201,19 +239,45 @@ def noise_model(stage: Stage) -> NoiseModel:
     phi2 = -r * r
     c = 1.0 / math.sqrt(ar2_variance(phi1, phi2))
     f = n.white_fraction
+    b1, b2, sv = innovations(phi1, phi2, c, f)
     return NoiseModel(sigma=sigma, g_nb=sigma * math.sqrt(1.0 - f * f), g_w=sigma * f,
-                      phi1=phi1, phi2=phi2, c=c, rho1=phi1 / (1.0 - phi2))
+                      phi1=phi1, phi2=phi2, c=c, rho1=phi1 / (1.0 - phi2), b1=b1, b2=b2, sv=sv)
+
+
+def filter_matrices(model: NoiseModel) -> tuple[np.ndarray, np.ndarray]:
+    """(F (2, 2), G (2,)) of the kernel's direct-form-II-transposed filter state
+    x = [x1, x2]: y = x1 + sv v, x' = F x + G v (F = [[phi1, 1], [phi2, 0]])."""
+    F = np.array([[model.phi1, 1.0], [model.phi2, 0.0]])
+    G = model.sv * np.array([model.b1 + model.phi1, model.b2 + model.phi2])
+    return F, G
+
+
+def autocovariance(model: NoiseModel, lags: int) -> np.ndarray:
+    """(lags,) autocovariance of the kernel's unit filter output y at lags 0.. from its
+    state space (for tests: it must equal (1 - f^2) rho_s(k) + f^2 delta(k))."""
+    F, G = filter_matrices(model)
+    P = stationary_covariance(model)
+    out = np.empty(lags)
+    out[0] = P[0, 0] + model.sv**2
+    # E[y[k] y[0]] = e1' F^(k-1) (F P e1 + G sv) for k >= 1
+    v = F @ P[:, 0] + G * model.sv
+    for k in range(1, lags):
+        out[k] = v[0]
+        v = F @ v
+    return out
+
+
+def stationary_covariance(model: NoiseModel) -> np.ndarray:
+    """(2, 2) P = F P F' + G G': the filter state's stationary covariance."""
+    F, G = filter_matrices(model)
+    return np.linalg.solve(np.eye(4) - np.kron(F, F), np.outer(G, G).ravel()).reshape(2, 2)
 
 
 def stationary_start(model: NoiseModel, rng: np.random.Generator) -> np.ndarray:
-    """(6, 2) [s[-1], s[-2]] per axis drawn from the stationary AR(2) law (unit variance).
+    """(6, 2) filter state per axis drawn from its stationary law (unit-variance output).
 
     Drawn from a numpy Generator on a second SeedSequence branch of the seed, so the kernel's
     own stream starts untouched and no extra numba function loads at start-up.
     """
-    z = rng.standard_normal((6, 2))
-    rho = model.rho1
-    out = np.empty((6, 2))
-    out[:, 0] = z[:, 0]
-    out[:, 1] = rho * z[:, 0] + math.sqrt(1.0 - rho * rho) * z[:, 1]
-    return out
+    L = np.linalg.cholesky(stationary_covariance(model))
+    return np.ascontiguousarray(rng.standard_normal((6, 2)) @ L.T)

@@ -55,8 +55,7 @@ class KernelParams:
     Pcl: np.ndarray
     Ad: np.ndarray
     Bd: np.ndarray
-    gnb: np.ndarray
-    gw: np.ndarray
+    gn: np.ndarray
     ki: np.ndarray
     wi: np.ndarray
     fi: np.ndarray
@@ -65,7 +64,7 @@ class KernelParams:
     def args(self) -> tuple:
         return (self.sc, self.fl, self.bq, self.Tm, self.Tinv, self.Mm, self.mxy, self.latx,
                 self.Sl, self.Sl_inv, self.Sv, self.Sv_inv, self.Cinv, self.Pcl, self.Ad, self.Bd,
-                self.gnb, self.gw, self.ki, self.wi, self.fi, self.home)
+                self.gn, self.ki, self.wi, self.fi, self.home)
 
 
 def plant_stiffness(stage: Stage, gap_law: bool) -> np.ndarray:
@@ -171,7 +170,8 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     sc[K.S_VLO], sc[K.S_VHI] = se.vertical_range_m
     sc[K.S_XMIN], sc[K.S_XMAX] = lim.x.min, lim.x.max
     sc[K.S_YMIN], sc[K.S_YMAX] = lim.y.min, lim.y.max
-    sc[K.S_PHI1], sc[K.S_PHI2], sc[K.S_NOISEC] = nm.phi1, nm.phi2, nm.c
+    sc[K.S_PHI1], sc[K.S_PHI2] = nm.phi1, nm.phi2
+    sc[K.S_NOISESV], sc[K.S_NOISEB1], sc[K.S_NOISEB2] = nm.sv, nm.b1, nm.b2
     sc[K.S_MG] = stage.mass.weight_N
     ideal = mode.ideal or mode.linear
     gap_law = fl_.gap_dependence and not mode.linear
@@ -203,7 +203,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
         Sv=vertical_sensor_matrix(stage), Sv_inv=np.linalg.inv(vertical_sensor_matrix(stage)),
         Cinv=np.ascontiguousarray(clarke_inverse_matrix(co.transform)),
         Pcl=np.ascontiguousarray(clarke_matrix(co.transform)), Ad=Ad, Bd=Bd,
-        gnb=nm.g_nb.copy(), gw=nm.g_w.copy(), ki=ki, wi=wi, fi=fi,
+        gn=nm.sigma.copy(), ki=ki, wi=wi, fi=fi,
         home=np.array(stage.home.pose, dtype=float))
 
 
@@ -218,7 +218,7 @@ class LoopState:
     cm: np.ndarray  # (3, 3) last commutation [angle, cos, sin] per motor
     satc: np.ndarray  # (9,) int64 consecutive clipped periods per phase
     rng: np.ndarray  # (4,) uint64 generator state
-    ar: np.ndarray  # (6, 2) AR(2) noise history
+    ar: np.ndarray  # (6, 2) noise filter state (noise.py, direct form II transposed)
     step: np.ndarray  # (1,) int64 global sample index
 
     def args(self) -> tuple:
