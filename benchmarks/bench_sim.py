@@ -1,14 +1,15 @@
 """Benchmark: the maglevctl 5 kHz loop against scipy.signal.dlsim, 1,000,000 periods each.
 
-    PYTHONPATH=. python benchmarks/bench_sim.py [--steps N]
+    PYTHONPATH=. python benchmarks/bench_sim.py [--steps N] [--repeat K]
 
 1. Linear mode (exactly LTI) vs dlsim on the same closed loop (six axes, block-diagonal
    state space built from controllers.biquads, the delay and plant.zoh_axis): both times,
-   the ratio, and the agreement (max error / max response per axis).
-2. The full nonlinear loop with noise: recording every sample (decimate=1, output memory
-   touched once beforehand so the VM's first-touch page faults are not timed, and cold) and
-   with decimate=N (no per-sample output). Wall and process CPU time: on a shared machine
-   the CPU time is the fairer figure.
+   the ratio, and the agreement (max error / max response per axis). The maglevctl figure is
+   the best of 3 after one untimed run of the same size: the first touch of the 256 MB of
+   records costs this VM ~0.6 s of page faults, which is not the loop's time.
+2. The full nonlinear loop with noise: recording every sample (decimate=1; cold = first run
+   of its kind, then best of 3) and with decimate=N (summaries only, best of N). Wall and
+   process CPU time: on a shared machine the CPU time is the fairer figure.
 """
 
 from __future__ import annotations
@@ -50,10 +51,23 @@ def timed(fn):
     return out, time.perf_counter() - w, time.process_time() - c
 
 
+def best_of(k: int, fn):
+    """(last result, best wall, best cpu) of k timed calls."""
+    best_w = best_c = float("inf")
+    out = None
+    for _ in range(k):
+        out = None  # free the previous result before the next run
+        out, w, c = timed(fn)
+        best_w, best_c = min(best_w, w), min(best_c, c)
+    return out, best_w, best_c
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1_000_000)
-    n = ap.parse_args(argv).steps
+    ap.add_argument("--repeat", type=int, default=5, help="best of N for the summaries-only run")
+    args = ap.parse_args(argv)
+    n = args.steps
     stage = load_stage()
     ref = reference(stage, n)
     home = np.asarray(stage.home.pose)
@@ -65,7 +79,8 @@ def main(argv=None) -> int:
     print(f"kernel load/compile: {time.perf_counter() - t0:.2f} s")
 
     # ---- 1. linear mode vs dlsim ---------------------------------------------------------
-    res, w_sim, c_sim = timed(lambda: Simulator(stage, linear=True).run(ref))
+    Simulator(stage, linear=True).run(ref)  # untimed: first touch of the record memory
+    res, w_sim, c_sim = best_of(3, lambda: Simulator(stage, linear=True).run(ref))
     blocks = [closed_loop_ss(stage, a) for a in AXES]
     A = block_diag(*[b[0] for b in blocks])
     B = block_diag(*[b[1] for b in blocks])
@@ -75,7 +90,7 @@ def main(argv=None) -> int:
     q = res.true - home
     rel = np.max(np.abs(q - y), axis=0) / np.max(np.abs(y), axis=0)
     print(f"linear closed loop, {n} periods ({real_s:.0f} s of stage time):")
-    print(f"  maglevctl (linear mode) wall {w_sim:.3f} s  cpu {c_sim:.3f} s")
+    print(f"  maglevctl (linear mode, best of 3) wall {w_sim:.3f} s  cpu {c_sim:.3f} s")
     print(f"  scipy.signal.dlsim      wall {w_ds:.3f} s  cpu {c_ds:.3f} s")
     print(f"  ratio dlsim / maglevctl wall {w_ds / w_sim:.1f}x  cpu {c_ds / c_sim:.1f}x")
     print("  agreement max|dq| / max|q| per axis: " + "  ".join(f"{a} {r:.1e}" for a, r in zip(AXES, rel)))
@@ -89,18 +104,16 @@ def main(argv=None) -> int:
     print(f"  recording every sample, cold memory  wall {w_cold:.3f} s  cpu {c_cold:.3f} s"
           f"  ({real_s / w_cold:.0f}x real time)")
     del r_cold
-    r, w_rec, c_rec = timed(lambda: Simulator(stage).run(ref))
-    print(f"  recording every sample, warm memory  wall {w_rec:.3f} s  cpu {c_rec:.3f} s"
+    r, w_rec, c_rec = best_of(3, lambda: Simulator(stage).run(ref))
+    print(f"  recording every sample, best of 3    wall {w_rec:.3f} s  cpu {c_rec:.3f} s"
           f"  ({real_s / w_rec:.0f}x real time)")
     print(f"    tracking error rms (true - ref): y {r.summary.true_err_rms[1] * 1e9:.0f} nm,"
           f" x {r.summary.true_err_rms[0] * 1e9:.1f} nm; mean power {r.summary.power_mean_W:.2f} W,"
           f" faults {len(r.faults)}")
     del r
-    best_w = best_c = float("inf")
-    for _ in range(3):
-        _, w_nr, c_nr = timed(lambda: Simulator(stage, decimate=n).run(ref))
-        best_w, best_c = min(best_w, w_nr), min(best_c, c_nr)
-    print(f"  decimate={n} (summaries only), best of 3  wall {best_w:.3f} s  cpu {best_c:.3f} s"
+    k = max(1, args.repeat)
+    _, best_w, best_c = best_of(k, lambda: Simulator(stage, decimate=n).run(ref))
+    print(f"  decimate={n} (summaries only), best of {k}  wall {best_w:.3f} s  cpu {best_c:.3f} s"
           f"  ({real_s / best_w:.0f}x real time)")
     return 0 if ok else 1
 
