@@ -1,74 +1,122 @@
-"""End-to-end `maglevctl run` figures (issue 4): wall time of the main job, simulation speed
-inside run, and the peak memory of a one-hour program.
+"""Benchmark: `maglevctl run PROGRAM` end to end (issue 4: at most 2 s for programs/wafer.prog).
 
-Run:  python benchmarks/bench_run.py [--hour]
+    PYTHONPATH=. python benchmarks/bench_run.py [PROGRAM] [--repeat K] [--hour]
 
-Prints, for `maglevctl run programs/wafer.prog` in a fresh process, the wall time (start-up,
-JIT cache load, compile, check, simulation, report) against `maglevctl check` on the same
-program, the ratio, and the simulated-to-wall speed. With --hour it also runs a one-hour
-step-and-repeat program and prints the peak resident memory against a plain `import
-maglevctl.sim` process.
+1. The whole command in a fresh interpreter (start-up, imports, numba cache load, compile,
+   plan, check, simulation, report), best of K wall times. Run it once first so the numba
+   cache exists; the first line says whether that run compiled.
+   Beside it, `maglevctl check` on the same program (the peer: everything but the
+   simulation), and the ratio.
+2. The same steps timed one by one in this process, so the total can be read as a sum.
+3. With --hour: a one-hour step-and-repeat program run in a child process, its peak
+   resident memory against a child that only imports the same modules.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import resource
+import os
+import tempfile
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def timed(args: list[str]) -> tuple[float, str]:
-    t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "maglevctl", *args], cwd=ROOT, capture_output=True, text=True)
-    dt = time.perf_counter() - t0
-    if out.returncode not in (0, 1):
-        raise SystemExit(out.stderr)
-    return dt, out.stdout
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("program", nargs="?", default=str(ROOT / "programs" / "wafer.prog"))
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--hour", action="store_true", help="also measure the memory of a one-hour program")
+    args = ap.parse_args(argv)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "maglevctl", "run", args.program]
+    walls = []
+    for i in range(max(1, args.repeat) + 1):
+        t = time.perf_counter()
+        p = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        walls.append(time.perf_counter() - t)
+        if p.returncode not in (0, 1):
+            print(p.stderr, file=sys.stderr)
+            return 2
+    print(f"maglevctl run {Path(args.program).name}: first {walls[0]:.2f} s (may compile), "
+          f"best of {len(walls) - 1} warm {min(walls[1:]):.2f} s wall (exit {p.returncode})")
+    checks = []
+    for _ in range(max(1, args.repeat)):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "maglevctl", "check", args.program], env=env,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        checks.append(time.perf_counter() - t)
+    print(f"maglevctl check {Path(args.program).name}: best {min(checks):.2f} s wall; "
+          f"run / check = {min(walls[1:]) / min(checks):.2f}x")
+
+    # ---- 2. the steps in one process -----------------------------------------------------
+    marks = []
+    t0 = last = time.perf_counter()
+
+    def mark(name):
+        nonlocal last
+        now = time.perf_counter()
+        marks.append((name, now - last))
+        last = now
+
+    from maglevctl.stage import load_stage
+
+    stage = load_stage()
+    mark("import + load stage")
+    from maglevctl.pipeline import build
+
+    b = build(args.program, stage)
+    mark("compile, plan, check")
+    from maglevctl.sim import Simulator
+
+    mark("import numba + kernel module")
+    Simulator(stage).run(b.setpoints.pos[:2])
+    mark("numba cache load (first call)")
+    from maglevctl.run.runner import execute
+
+    r = execute(stage, b.setpoints)
+    mark(f"simulate + reduce ({len(b.setpoints)} samples)")
+    from maglevctl.run.report import to_text
+
+    to_text(r)
+    mark("report")
+    for name, dt in marks:
+        print(f"  {name:40s} {dt:6.3f} s")
+    print(f"  {'total in process':40s} {time.perf_counter() - t0:6.3f} s")
+    if args.hour:
+        hour_memory(env)
+    return 0
 
 
-def peak_rss_mb(code: str) -> float:
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return max(after, before) / 1024.0
+def _child_peak_mb(code: str, env) -> tuple[float, str]:
+    """Peak RSS (MB) of a fresh child running ``code``, and its stdout."""
+    out = subprocess.run([sys.executable, "-c", code + "\nimport resource, sys\n"
+                          "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)"],
+                         env=env, capture_output=True, text=True, check=True)
+    return int(out.stderr.strip().splitlines()[-1]) / 1024.0, out.stdout
 
 
-def main() -> None:
-    prog = "programs/wafer.prog"
-    timed(["run", prog])  # warm the JIT cache and the OS file cache
-    run_s = min(timed(["run", prog])[0] for _ in range(3))
-    check_s = min(timed(["check", prog])[0] for _ in range(3))
-    _, js = timed(["run", prog, "--json"])
-    j = json.loads(js)
-    print(f"maglevctl run {prog}: {run_s:.3f} s wall end to end (best of 3; target <= 2 s)")
-    print(f"maglevctl check {prog}: {check_s:.3f} s wall; run / check = {run_s / check_s:.2f}x")
-    print(f"  simulated {j['duration_s']:.1f} s of stage time; in-process run {j['wall_s']:.3f} s "
-          f"= {j['duration_s'] / j['wall_s']:.0f}x real time")
-    if "--hour" in sys.argv:
-        with tempfile.TemporaryDirectory() as d:
-            p = Path(d) / "hour.prog"
-            # 10 x 10 sites, 8 s dwell each plus moves: about one hour of stage time
-            p.write_text("repeat 4 {\n grid cols=10 rows=10 pitch=5mm origin=(-25mm,-25mm) order=serpentine dwell=8s\n}\n")
-            base = peak_rss_mb("import maglevctl.sim, maglevctl.run, maglevctl.pipeline")
-            code = ("import sys; from maglevctl.cli import main; sys.argv=['maglevctl','run','%s','--json']; "
-                    "main()" % p)
-            t0 = time.perf_counter()
-            before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-            out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
-            peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
-            dt = time.perf_counter() - t0
-            jh = json.loads(out.stdout)
-            print(f"one-hour program: {jh['duration_s']:.0f} s of stage time, {jh['samples']:,} samples, "
-                  f"{dt:.1f} s wall; peak RSS {peak:.0f} MB (imports alone {base:.0f} MB; "
-                  f"whole stream in memory would be {jh['samples'] * 216 / 1e6:.0f} MB of setpoints)")
-            _ = before
+def hour_memory(env) -> None:
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "hour.prog"
+        # 4 x 100 sites at 5 mm pitch, 8 s dwell each: about one hour of stage time
+        p.write_text("repeat 4 {\n grid cols=10 rows=10 pitch=5mm origin=(-25mm,-25mm) order=serpentine dwell=8s\n}\n")
+        base, _ = _child_peak_mb("import maglevctl.sim, maglevctl.run.runner, maglevctl.pipeline", env)
+        t = time.perf_counter()
+        peak, out = _child_peak_mb(
+            "import sys\nfrom maglevctl.cli import cli\n"
+            f"try:\n    cli(['run', {str(p)!r}, '--json'], prog_name='maglevctl')\nexcept SystemExit:\n    pass", env)
+        dt = time.perf_counter() - t
+        j = json.loads(out)
+        print(f"one-hour program: {j['duration_s']:.0f} s of stage time, {j['samples']:,} samples, {dt:.1f} s wall "
+              f"({j['duration_s'] / dt:.0f}x real time)")
+        print(f"  peak RSS {peak:.0f} MB, against {base:.0f} MB for the imports alone "
+              f"(the whole stream as Setpoints would be {j['samples'] * 216 / 1e6:.0f} MB)")
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

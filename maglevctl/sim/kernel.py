@@ -22,8 +22,10 @@ One control period T (200 us) at global sample g, true state x = [q - home, q'] 
    K_f e^(-gamma1 dgap) per motor (motor.phases_to_forces), modal wrench T u, minus M g.
    cos/sin of the true angle come from the stored commutation angle by angle addition with
    a small-angle series (exact to rounding for |delta| < 0.05 rad, math.cos/sin beyond).
-6. Plant. Exact ZOH over T of m q'' + k (q - home) = f per axis (plant.zoh_axis), or of the
-   coupled rotational block when mass.use_products. With ``substeps`` S > 1 the period is
+6. Plant. Exact ZOH over T of M q'' + K (q - home) = f. Decoupled axes (no gap law, no
+   products of inertia) are 2x2 each; with the gap law's spring taken out of K, z, theta, psi
+   couple into one 6x6 block while x, y, phi stay 2x2 (PLANT_VBLOCK, params.plant_structure);
+   with mass.use_products the dense 12x12 step. With ``substeps`` S > 1 the period is
    split in S ZOH steps and the force (step 5) is recomputed at each, currents held: the
    test of this against S = 1 measures what the one-evaluation-per-period choice costs.
 7. Power sum(i^2 R) over the 9 applied phase currents; per motor.
@@ -46,12 +48,14 @@ from maglevctl.sim.noise import gauss
 # scalar parameters sc[...]
 S_T, S_KF, S_GAMMA1, S_ZHOME, S_R, S_DACQ, S_IMAX, S_ITRIP = 0, 1, 2, 3, 4, 5, 6, 7
 S_LATRES, S_VERTRES, S_VLO, S_VHI, S_XMIN, S_XMAX, S_YMIN, S_YMAX = 8, 9, 10, 11, 12, 13, 14, 15
-S_PHI1, S_PHI2, S_NOISEC, S_MG = 16, 17, 18, 19
-N_SC = 20
+S_PHI1, S_PHI2, S_NOISESV, S_MG, S_NOISEB1, S_NOISEB2 = 16, 17, 18, 19, 20, 21
+N_SC = 22
 # integer flags fl[...]
 F_NOISE, F_QSENS, F_QDAC, F_GAPDEP, F_COMMERR, F_SAT = 0, 1, 2, 3, 4, 5
-F_DELAY, F_SUBSTEPS, F_COUPLED, F_TRIPSAT, F_FF, F_DECIMATE = 6, 7, 8, 9, 10, 11
+F_DELAY, F_SUBSTEPS, F_PLANT, F_TRIPSAT, F_FF, F_DECIMATE = 6, 7, 8, 9, 10, 11
 N_FL = 12
+# plant structure fl[F_PLANT]: decoupled axes, vertical 6x6 block + lateral 2x2, dense 12x12
+PLANT_AXIS, PLANT_VBLOCK, PLANT_DENSE = 0, 1, 2
 # summary accumulators summ[...]
 U_ERRMAX, U_ERRSQ, U_TERRMAX, U_TERRSQ = 0, 6, 12, 18
 U_PSUM, U_PPEAK, U_PHPEAK, U_DACSAT, U_CURSAT = 24, 25, 26, 35, 36
@@ -63,13 +67,20 @@ N_FAULT = 6
 DB_PH, DB_A, DB_C, DB_S, DB_W = 0, 9, 12, 15, 18
 
 
+# reciprocals of the series' denominators: a multiply instead of a divide (vdivsd has ~4x the
+# reciprocal throughput of vmulsd, and these series run 11 times a period: 66 divides were a
+# quarter of the loop's time). Differs from dividing by at most an ulp per term.
+_R3, _R4, _R5, _R6, _R7, _R8 = 1.0 / 3.0, 1.0 / 4.0, 1.0 / 5.0, 1.0 / 6.0, 1.0 / 7.0, 1.0 / 8.0
+_R12, _R20, _R30, _R42, _R56 = 1.0 / 12.0, 1.0 / 20.0, 1.0 / 30.0, 1.0 / 42.0, 1.0 / 56.0
+
+
 @njit(inline="always", cache=True)
 def sincos(a):
     """(sin a, cos a); a 7th/8th-order series for |a| < 0.05 (error < 1e-17), else math."""
     if abs(a) < 0.05:
         a2 = a * a
-        s = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0)))
-        c = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0)))
+        s = a * (1.0 - a2 * _R6 * (1.0 - a2 * _R20 * (1.0 - a2 * _R42)))
+        c = 1.0 - a2 * 0.5 * (1.0 - a2 * _R12 * (1.0 - a2 * _R30 * (1.0 - a2 * _R56)))
         return s, c
     return math.sin(a), math.cos(a)
 
@@ -78,8 +89,8 @@ def sincos(a):
 def exp_small(x):
     """e^x; an 8th-order series for |x| < 0.02 (error < 1e-19), else math.exp."""
     if abs(x) < 0.02:
-        return 1.0 + x * (1.0 + x / 2.0 * (1.0 + x / 3.0 * (1.0 + x / 4.0 * (1.0 + x / 5.0 * (
-            1.0 + x / 6.0 * (1.0 + x / 7.0 * (1.0 + x / 8.0)))))))
+        return 1.0 + x * (1.0 + x * 0.5 * (1.0 + x * _R3 * (1.0 + x * _R4 * (1.0 + x * _R5 * (
+            1.0 + x * _R6 * (1.0 + x * _R7 * (1.0 + x * _R8)))))))
     return math.exp(x)
 
 
@@ -125,14 +136,14 @@ def command_phases(w, pose, sc, Tinv, mxy, latx, Cinv, slot):
 
 @njit(cache=True, nogil=True, fastmath=False)
 def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, Cinv, Pcl,
-        Ad, Bd, gnb, gw, ki, wi, fi, home,
+        Ad, Bd, gn, ki, wi, fi, home,
         xs, ce, cu, dbuf, cm, satc, rng, ar, step,
         r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault):
     """Advance the loop over ref (n, 6) (acc (n, 6) or (1, 6) when fl[F_FF] == 0).
 
     State arrays (xs (12,), ce/cu (6, 2) controller e/u history, dbuf (D+1, 18) delay ring,
     cm (3, 3) last commutation [angle, cos, sin] per motor,
-    satc (9,) int64 saturation run lengths, rng (4,) uint64, ar (6, 2) AR(2) history,
+    satc (9,) int64 saturation run lengths, rng (4,) uint64, ar (6, 2) noise filter state,
     step (1,) int64 global sample index) are advanced in place. Recording arrays r_* have
     one row per recorded sample; summ (N_SUMM,) accumulates; fault (N_FAULT,) is filled on a
     fault. Returns the number of periods completed (== n unless a fault stopped the run).
@@ -149,7 +160,9 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     vres = sc[S_VERTRES]
     phi1 = sc[S_PHI1]
     phi2 = sc[S_PHI2]
-    nc = sc[S_NOISEC]
+    sv = sc[S_NOISESV]
+    svb1 = sv * sc[S_NOISEB1]
+    svb2 = sv * sc[S_NOISEB2]
     mg = sc[S_MG]
     use_noise = fl[F_NOISE] != 0
     qsens = fl[F_QSENS] != 0
@@ -159,7 +172,7 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     sat = fl[F_SAT] != 0
     D = fl[F_DELAY]
     nsub = fl[F_SUBSTEPS]
-    coupled = fl[F_COUPLED] != 0
+    plant = fl[F_PLANT]
     tripsat = fl[F_TRIPSAT]
     ff = fl[F_FF] != 0
     dec = fl[F_DECIMATE]
@@ -206,13 +219,13 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
             tp[i] = pose[i]
         # ---- sensors --------------------------------------------------------------------------
         if use_noise:
+            # AR(2) + white per axis as the equivalent ARMA(2, 2): one variate (noise.py)
             for i in range(6):
                 ev, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
-                wv, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
-                sn = phi1 * ar[i, 0] + phi2 * ar[i, 1] + nc * ev
-                ar[i, 1] = ar[i, 0]
-                ar[i, 0] = sn
-                nz[i] = gnb[i] * sn + gw[i] * wv
+                y = ar[i, 0] + sv * ev
+                ar[i, 0] = phi1 * y + svb1 * ev + ar[i, 1]
+                ar[i, 1] = phi2 * y + svb2 * ev
+                nz[i] = gn[i] * y
         # lateral: [x, y, phi] = indices 0, 1, 5
         pl0 = pose[0] + nz[0]
         pl1 = pose[1] + nz[1]
@@ -285,11 +298,10 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         olim = 0.0
         any_clip = False
         for k in range(3):
-            fq = 0.0
-            fd = 0.0
-            for j in range(6):
-                fq += Tinv[k, j] * w[j]
-                fd += Tinv[3 + k, j] * w[j]
+            # T is block diagonal (lateral forces -> x, y, phi; vertical -> z, theta, psi,
+            # params.check_allocation_blocks): the 3x3 blocks, dense order minus exact zeros
+            fq = Tinv[k, 0] * w[0] + Tinv[k, 1] * w[1] + Tinv[k, 5] * w[5]
+            fd = Tinv[3 + k, 2] * w[2] + Tinv[3 + k, 3] * w[3] + Tinv[3 + k, 4] * w[4]
             iq = fq * ikf
             idd = fd * ikf
             a = comm_angle(k, meas[0], meas[1], sphi, cphi, mxy, latx, gamma1)
@@ -373,13 +385,33 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
                     kk = kf * exp_small(-gamma1 * dgap)
                 u[k] = kk * (ct * ia + st * ib)
                 u[3 + k] = kk * (-st * ia + ct * ib)
-            for i in range(6):
-                fi_ = 0.0
-                for j in range(6):
-                    fi_ += Tm[i, j] * u[j]
-                f[i] = fi_
+            for i in (0, 1, 5):
+                f[i] = Tm[i, 0] * u[0] + Tm[i, 1] * u[1] + Tm[i, 2] * u[2]
+            for i in (2, 3, 4):
+                f[i] = Tm[i, 3] * u[3] + Tm[i, 4] * u[4] + Tm[i, 5] * u[5]
             f[2] -= mg
-            if coupled:
+            if plant == PLANT_AXIS:
+                for i in range(6):
+                    q = xs[i]
+                    v = xs[6 + i]
+                    xs[i] = Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * f[i]
+                    xs[6 + i] = Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * f[i]
+            elif plant == PLANT_VBLOCK:
+                # lateral x, y, phi: 2x2 per axis; vertical [z, theta, psi, z', theta', psi']:
+                # one 6x6 block (the gap law's spring couples them). The terms are summed in
+                # the dense order with the exact zeros left out, so this equals the 12x12 path.
+                for i in (0, 1, 5):
+                    q = xs[i]
+                    v = xs[6 + i]
+                    xs[i] = Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * f[i]
+                    xs[6 + i] = Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * f[i]
+                v0, v1, v2, v3, v4, v5 = xs[2], xs[3], xs[4], xs[8], xs[9], xs[10]
+                f2, f3, f4 = f[2], f[3], f[4]
+                for i in (2, 3, 4, 8, 9, 10):
+                    xs[i] = (Ad[i, 2] * v0 + Ad[i, 3] * v1 + Ad[i, 4] * v2 + Ad[i, 8] * v3
+                             + Ad[i, 9] * v4 + Ad[i, 10] * v5
+                             + Bd[i, 2] * f2 + Bd[i, 3] * f3 + Bd[i, 4] * f4)
+            else:
                 for i in range(12):
                     v = 0.0
                     for j in range(12):
@@ -389,12 +421,6 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
                     xn[i] = v
                 for i in range(12):
                     xs[i] = xn[i]
-            else:
-                for i in range(6):
-                    q = xs[i]
-                    v = xs[6 + i]
-                    xs[i] = Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * f[i]
-                    xs[6 + i] = Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * f[i]
         # ---- 7. power ------------------------------------------------------------------------
         pm0 = R * (ph[0] * ph[0] + ph[1] * ph[1] + ph[2] * ph[2])
         pm1 = R * (ph[3] * ph[3] + ph[4] * ph[4] + ph[5] * ph[5])

@@ -15,7 +15,7 @@ import numpy as np
 from maglevctl.physics.controllers import biquads
 from maglevctl.physics.motor import (clarke_inverse_matrix, clarke_matrix, commutation_angles,
                                      phase_currents_for_wrench)
-from maglevctl.physics.plant import axis_inertia, zoh_axis
+from maglevctl.physics.plant import axis_inertia
 from maglevctl.sim import kernel as K
 from maglevctl.sim.noise import noise_model, seed_state, stationary_start, ziggurat_tables
 from maglevctl.stage.description import Stage
@@ -55,8 +55,7 @@ class KernelParams:
     Pcl: np.ndarray
     Ad: np.ndarray
     Bd: np.ndarray
-    gnb: np.ndarray
-    gw: np.ndarray
+    gn: np.ndarray
     ki: np.ndarray
     wi: np.ndarray
     fi: np.ndarray
@@ -65,7 +64,7 @@ class KernelParams:
     def args(self) -> tuple:
         return (self.sc, self.fl, self.bq, self.Tm, self.Tinv, self.Mm, self.mxy, self.latx,
                 self.Sl, self.Sl_inv, self.Sv, self.Sv_inv, self.Cinv, self.Pcl, self.Ad, self.Bd,
-                self.gnb, self.gw, self.ki, self.wi, self.fi, self.home)
+                self.gn, self.ki, self.wi, self.fi, self.home)
 
 
 def plant_stiffness(stage: Stage, gap_law: bool) -> np.ndarray:
@@ -86,12 +85,45 @@ def plant_stiffness(stage: Stage, gap_law: bool) -> np.ndarray:
     return K
 
 
+def expm_small(X: np.ndarray) -> np.ndarray:
+    """e^X for a small square matrix, in numpy: scaling and squaring of a Taylor series.
+
+    X is scaled by 2^-s to an inf-norm of at most 1/4, where 18 terms leave a truncation
+    error below 1e-28, then squared s times. Here (X = [A, B] dt with dt = 200 us, norm about
+    0.25) it agrees with scipy.linalg.expm to a few ulp, and the simulator does not pay the
+    ~0.17 s import of scipy.linalg at start-up.
+    """
+    n = X.shape[0]
+    nrm = float(np.max(np.sum(np.abs(X), axis=1)))
+    s = max(0, math.ceil(math.log2(nrm / 0.25))) if nrm > 0.25 else 0
+    Y = X / float(2**s)
+    E = np.eye(n)
+    term = np.eye(n)
+    for k in range(1, 19):
+        term = term @ Y / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact ZOH of x' = A x + B u over dt: the exponential of the augmented [[A, B], [0, 0]] dt."""
+    n, m = B.shape
+    E = np.zeros((n + m, n + m))
+    E[:n, :n] = A * dt
+    E[:n, n:] = B * dt
+    X = expm_small(E)
+    return np.ascontiguousarray(X[:n, :n]), np.ascontiguousarray(X[:n, n:])
+
+
 def plant_zoh(stage: Stage, dt: float, gap_law: bool = False) -> tuple[np.ndarray, np.ndarray, bool]:
     """(Ad (12, 12), Bd (12, 6), coupled) for state [q - home (6), q' (6)] over dt.
 
-    Decoupled axes use plant.zoh_axis exactly; with mass.use_products, or with the gap-law
-    share taken out of the springs (``gap_law``, see plant_stiffness), the full system
-    M q'' + K q = f is discretised with one matrix exponential.
+    Decoupled axes (the paper's diagonal springs, no products of inertia) are discretised one
+    by one, as plant.zoh_axis does; with mass.use_products, or with the gap-law share taken
+    out of the springs (``gap_law``, see plant_stiffness), the full system M q'' + K q = f is
+    discretised with one matrix exponential. Both in numpy (expm_small).
     """
     Ad = np.zeros((12, 12))
     Bd = np.zeros((12, 6))
@@ -100,23 +132,51 @@ def plant_zoh(stage: Stage, dt: float, gap_law: bool = False) -> tuple[np.ndarra
     if not stage.mass.use_products and not gap_law:
         m = axis_inertia(stage)
         for i in range(6):
-            a, b = zoh_axis(float(m[i]), float(k[i]), dt)
+            a, b = _zoh(np.array([[0.0, 1.0], [-float(k[i]) / float(m[i]), 0.0]]),
+                        np.array([[0.0], [1.0 / float(m[i])]]), dt)
             Ad[np.ix_([i, 6 + i], [i, 6 + i])] = a
-            Bd[[i, 6 + i], i] = b
+            Bd[[i, 6 + i], i] = b[:, 0]
         return Ad, Bd, False
-    from scipy.linalg import expm
-
     Minv = np.linalg.inv(mass_matrix(stage))
     A = np.zeros((12, 12))
     A[:6, 6:] = np.eye(6)
     A[6:, :6] = -Minv @ Kmat
     B = np.zeros((12, 6))
     B[6:, :] = Minv
-    E = np.zeros((18, 18))
-    E[:12, :12] = A * dt
-    E[:12, 12:] = B * dt
-    X = expm(E)
-    return X[:12, :12], X[:12, 12:], True
+    Ad, Bd = _zoh(A, B, dt)
+    return Ad, Bd, True
+
+
+_LAT = (0, 1, 5)  # x, y, phi
+_VERT = (2, 3, 4)  # z, theta, psi
+
+
+def plant_structure(Ad: np.ndarray, Bd: np.ndarray) -> int:
+    """kernel.PLANT_VBLOCK when (Ad, Bd) couple nothing but [z, theta, psi] (the gap-law spring:
+    each lateral axis its own 2x2, exact zeros elsewhere), else kernel.PLANT_DENSE (e.g. the
+    products of inertia couple phi with the tilts)."""
+    mask_a = np.zeros((12, 12), dtype=bool)
+    mask_b = np.zeros((12, 6), dtype=bool)
+    for i in _LAT:
+        for r in (i, 6 + i):
+            mask_a[r, [i, 6 + i]] = True
+            mask_b[r, i] = True
+    vs = [*_VERT, *(6 + i for i in _VERT)]
+    mask_a[np.ix_(vs, vs)] = True
+    mask_b[np.ix_(vs, list(_VERT))] = True
+    if np.all(Ad[~mask_a] == 0.0) and np.all(Bd[~mask_b] == 0.0):
+        return K.PLANT_VBLOCK
+    return K.PLANT_DENSE
+
+
+def check_allocation_blocks(Tm: np.ndarray, Tinv: np.ndarray) -> None:
+    """The kernel uses T and T^-1 as two 3x3 blocks: the lateral forces u[0:3] act on x, y,
+    phi only and the vertical ones u[3:6] on z, theta, psi only (geometry.allocation_matrix
+    builds T so); anything else is a geometry bug, not a stage to simulate."""
+    lat, vert = list(_LAT), list(_VERT)
+    if (np.any(Tm[np.ix_(vert, [0, 1, 2])] != 0.0) or np.any(Tm[np.ix_(lat, [3, 4, 5])] != 0.0)
+            or np.any(Tinv[np.ix_([0, 1, 2], vert)] != 0.0) or np.any(Tinv[np.ix_([3, 4, 5], lat)] != 0.0)):
+        raise ValueError("allocation matrix is not lateral/vertical block diagonal")
 
 
 def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps: int = 1) -> KernelParams:
@@ -138,11 +198,13 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     sc[K.S_VLO], sc[K.S_VHI] = se.vertical_range_m
     sc[K.S_XMIN], sc[K.S_XMAX] = lim.x.min, lim.x.max
     sc[K.S_YMIN], sc[K.S_YMAX] = lim.y.min, lim.y.max
-    sc[K.S_PHI1], sc[K.S_PHI2], sc[K.S_NOISEC] = nm.phi1, nm.phi2, nm.c
+    sc[K.S_PHI1], sc[K.S_PHI2] = nm.phi1, nm.phi2
+    sc[K.S_NOISESV], sc[K.S_NOISEB1], sc[K.S_NOISEB2] = nm.sv, nm.b1, nm.b2
     sc[K.S_MG] = stage.mass.weight_N
     ideal = mode.ideal or mode.linear
     gap_law = fl_.gap_dependence and not mode.linear
     Ad, Bd, coupled = plant_zoh(stage, T / substeps, gap_law)
+    plant = plant_structure(Ad, Bd) if coupled else K.PLANT_AXIS
     fl = np.zeros(K.N_FL, dtype=np.int64)
     fl[K.F_NOISE] = not ideal and bool(np.any(nm.sigma > 0))
     fl[K.F_QSENS] = not ideal and (se.interferometer_resolution_m > 0 or se.vertical_resolution_m > 0)
@@ -152,7 +214,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     fl[K.F_SAT] = not mode.linear
     fl[K.F_DELAY] = stage.controllers.computation_delay_samples
     fl[K.F_SUBSTEPS] = substeps
-    fl[K.F_COUPLED] = coupled
+    fl[K.F_PLANT] = plant
     # a phase may sit clipped for trip_saturated_s; the next clipped period trips
     fl[K.F_TRIPSAT] = max(1, int(math.floor(co.trip_saturated_s / T + 1e-9)))
     fl[K.F_FF] = feedforward
@@ -160,15 +222,16 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     if fl[K.F_QSENS] and (se.interferometer_resolution_m <= 0 or se.vertical_resolution_m <= 0):
         raise ValueError("sensor resolutions must both be positive to quantise (or both zero)")
     ki, wi, fi = ziggurat_tables()
+    Tm, Tinv = allocation_matrix(stage), allocation_inverse(stage)
+    check_allocation_blocks(Tm, Tinv)
     return KernelParams(
-        sc=sc, fl=fl, bq=np.ascontiguousarray(biquads(stage)), Tm=allocation_matrix(stage),
-        Tinv=allocation_inverse(stage), Mm=mass_matrix(stage), mxy=motor_positions(stage),
+        sc=sc, fl=fl, bq=np.ascontiguousarray(biquads(stage)), Tm=Tm, Tinv=Tinv, Mm=mass_matrix(stage), mxy=motor_positions(stage),
         latx=np.array([m.lateral_axis == "x" for m in stage.motors]),
         Sl=lateral_sensor_matrix(stage), Sl_inv=np.linalg.inv(lateral_sensor_matrix(stage)),
         Sv=vertical_sensor_matrix(stage), Sv_inv=np.linalg.inv(vertical_sensor_matrix(stage)),
         Cinv=np.ascontiguousarray(clarke_inverse_matrix(co.transform)),
         Pcl=np.ascontiguousarray(clarke_matrix(co.transform)), Ad=Ad, Bd=Bd,
-        gnb=nm.g_nb.copy(), gw=nm.g_w.copy(), ki=ki, wi=wi, fi=fi,
+        gn=nm.sigma.copy(), ki=ki, wi=wi, fi=fi,
         home=np.array(stage.home.pose, dtype=float))
 
 
@@ -183,7 +246,7 @@ class LoopState:
     cm: np.ndarray  # (3, 3) last commutation [angle, cos, sin] per motor
     satc: np.ndarray  # (9,) int64 consecutive clipped periods per phase
     rng: np.ndarray  # (4,) uint64 generator state
-    ar: np.ndarray  # (6, 2) AR(2) noise history
+    ar: np.ndarray  # (6, 2) noise filter state (noise.py, direct form II transposed)
     step: np.ndarray  # (1,) int64 global sample index
 
     def args(self) -> tuple:
