@@ -29,7 +29,7 @@ from maglevctl.units import (ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, DIMEN
 
 MAX_OPS = 200_000
 MAX_WORK = 500_000
-MAX_DURATION_S = 2_000.0  # 10,000,000 samples at 5 kHz
+MAX_DURATION_S = 4_000.0  # 20,000,000 samples at 5 kHz: the planner's sample cap (plan.MAX_SAMPLES)
 MAX_STAR_POINTS = 1_000
 
 ALIASES = {"rx": "theta", "ry": "psi", "rz": "phi"}
