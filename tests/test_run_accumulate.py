@@ -82,3 +82,10 @@ def test_decimator_is_chunk_invariant():
         parts.add(x=x[a:a + 33])
     assert np.array_equal(whole.arrays()["x"], parts.arrays()["x"])
     assert np.array_equal(whole.arrays()["x"], x[::7])
+
+
+def test_decimator_does_not_keep_chunks_alive():
+    d = Decimator(1000)
+    big = np.zeros((100_000, 6))
+    d.add(x=big)
+    assert d.parts["x"][0].base is None  # its own small array, not a view of the chunk

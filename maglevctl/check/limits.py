@@ -242,7 +242,7 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
     }
 
 
-CHUNK_SAMPLES = 1_000_000  # samples checked per block (about 200 MB of arrays)
+CHUNK_SAMPLES = 250_000  # samples checked per block (about 50 MB of arrays)
 
 
 def check_trajectory(traj: Trajectory, stage, setpoints=None) -> CheckReport:

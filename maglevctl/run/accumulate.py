@@ -152,7 +152,8 @@ class Decimator:
         first = (-self._offset) % self.every
         sel = slice(first, n, self.every)
         for k, v in arrays.items():
-            self.parts.setdefault(k, []).append(np.asarray(v)[sel])
+            # a copy: a strided view would keep the whole chunk it came from alive
+            self.parts.setdefault(k, []).append(np.array(np.asarray(v)[sel]))
         self._offset += n
 
     def arrays(self) -> dict[str, np.ndarray]:

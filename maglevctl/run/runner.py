@@ -204,7 +204,7 @@ def _track_standstill(best, run, offset, moving, meas_err, block, T, flush=False
         if run is None:
             run = {"start": offset + int(s), "n": 0, "blocks": [], "line": int(block.line[s])}
         # keep the stretch's tail: its start still carries the settling of the last move
-        run["blocks"].append(meas_err[s:e][-SPECTRUM_MAX:])
+        run["blocks"].append(meas_err[s:e][-SPECTRUM_MAX:].copy())  # not a view: chunks must be freed
         while sum(len(x) for x in run["blocks"]) - len(run["blocks"][0]) >= SPECTRUM_MAX:
             run["blocks"].pop(0)
         run["n"] += int(e - s)
