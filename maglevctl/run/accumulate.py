@@ -25,32 +25,42 @@ class GroupStats:
     max_p: dict = field(default_factory=dict)
 
     def add(self, keys: np.ndarray, err: np.ndarray, power: np.ndarray) -> None:
-        """keys (n,) int64, err (n, 6), power (n,)."""
+        """keys (n,) int64, err (n, 6), power (n,).
+
+        Keys come in long runs (one statement after another), so the reduction works on the
+        runs in time order, with no sort: reduceat over each run, then a merge per run.
+        """
         if len(keys) == 0:
             return
-        order = np.argsort(keys, kind="stable")
-        k = keys[order]
-        starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
-        e = err[order]
-        p = power[order]
-        counts = np.diff(np.r_[starts, len(k)])
-        s2 = np.add.reduceat(e * e, starts, axis=0)
-        mx = np.maximum.reduceat(np.abs(e), starts, axis=0)
-        sp = np.add.reduceat(p, starts)
-        mp = np.maximum.reduceat(p, starts)
-        for j, key in enumerate(k[starts].tolist()):
-            if key in self.n:
-                self.n[key] += int(counts[j])
-                self.sum_e2[key] += s2[j]
-                self.max_e[key] = np.maximum(self.max_e[key], mx[j])
-                self.sum_p[key] += sp[j]
-                self.max_p[key] = max(self.max_p[key], float(mp[j]))
-            else:
-                self.n[key] = int(counts[j])
-                self.sum_e2[key] = s2[j].copy()
-                self.max_e[key] = mx[j].copy()
-                self.sum_p[key] = float(sp[j])
-                self.max_p[key] = float(mp[j])
+        starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+        counts = np.diff(np.r_[starts, len(keys)])
+        s2 = np.add.reduceat(err * err, starts, axis=0)
+        mx = np.maximum.reduceat(np.abs(err), starts, axis=0)
+        sp = np.add.reduceat(power, starts)
+        mp = np.maximum.reduceat(power, starts)
+        for j, key in enumerate(keys[starts].tolist()):
+            self.merge(key, int(counts[j]), s2[j], mx[j], float(sp[j]), float(mp[j]))
+
+    def merge(self, key, n: int, sum_e2: np.ndarray, max_e: np.ndarray, sum_p: float, max_p: float) -> None:
+        if key in self.n:
+            self.n[key] += n
+            self.sum_e2[key] = self.sum_e2[key] + sum_e2
+            self.max_e[key] = np.maximum(self.max_e[key], max_e)
+            self.sum_p[key] += sum_p
+            self.max_p[key] = max(self.max_p[key], max_p)
+        else:
+            self.n[key] = n
+            self.sum_e2[key] = np.array(sum_e2, dtype=float)
+            self.max_e[key] = np.array(max_e, dtype=float)
+            self.sum_p[key] = sum_p
+            self.max_p[key] = max_p
+
+    def regroup(self, key_of) -> "GroupStats":
+        """The same sums grouped by ``key_of(key)`` (e.g. statement from statement x iteration)."""
+        out = GroupStats()
+        for k in self.n:
+            out.merge(key_of(k), self.n[k], self.sum_e2[k], self.max_e[k], self.sum_p[k], self.max_p[k])
+        return out
 
     def summary(self, key) -> dict:
         n = self.n[key]

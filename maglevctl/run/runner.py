@@ -74,12 +74,13 @@ def execute(
     T = sp.sample_period_s
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]))
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
-    stats_stmt, stats_iter, stats_all = GroupStats(), GroupStats(), GroupStats()
+    stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     sites = SiteTracker(settle_m, T)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
     weight = stage.mass.weight_N
-    acc_p = {"sum": 0.0, "peak": 0.0, "sum_motor": np.zeros(3), "peak_motor": np.zeros(3),
+    R = stage.coils.resistance_ohm
+    acc_p = {"sum": 0.0, "peak": 0.0, "peak_motor": np.zeros(3),
              "peak_phase": 0.0, "sum_i2": np.zeros(9), "dac_sat": 0, "cur_sat": 0}
     faults: list[dict] = []
     best_still: dict | None = None
@@ -96,20 +97,16 @@ def execute(
             c = c.chunk(0, n)
             err = res.true[:n] - c.pos
             p = res.power[:n]
-            stmt = c.stmt.astype(np.int64)
-            stats_stmt.add(stmt, err, p)
-            stats_iter.add(stmt * n_iter + (c.iteration.astype(np.int64) + 1), err, p)
-            stats_all.add(np.zeros(n, dtype=np.int64), err, p)
+            stats_iter.add(c.stmt.astype(np.int64) * n_iter + (c.iteration.astype(np.int64) + 1), err, p)
             moving = np.any(c.vel != 0.0, axis=1)
             sites.add(c.site, c.line, c.pos, moving, err)
-            acc_p["sum"] += float(p.sum())
-            acc_p["peak"] = max(acc_p["peak"], float(p.max()))
-            mp = res.motor_power[:n]
-            acc_p["sum_motor"] += mp.sum(axis=0)
-            acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], mp.max(axis=0))
+            summ = res.summary  # the kernel's own reductions over every sample of the chunk
+            acc_p["sum"] += summ.power_mean_W * summ.n
+            acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
+            acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], res.motor_power[:n].max(axis=0))
             ph = res.phase_currents[:n]
-            acc_p["peak_phase"] = max(acc_p["peak_phase"], float(np.abs(ph).max()))
-            acc_p["sum_i2"] += (ph * ph).sum(axis=0)
+            acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
+            acc_p["sum_i2"] += np.einsum("ij,ij->j", ph, ph)
             acc_p["dac_sat"] += int(res.dac_saturations)
             acc_p["cur_sat"] += int(res.current_saturations)
             meas_err = res.measured[:n] - c.pos
@@ -141,10 +138,13 @@ def execute(
         "nominal_phase_A": stage.coils.nominal_current_A,
         "dac_saturations": acc_p["dac_sat"],
         "current_saturations": acc_p["cur_sat"],
-        "per_motor": {m: {"mean_W": float(acc_p["sum_motor"][k] / n_run), "peak_W": float(acc_p["peak_motor"][k]),
+        "per_motor": {m: {"mean_W": float(R * acc_p["sum_i2"][3 * k:3 * k + 3].sum() / n_run),
+                          "peak_W": float(acc_p["peak_motor"][k]),
                           "rms_phase_A": float(np.sqrt(acc_p["sum_i2"][3 * k:3 * k + 3].max() / n_run))}
                       for k, m in enumerate(MOTORS)},
     }
+    stats_stmt = stats_iter.regroup(lambda k: k // n_iter)
+    stats_all = stats_stmt.regroup(lambda k: 0)
     by_iter = {}
     for key in stats_iter.n:
         by_iter[(key // n_iter, key % n_iter - 1)] = stats_iter.summary(key)
