@@ -30,12 +30,25 @@ def plot_run(r: RunResult, path, title: str = "") -> None:
     ax.set_title("XY path")
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
-    ins = inset_axes(ax, width="38%", height="38%", loc="lower right", borderpad=1.2)
-    ins.plot(tr["err"][:, 0] * 1e9, tr["err"][:, 1] * 1e9, ".", ms=1.0, color="C3", alpha=0.5)
-    ins.set_title("error y vs x (nm)", fontsize=7)
-    ins.tick_params(labelsize=6)
-    ins.set_aspect("equal", adjustable="datalim")
-    ins.grid(alpha=0.3)
+    # zoomed inset: setpoint and actual path around the sample of largest planar error
+    ep = np.hypot(tr["err"][:, 0], tr["err"][:, 1])
+    k = int(np.argmax(ep))
+    emax = float(ep[k])
+    if emax > 0:
+        half = 2.5 * emax
+        c = tr["ref"][k, :2]
+        near = np.flatnonzero(np.max(np.abs(tr["ref"][:, :2] - c), axis=1) < half)
+        ins = inset_axes(ax, width="36%", height="36%", loc="lower right", borderpad=1.2)
+        scale, unit = (1e6, "um") if emax > 1e-6 else (1e9, "nm")
+        ins.plot((tr["ref"][near, 0] - c[0]) * scale, (tr["ref"][near, 1] - c[1]) * scale, ".", color="0.5", ms=2)
+        ins.plot((tr["true"][near, 0] - c[0]) * scale, (tr["true"][near, 1] - c[1]) * scale, ".", color="C0", ms=2)
+        ins.plot([0], [0], "x", color="C3", ms=6)
+        ins.set_xlim(-half * scale, half * scale)
+        ins.set_ylim(-half * scale, half * scale)
+        ins.set_aspect("equal")
+        ins.set_title(f"zoom at the largest error, {emax * scale:.3g} {unit}\n(axes in {unit} about x marker)", fontsize=7)
+        ins.tick_params(labelsize=6)
+        ins.grid(alpha=0.3)
 
     ax = axs[0, 1]
     for i, a in enumerate(("x", "y", "z")):
