@@ -1,11 +1,15 @@
 """Execute a setpoint stream on the simulated closed loop, chunk by chunk, and reduce it.
 
 ``execute`` drives :class:`maglevctl.sim.Simulator` with chunks of ``chunk_samples`` samples
-(default 100,000 = 20 s of stage time) and feeds each chunk to the streaming accumulators,
-so the memory held is one chunk of simulation output (about 100,000 x 40 float64 = 32 MB)
-plus the decimated trace kept for plots (at most ``trace_points`` samples) and the
-standstill segment kept for the noise spectrum (at most 2^15 samples), whatever the program's
-length.
+(default 100,000 = 20 s of stage time), sampled from the trajectory block by block when
+the stream is long (plan.sample.LazySetpoints), and feeds each chunk to the streaming
+accumulators. What it holds is one chunk of setpoints and simulation output (about
+100,000 x 60 float64 = 48 MB), the decimated trace kept for plots (at most ``trace_points``
+samples), the samples of one open exposure site, and the standstill tail kept for the
+noise spectrum (at most 2^15 samples), whatever the program's length. The check before it
+walks 250,000-sample blocks. Measured with ``python benchmarks/bench_run.py --hour``: a
+one-hour program (16.6 million samples) peaks at about 320 MB resident, against 3.6 GB for
+its stream alone.
 """
 
 from __future__ import annotations
