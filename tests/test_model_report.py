@@ -120,7 +120,6 @@ def test_gains_and_delay_move_the_loops(tmp_path, base):
 
 @pytest.fixture(scope="module")
 def full(stage):
-    pytest.importorskip("maglevctl.sim")
     return report.build(stage)
 
 

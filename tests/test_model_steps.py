@@ -83,7 +83,6 @@ def test_step_reference(stage):
 
 @pytest.fixture(scope="module")
 def nonlinear(stage):
-    pytest.importorskip("maglevctl.sim")
     return {e.axis: steps.nonlinear_step(stage, e, duration_s=0.3) for e in steps.PAPER_STEPS}
 
 

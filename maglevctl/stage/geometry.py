@@ -73,9 +73,7 @@ def stiffness_vector(stage: Stage) -> np.ndarray:
 
 def vertical_sensor_positions(stage: Stage) -> np.ndarray:
     """(3, 2) [x, y] of the three vertical distance sensors in the platen frame, metres."""
-    if stage.sensors.vertical_at_motors:
-        return motor_positions(stage)
-    raise NotImplementedError("only sensors at the motors are modelled")  # validated away
+    return motor_positions(stage)  # sensors.vertical_at_motors is validated to be true
 
 
 def vertical_sensor_matrix(stage: Stage) -> np.ndarray:
