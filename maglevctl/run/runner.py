@@ -76,7 +76,8 @@ def execute(
     N = len(sp)
     delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
-    sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]))
+    sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
+                    reuse_buffers=True)  # each chunk is reduced (and what is kept, copied) before the next
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     sites = SiteTracker(settle_m, T)

@@ -40,11 +40,13 @@ class Simulator:
     initial_pose (6,): start at rest there (default stage.home.pose). decimate: record every
     k-th sample (counts, summaries and faults cover every sample). substeps: plant steps per
     period with the force re-evaluated at each (1 = once per period, the default).
+    reuse_buffers: record into the same arrays on every run() call, so a result's arrays are
+    overwritten by the next call (for streaming callers that reduce each chunk at once).
     """
 
     def __init__(self, stage: Stage, *, ideal: bool = False, linear: bool = False,
                  seed: int | None = None, feedforward: bool = False, initial_pose=None,
-                 decimate: int = 1, substeps: int = 1):
+                 decimate: int = 1, substeps: int = 1, reuse_buffers: bool = False):
         if int(decimate) != decimate or decimate < 1:
             raise ValueError(f"decimate must be a positive integer, got {decimate!r}")
         if int(substeps) != substeps or substeps < 1:
@@ -61,6 +63,8 @@ class Simulator:
                            substeps=int(substeps))
         self.state = initial_state(stage, self.params, pose0, self.seed)
         self.fault: Fault | None = None
+        self.reuse_buffers = bool(reuse_buffers)
+        self._bufs = None
 
     @property
     def step(self) -> int:
@@ -89,13 +93,7 @@ class Simulator:
         d = self.decimate
         first = -(-g0 // d) * d  # first recorded global index >= g0
         n_rec = max(0, -(-(g0 + n - first) // d))
-        r_t = np.empty(n_rec)
-        r_meas = np.empty((n_rec, 6))
-        r_true = np.empty((n_rec, 6))
-        r_ctrl = np.empty((n_rec, 6))
-        r_ph = np.empty((n_rec, 9))
-        r_pw = np.empty(n_rec)
-        r_mpw = np.empty((n_rec, 3))
+        r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw = self._buffers(n_rec)
         summ = np.zeros(K.N_SUMM)
         fault = np.zeros(K.N_FAULT)
         done = K.run(ref, acc, *self.params.args(), *self.state.args(),
@@ -120,6 +118,17 @@ class Simulator:
             dac_saturations=int(summ[K.U_DACSAT]), current_saturations=int(summ[K.U_CURSAT]),
             faults=faults, n_steps=int(done), decimate=d, summary=summary, seed=self.seed,
             mode=self.mode.name)
+
+    def _buffers(self, n_rec: int):
+        """Record arrays for n_rec samples: fresh ones, or with ``reuse_buffers`` the same
+        memory every call (first-touch page faults on fresh arrays cost about a third of the
+        loop's time)."""
+        shapes = ((), (6,), (6,), (6,), (9,), (), (3,))
+        if not self.reuse_buffers:
+            return tuple(np.empty((n_rec, *sh)) for sh in shapes)
+        if self._bufs is None or len(self._bufs[0]) < n_rec:
+            self._bufs = tuple(np.empty((n_rec, *sh)) for sh in shapes)
+        return tuple(b[:n_rec] for b in self._bufs)
 
     def _fault(self, fault: np.ndarray) -> Fault:
         code, sample, axis, motor, value, limit = fault
