@@ -19,6 +19,10 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
     os.close(fd)
     try:
         yield Path(tmp)
+        # mkstemp makes the file 0600; give it the mode an ordinary open() would (0666 - umask)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, target)
     except BaseException:
         try:
@@ -26,6 +30,18 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None):
         except FileNotFoundError:
             pass
         raise
+
+
+def check_writable(target: str | os.PathLike) -> str | None:
+    """None when a file can be created at ``target``, else why not (checked before long work)."""
+    parent = Path(target).parent or Path(".")
+    if not parent.is_dir():
+        return f"cannot write '{target}': folder '{parent}' does not exist"
+    if not os.access(parent, os.W_OK):
+        return f"cannot write '{target}': folder '{parent}' is not writable"
+    if Path(target).is_dir():
+        return f"cannot write '{target}': it is a folder"
+    return None
 
 
 def write_text_atomic(target: str | os.PathLike, text: str) -> None:

@@ -177,3 +177,10 @@ def test_compiled_stream_runs_like_the_program(tmp_path):
     b = json.loads(CliRunner().invoke(cli, ["run", str(npz), "--json", "--seed", "2"]).stdout)
     assert [s["text"] for s in b["statements"]] == ["move x=2mm", "dwell 100ms", "site x=0mm y=1mm dwell=100ms"]
     assert b["tracking"] == a["tracking"] and b["power"] == a["power"] and b["sites"] == a["sites"]
+
+
+@pytest.mark.parametrize("prog", sorted(p.name for p in PROGRAMS.glob("*.prog")))
+def test_every_shipped_program_runs_without_a_fault(prog):
+    r = CliRunner().invoke(cli, ["run", str(PROGRAMS / prog), "--json"])
+    assert r.exit_code == 0, r.output[-2000:]
+    assert json.loads(r.stdout)["faults"] == []

@@ -64,6 +64,7 @@ def test_override_subset(tmp_path):
         ("[coils]\nnominal_current_A = 2.0\n", "key 'coils.nominal_current_A'"),
         ("[home]\npose = [0.1, 0, 5e-5, 0, 0, 0]\n", "key 'home.pose' x = 0.1 lies outside"),
         ("[mass\n", "not valid TOML"),
+        ("[mass]\nmass_kg = 12.0\n", "key 'coils.max_current_A' (1.26 A) cannot levitate the platen: at hover motor C"),
         ("[sensors]\nvertical_at_motors = false\n", "key 'sensors.vertical_at_motors' must be true"),
     ],
 )

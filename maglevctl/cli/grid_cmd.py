@@ -153,8 +153,12 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
     """
     from maglevctl.grid import formats
     from maglevctl.grid.layout import GridError, plan_wafer
-    from maglevctl.io import write_text_atomic
+    from maglevctl.io import check_writable, write_text_atomic
 
+    for opt, path in (("-o", output), ("--plot", plot)):
+        problem = path and check_writable(path)
+        if problem:
+            raise click.BadParameter(problem, param_hint=opt)
     stage = load_stage_or_exit(stage_path)
     try:
         layout = plan_wafer(stage, wafer, field, scribe_m=scribe, edge_m=edge, flat=flat, notch=notch,

@@ -31,7 +31,8 @@ class LengthParam(click.ParamType):
 @click.command("run")
 @click.argument("source", type=click.Path(dir_okay=False), metavar="PROGRAM|STREAM.npz")
 @stage_option
-@click.option("--seed", type=int, default=None, help="Noise seed (default: the stage's noise.seed).")
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None,
+              help="Noise seed, a non-negative integer (default: the stage's noise.seed).")
 @click.option("--ideal", is_flag=True, help="No sensor noise, no sensor or DAC quantisation.")
 @click.option("--feedforward", is_flag=True, help="Add acceleration feedforward m*a and J*alpha to the paper's feedback loop.")
 @click.option("--settle", "settle_m", type=LengthParam(), default="50nm", show_default=True,
@@ -64,6 +65,15 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     from maglevctl.run.report import to_json, to_text
     from maglevctl.run.runner import execute
 
+    from maglevctl.io import check_writable
+
+    for opt, path in (("--plot", plot_path), ("--save", save_path)):
+        problem = path and check_writable(path)
+        if problem:
+            raise click.BadParameter(problem, param_hint=opt)
+    if source.lower().endswith(".csv"):
+        raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
+                                 param_hint="PROGRAM|STREAM.npz")
     stage = load_stage_or_exit(stage_path)
     try:
         if source.endswith(".npz"):
@@ -82,7 +92,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     result = execute(stage, sp, seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m,
                      save_every=save_every if save_path else None, progress=progress)
     if progress:
-        progress(len(sp), len(sp), done=True)
+        progress(len(sp), len(sp), finished=True)
     wall = time.perf_counter() - t0
     if save_path:
         import numpy as np
@@ -106,8 +116,9 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
         click.echo(json.dumps(out, indent=1, default=_np_default))
     else:
         click.echo(to_text(result, source, stage.source), nl=False)
-        click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall "
-                   f"({result.n_run * result.period_s / max(wall, 1e-9):.0f}x real time)")
+        speed = result.n_run * result.period_s / max(wall, 1e-9)
+        click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall"
+                   + (f" ({speed:.0f}x real time)" if speed >= 1 else ""))
     if result.faults:
         sys.exit(1)
 
@@ -125,12 +136,12 @@ def _np_default(o):
 def _progress_bar(total: int):
     start = time.perf_counter()
 
-    def show(done: int, n: int, done_flag: bool = False, **kw):
+    def show(done: int, n: int, finished: bool = False):
         frac = done / max(n, 1)
         bar = "#" * int(30 * frac)
         el = time.perf_counter() - start
         sys.stderr.write(f"\r  [{bar:<30}] {100 * frac:5.1f} %  {el:5.1f} s")
-        if kw.get("done"):
+        if finished:
             sys.stderr.write("\n")
         sys.stderr.flush()
 

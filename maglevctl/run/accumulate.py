@@ -116,7 +116,8 @@ class SiteTracker:
         for a, b in zip(bounds[:-2], bounds[1:-1]):
             self._finish(chunk, a, b)
         a = bounds[-2]
-        self._carry = {k: v[a:] for k, v in chunk.items()}
+        if s[a] >= 0:  # only an open site is carried on; samples outside any site are done
+            self._carry = {k: v[a:] for k, v in chunk.items()}
 
     def close(self) -> None:
         if self._carry is not None and len(self._carry["site"]):

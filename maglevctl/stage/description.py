@@ -324,6 +324,8 @@ def load_stage(path: str | Path | None = None) -> Stage:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise StageError(f"{where}: cannot read stage file: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise StageError(f"{where}: not a TOML text file (not UTF-8 at byte {exc.start})") from None
     try:
         over = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -457,6 +459,11 @@ def _validate(s: Stage, where: str) -> None:
         need(al.min <= v <= al.max, "home.pose", f"{a} = {v} lies outside limits.{a} [{al.min}, {al.max}]")
     problem = check_geometry(s)
     need(problem is None, "motors", f"give a singular force allocation: {problem}")
+    amp = hover_phase_amplitudes(s)
+    worst = max(range(3), key=lambda k: amp[k])
+    need(amp[worst] <= c.max_current_A, "coils.max_current_A",
+         f"({c.max_current_A} A) cannot levitate the platen: at hover motor {MOTORS[worst]} needs a phase "
+         f"amplitude of {amp[worst]:.3g} A (mass.mass_kg = {s.mass.mass_kg}, K_f = {fl.force_constant_NpA:.4g} N/A)")
 
 
 # ---------------------------------------------------------------------------------------
@@ -481,6 +488,27 @@ def allocation_rows(stage: Stage) -> list[list[float]]:
         T[3][3 + k] = y
         T[4][3 + k] = -x
     return T
+
+
+def hover_phase_amplitudes(stage: Stage) -> list[float]:
+    """Peak phase current (A) of motors A, B, C holding the weight with zero tilt torque.
+
+    Solves [1 1 1; y_k; -x_k] f_z = [M g, 0, 0] by Cramer's rule (pure Python, no numpy).
+    """
+    m = list(stage.motors)
+    A = [[1.0, 1.0, 1.0], [mt.y_m for mt in m], [-mt.x_m for mt in m]]
+
+    def det(M):
+        return (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0])
+                + M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]))
+
+    d = det(A)
+    if d == 0.0:
+        return [math.inf] * 3
+    b = [stage.mass.weight_N, 0.0, 0.0]
+    f = [det([[b[r] if c == k else A[r][c] for c in range(3)] for r in range(3)]) / d for k in range(3)]
+    scale = math.sqrt(2.0 / 3.0) if stage.coils.transform == "power_invariant" else 1.0
+    return [abs(fk) / stage.force_law.force_constant_NpA * scale for fk in f]
 
 
 def check_geometry(stage: Stage) -> str | None:
