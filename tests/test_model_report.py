@@ -74,7 +74,10 @@ inertia_kgm2 = [0.0714, 0.0522, 0.1122]
 y_m = 0.0943
 [controllers.z]
 gain = 3000000.0
-"""))
+[coils]
+max_current_A = 2.0
+trip_current_A = 4.0
+"""))  # twice the mass needs 1.66 A phase amplitude at hover: bigger amplifiers
     r = report.build(other, nonlinear=False)
     f0 = {f.key: f for f in base.figures}
     f1 = {f.key: f for f in r.figures}
