@@ -96,7 +96,7 @@ trip_current_A = 4.0
 
 
 def test_hover_power_scales_as_mass_squared(tmp_path, base):
-    heavy = load_stage(write(tmp_path, "[mass]\nmass_kg = 11.82\n"))
+    heavy = load_stage(write(tmp_path, "[mass]\nmass_kg = 11.82\n[coils]\nmax_current_A = 2.0\ntrip_current_A = 4.0\n"))
     r = report.build(heavy, nonlinear=False)
     assert r.hover.power_W == pytest.approx(4 * base.hover.power_W, rel=1e-12)
     assert r.hover.w_per_n == pytest.approx(2 * base.hover.w_per_n, rel=1e-12)
