@@ -126,5 +126,6 @@ def load_stream(path: str | Path, stage):
         k = int(extra["stmt"].max()) + 1
         statements = tuple(ir.Statement(Span(name, int(line[np.argmax(extra["stmt"] == i)]), 1), f"(stream, statement {i})")
                            for i in range(k))
+    approach = np.asarray(data["approach"], dtype=bool) if "approach" in data else None
     return Setpoints(t, arrs["pos"], arrs["vel"], arrs["acc"], arrs["jerk"], extra["stmt"], line,
-                     extra["iteration"], extra["site"], statements, T)
+                     extra["iteration"], extra["site"], statements, T, approach)

@@ -184,3 +184,15 @@ def test_every_shipped_program_runs_without_a_fault(prog):
     r = CliRunner().invoke(cli, ["run", str(PROGRAMS / prog), "--json"])
     assert r.exit_code == 0, r.output[-2000:]
     assert json.loads(r.stdout)["faults"] == []
+
+
+def test_pattern_approach_is_reported_apart(stage):
+    b = build(PROGRAMS / "circle.prog", stage)
+    j = to_json(execute(stage, b.stream, ideal=True))
+    row = next(s for s in j["statements"] if s["text"].startswith("circle"))
+    assert "approach" in row
+    total = sum(s["duration_s"] + s.get("approach", {}).get("duration_s", 0.0) for s in j["statements"])
+    assert total == pytest.approx(j["duration_s"], abs=1e-9)
+    # the 5 mm approach at 0.5 m/s^2 lags tens of um; the circle itself far less
+    assert row["approach"]["tracking"]["x"]["max_m"] > 10e-6
+    assert row["tracking"]["y"]["rms_m"] < 0.1 * row["approach"]["tracking"]["x"]["rms_m"]

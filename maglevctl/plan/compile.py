@@ -86,7 +86,7 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
             here = tuple(float(v) for v in cur)
             first = np.asarray(ir.start_pose(op, here), dtype=float)
             if isinstance(op, (ir.Circle, ir.Star)):
-                add(Line(plan_line(cur, first, op.limits, None, cycle_s), op.origin), op.limits)
+                add(Line(plan_line(cur, first, op.limits, None, cycle_s), op.origin, approach=True), op.limits)
             if isinstance(op, ir.Circle):
                 new, errs = path.plan_circle(op, first, cycle_s)
             elif isinstance(op, ir.Star):

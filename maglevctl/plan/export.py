@@ -45,6 +45,7 @@ def write_stream(sp, path) -> None:
                 np.savez(fh, t=sp.t, pos=np.ascontiguousarray(sp.pos), vel=np.ascontiguousarray(sp.vel),
                          acc=np.ascontiguousarray(sp.acc), jerk=np.ascontiguousarray(sp.jerk),
                          line=sp.line, stmt=sp.stmt, iteration=sp.iteration, site=sp.site,
+                         approach=sp.approach if sp.approach is not None else np.zeros(len(sp.t), bool),
                          **statement_table(sp.statements))
         return
     if path.suffix.lower() == ".csv":

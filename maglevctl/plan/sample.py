@@ -35,6 +35,7 @@ class Setpoints:
     site: np.ndarray
     statements: tuple[ir.Statement, ...]
     sample_period_s: float
+    approach: np.ndarray | None = None  # (N,) bool: the sample belongs to a pattern's automatic approach
 
     def __len__(self) -> int:
         return self.t.shape[0]
@@ -43,7 +44,8 @@ class Setpoints:
         """Samples start .. stop-1 as a Setpoints view (no copy)."""
         sl = slice(start, stop)
         return Setpoints(self.t[sl], self.pos[sl], self.vel[sl], self.acc[sl], self.jerk[sl], self.stmt[sl],
-                         self.line[sl], self.iteration[sl], self.site[sl], self.statements, self.sample_period_s)
+                         self.line[sl], self.iteration[sl], self.site[sl], self.statements, self.sample_period_s,
+                         None if self.approach is None else self.approach[sl])
 
 
 def _check_clock(traj: Trajectory, stage) -> float:
@@ -80,10 +82,12 @@ def sample_range(traj: Trajectory, T: float, start: int, stop: int) -> Setpoints
         safe = np.where((stmt >= 0) & (stmt < len(traj.statements)), stmt, len(traj.statements))
         line = lines_by_stmt[safe]
         iteration, site = it[idx], si[idx]
+        approach = np.array([getattr(s, "approach", False) for s in traj.segments], dtype=bool)[idx]
     else:
         stmt = np.full(n, -1, dtype=np.int32)
         line, iteration, site = stmt.copy(), stmt.copy(), stmt.copy()
-    return Setpoints(t, pos, vel, acc, jerk, stmt, line, iteration, site, traj.statements, T)
+        approach = np.zeros(n, dtype=bool)
+    return Setpoints(t, pos, vel, acc, jerk, stmt, line, iteration, site, traj.statements, T, approach)
 
 
 class LazySetpoints:

@@ -51,6 +51,7 @@ class Hold:
 class Line:
     line: LineProfile
     origin: ir.Origin
+    approach: bool = False  # the automatic move to a pattern's first point
     kind = "line"
 
     @property

@@ -27,11 +27,15 @@ def _num(v):
 def to_json(r: RunResult, program: str | None = None, stage_source: str | None = None) -> dict:
     T = r.period_s
     statements = []
-    for stmt in sorted(k for k in r.by_statement if k >= 0):
-        s = r.by_statement[stmt]
+    for stmt in sorted(k for k in set(r.by_statement) | set(r.by_approach) if k >= 0):
         st = r.statements[stmt]
-        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": s["n"] * T,
-               "tracking": _track(s), "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]}}
+        s = r.by_statement.get(stmt)
+        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": s["n"] * T if s else 0.0,
+               "tracking": _track(s) if s else {}, "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]} if s else {}}
+        if stmt in r.by_approach:  # a pattern's automatic approach move, reported apart
+            ap = r.by_approach[stmt]
+            row["approach"] = {"duration_s": ap["n"] * T, "tracking": _track(ap),
+                               "power": {"mean_W": ap["mean_W"], "peak_W": ap["peak_W"]}}
         iters = sorted(it for (k, it) in r.by_iteration if k == stmt and it >= 0)
         if iters:
             row["iterations"] = [{"iteration": it, "duration_s": r.by_iteration[(stmt, it)]["n"] * T,
@@ -164,16 +168,24 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
              f"rms {p['rms_phase_A']:.3f} A in the most loaded phase (nominal {p['nominal_phase_A']:.2f} A); "
              f"DAC saturations {p['dac_saturations']}, current saturations {p['current_saturations']}")
     L.append("")
-    L.append("Per statement (repeat iterations summarised: max over all iterations, rms over all)")
+    L.append("Per statement (repeat iterations summarised: max over all iterations, rms over all;"
+             " a pattern's approach move on its own row)")
     L.append(f"  {'line':>4}  {'statement':<38} {'dur s':>8} {'x max':>8} {'x rms':>8} {'y max':>8} {'y rms':>8}"
              f" {'z max':>8} {'mean W':>7}   (nm)")
+    def table_row(line, text, dur, t, mean_w):
+        return (f"  {line:>4}  {text:<38} {dur:8.3f} {t['x']['max_m'] * 1e9:8.1f} {t['x']['rms_m'] * 1e9:8.1f}"
+                f" {t['y']['max_m'] * 1e9:8.1f} {t['y']['rms_m'] * 1e9:8.1f} {t['z']['max_m'] * 1e9:8.1f} {mean_w:7.2f}")
+
     for row in j["statements"]:
-        t = row["tracking"]
+        line = row["line"] if row["line"] is not None else ""
+        if "approach" in row:
+            a = row["approach"]
+            L.append(table_row(line, "(approach to the first point)", a["duration_s"], a["tracking"], a["power"]["mean_W"]))
+        if not row["tracking"]:
+            continue
         text = row["text"] if len(row["text"]) <= 38 else row["text"][:35] + "..."
         it = f" x{len(row['iterations'])}" if row.get("iterations") else ""
-        L.append(f"  {row['line'] if row['line'] is not None else '':>4}  {text + it:<38} {row['duration_s']:8.3f}"
-                 f" {t['x']['max_m'] * 1e9:8.1f} {t['x']['rms_m'] * 1e9:8.1f} {t['y']['max_m'] * 1e9:8.1f}"
-                 f" {t['y']['rms_m'] * 1e9:8.1f} {t['z']['max_m'] * 1e9:8.1f} {row['power']['mean_W']:7.2f}")
+        L.append(table_row(line, text + it, row["duration_s"], row["tracking"], row["power"]["mean_W"]))
     if r.sites:
         L.append("")
         L.append(f"Step and repeat (settle window +-{r.settle_window_m * 1e9:.0f} nm on x and y; MA, MSD over the dwell after settling)")

@@ -42,8 +42,9 @@ class RunResult:
     feedforward: bool
     settle_window_m: float
     overall: dict  # GroupStats.summary of all samples
-    by_statement: dict  # stmt -> summary
-    by_iteration: dict  # (stmt, iteration) -> summary
+    by_statement: dict  # stmt -> summary of the statement itself (its approach move apart)
+    by_iteration: dict  # (stmt, iteration) -> summary, without approach moves
+    by_approach: dict  # stmt -> summary of the automatic approach move of a pattern statement
     sites: list[SiteResult]
     power: dict
     faults: list[dict]
@@ -102,7 +103,9 @@ def execute(
             c = c.chunk(0, n)
             err = res.true[:n] - c.pos
             p = res.power[:n]
-            stats_iter.add(c.stmt.astype(np.int64) * n_iter + (c.iteration.astype(np.int64) + 1), err, p)
+            part = c.approach.astype(np.int64) if c.approach is not None else 0
+            keys = ((c.stmt.astype(np.int64) + 1) * n_iter + (c.iteration.astype(np.int64) + 1)) * 2 + part
+            stats_iter.add(keys, err, p)
             moving = np.any(c.vel != 0.0, axis=1)
             sites.add(c.site, c.line, c.pos, moving, err)
             summ = res.summary  # the kernel's own reductions over every sample of the chunk
@@ -148,16 +151,30 @@ def execute(
                           "rms_phase_A": float(np.sqrt(acc_p["sum_i2"][3 * k:3 * k + 3].max() / n_run))}
                       for k, m in enumerate(MOTORS)},
     }
-    stats_stmt = stats_iter.regroup(lambda k: k // n_iter)
-    stats_all = stats_stmt.regroup(lambda k: 0)
+    # key = ((stmt + 1) * n_iter + iteration + 1) * 2 + approach
+    def stmt_of(k):
+        return k // 2 // n_iter - 1
+
+    main = GroupStats()
+    for k in stats_iter.n:
+        if k % 2 == 0:
+            main.merge(k, stats_iter.n[k], stats_iter.sum_e2[k], stats_iter.max_e[k], stats_iter.sum_p[k], stats_iter.max_p[k])
+    stats_stmt = main.regroup(stmt_of)
+    approach = GroupStats()
+    for k in stats_iter.n:
+        if k % 2 == 1:
+            approach.merge(stmt_of(k), stats_iter.n[k], stats_iter.sum_e2[k], stats_iter.max_e[k],
+                           stats_iter.sum_p[k], stats_iter.max_p[k])
+    stats_all = stats_iter.regroup(lambda k: 0)
     by_iter = {}
-    for key in stats_iter.n:
-        by_iter[(key // n_iter, key % n_iter - 1)] = stats_iter.summary(key)
+    for key in main.n:
+        by_iter[(stmt_of(key), key // 2 % n_iter - 1)] = main.summary(key)
     return RunResult(
         n_samples=N, n_run=done, period_s=T, seed=seed, ideal=ideal, feedforward=feedforward,
         settle_window_m=settle_m,
         overall=stats_all.summary(0) if stats_all.n else {},
         by_statement={k: stats_stmt.summary(k) for k in stats_stmt.n},
+        by_approach={k: approach.summary(k) for k in approach.n},
         by_iteration=by_iter, sites=sites.sites, power=power, faults=faults,
         trace=trace.arrays() if trace.parts else {}, standstill=best_still, statements=sp.statements,
         extra={"series": series.arrays()} if series is not None and series.parts else {},
