@@ -22,10 +22,12 @@ def plot_run(r: RunResult, path, title: str = "") -> None:
     fig.suptitle(title or "maglevctl run", fontsize=13)
 
     ax = axs[0, 0]
-    ax.plot(tr["ref"][:, 0] * 1e3, tr["ref"][:, 1] * 1e3, color="0.6", lw=2.5, label="setpoint")
-    ax.plot(tr["true"][:, 0] * 1e3, tr["true"][:, 1] * 1e3, color="C0", lw=0.9, label="actual")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
+    extent = float(np.ptp(tr["ref"][:, :2], axis=0).max()) if len(t) else 0.0
+    k_xy, u_xy = (1e3, "mm") if extent >= 1e-3 else ((1e6, "µm") if extent >= 1e-6 else (1e9, "nm"))
+    ax.plot(tr["ref"][:, 0] * k_xy, tr["ref"][:, 1] * k_xy, color="0.6", lw=2.5, label="setpoint")
+    ax.plot(tr["true"][:, 0] * k_xy, tr["true"][:, 1] * k_xy, color="C0", lw=0.9, label="actual")
+    ax.set_xlabel(f"x ({u_xy})")
+    ax.set_ylabel(f"y ({u_xy})")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title("XY path")
     ax.legend(loc="upper left", fontsize=8)
@@ -34,7 +36,7 @@ def plot_run(r: RunResult, path, title: str = "") -> None:
     ep = np.hypot(tr["err"][:, 0], tr["err"][:, 1])
     k = int(np.argmax(ep))
     emax = float(ep[k])
-    if emax > 0:
+    if emax > 0 and 10 * emax < extent:  # an inset only helps when the error is small against the path
         half = 2.5 * emax
         c = tr["ref"][k, :2]
         near = np.flatnonzero(np.max(np.abs(tr["ref"][:, :2] - c), axis=1) < half)
@@ -56,6 +58,8 @@ def plot_run(r: RunResult, path, title: str = "") -> None:
     _mark_lines(ax, t, tr["line"])
     ax.set_xlabel("t (s)")
     ax.set_yscale("symlog", linthresh=20.0)  # nm: linear inside +-20 nm, the noise band
+    top = 1.5 * float(np.abs(tr["err"][:, :3]).max()) * 1e9 if len(t) else 1.0
+    ax.set_ylim(-max(top, 30.0), max(top, 30.0))
     ax.set_ylabel("actual - setpoint (nm, symlog)")
     ax.set_title("Tracking error (dotted: program lines)")
     ax.legend(fontsize=8, loc="upper right")
@@ -79,7 +83,7 @@ def plot_run(r: RunResult, path, title: str = "") -> None:
             ax.semilogy(f[1:], P[1:] * 1e9, lw=0.8, label=f"{a} ({np.std(e[:, i]) * 1e9:.1f} nm rms)", color=f"C{i}")
         ax.set_xlim(0, 0.5 / r.period_s / 2)
         ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("amplitude (nm)")
+        ax.set_ylabel("amplitude spectrum, Hann window (nm)")
         ax.set_title(f"Measured error at rest, {len(e) * r.period_s:.2f} s from line {r.standstill['line']},"
                      " second half, trend removed (cf. Fig. 10b)", fontsize=10)
         ax.legend(fontsize=8)
