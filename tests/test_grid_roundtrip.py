@@ -64,3 +64,12 @@ def test_tiny_fields_are_refused_before_allocating(stage):
         plan_wafer(stage, 100e-3, (10e-6, 10e-6), edge_m=3e-3)
     with pytest.raises(DiagnosticError):
         compile_text("wafer diameter=100mm field=(10um,10um) edge=3mm\n", "w.prog", stage)
+
+
+def test_offset_search_finds_narrow_plateaus(stage):
+    # an independent brute-force counter finds 146 complete 5 mm fields on a 75 mm wafer
+    # (1 mm edge, SEMI flat) at offset (2.46, 2.69) mm; the 32 x 32 grid alone found 145
+    lay = plan_wafer(stage, 75e-3, (5e-3, 5e-3), edge_m=1e-3, offset="auto")
+    assert lay.count == 146
+    given = plan_wafer(stage, 75e-3, (5e-3, 5e-3), edge_m=1e-3, offset=lay.offset_m)
+    assert given.count == 146

@@ -39,7 +39,7 @@ _NOMINAL_TOL_M = 0.5e-3  # a diameter within 0.5 mm of a nominal size takes that
 
 OFFSET_MODES = ("auto", "center", "half", "half-x", "half-y")
 ORDERS = ("raster", "serpentine", "fastest")
-_FINE_STEPS = 32  # --offset auto also tries a 32 x 32 grid of offsets over one pitch cell
+_FINE_STEPS = 32  # --offset auto also tries a 32 x 32 grid of offsets over one pitch cell, then refines
 
 
 class GridError(ValueError):
@@ -309,7 +309,8 @@ def _standard_offsets(pitch) -> dict[str, tuple[float, float]]:
 def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, float], str, dict[str, int]]:
     """The grid offset (m), the name of the candidate it came from, and the counts tried.
 
-    ``auto`` counts the four standard candidates, then a 32 x 32 grid over one pitch cell;
+    ``auto`` counts the four standard candidates, then a 32 x 32 grid over one pitch cell and
+    a 16 x 16 refinement around its four best offsets;
     a searched offset replaces the best standard one only when it gives strictly more fields
     (ties keep the first standard candidate in the order centre, half-x, half-y, half).
     """
@@ -335,9 +336,20 @@ def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, f
             for sx in (-1, 0, 1):
                 worst = np.minimum(worst, np.roll(np.roll(g, sy, axis=0), sx, axis=1))
         k = int(np.lexsort((-worst.ravel(), -fine))[0])
-        tried["search"] = int(fine[k])
-        if fine[k] > tried[best]:
-            return (float(grid[k, 0]), float(grid[k, 1])), "search", tried
+        found, n_found = (float(grid[k, 0]), float(grid[k, 1])), int(fine[k])
+        # refine: a plateau of more fields can be narrower than one grid step, so search a
+        # finer 16 x 16 grid over +-1 step around the best few grid offsets
+        step = np.array([pitch[0], pitch[1]]) / _FINE_STEPS
+        loc = np.stack(np.meshgrid(np.linspace(-1, 1, 16), np.linspace(-1, 1, 16), indexing="xy"), axis=-1).reshape(-1, 2)
+        for c in np.argsort(-fine, kind="stable")[:4]:
+            pts = np.mod(grid[c] + loc * step, [pitch[0], pitch[1]])
+            n = count_complete(wafer, pts, pitch, field_wh)
+            j = int(np.argmax(n))
+            if n[j] > n_found:
+                found, n_found = (float(pts[j, 0]), float(pts[j, 1])), int(n[j])
+        tried["search"] = n_found
+        if n_found > tried[best]:
+            return found, "search", tried
         return std[best], best, tried
     try:
         dx, dy = (float(v) for v in offset)
