@@ -8,6 +8,7 @@ import numpy as np
 
 from maglevctl.run.runner import RunResult
 from maglevctl.stage.description import AXES
+from maglevctl.units import fmt_length
 
 LINEAR = ("x", "y", "z")
 
@@ -141,6 +142,17 @@ def _urad(v: float) -> str:
     return f"{v * 1e6:8.3f}"
 
 
+def _fault_value(f: dict, key: str) -> str:
+    v = f[key]
+    if f["what"] == "overcurrent":
+        return f"{v:.4g} A"
+    if f["what"] in ("travel", "vertical_range") and f.get("axis") in (None, "x", "y", "z"):
+        return f"{v * 1e3:.6f} mm" if abs(v) >= 1e-3 else f"{v * 1e6:.4f} um"
+    if f["what"] in ("travel", "vertical_range"):
+        return f"{v * 1e6:.4f} urad"
+    return f"{v:.6g}"
+
+
 def to_text(r: RunResult, program: str | None = None, stage_source: str | None = None) -> str:
     j = to_json(r, program, stage_source)
     L = []
@@ -210,6 +222,12 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         L.append("")
         L.append("FAULTS")
         for f in r.faults:
-            where = f.get("axis") or f.get("motor") or ""
-            L.append(f"  t = {f['t_s']:.4f} s  line {f['line']}: {f['what']} {where} value {f['value']:.6g} (limit {f['limit']:.6g})")
+            where = f.get("axis") or (f"motor {f['motor']}" if f.get("motor") else "")
+            past = ""
+            if f["what"] in ("travel", "vertical_range"):
+                over = abs(f["value"] - f["limit"])
+                linear = f.get("axis") in (None, "x", "y", "z")
+                past = f", {fmt_length(over) if linear else f'{over:.3g} rad'} past it"
+            L.append(f"  t = {f['t_s']:.4f} s  line {f['line']}: {f['what']} fault, {where}"
+                     f" {_fault_value(f, 'value')} against the limit {_fault_value(f, 'limit')}{past}")
     return "\n".join(L) + "\n"
