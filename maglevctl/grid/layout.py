@@ -253,7 +253,7 @@ def count_complete(wafer: Wafer, offsets: np.ndarray, pitch, field_wh) -> np.nda
 
 def _positive(name: str, v: float) -> float:
     if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0.0:
-        raise GridError(f"{name} must be a positive length, got {v!r}")
+        raise GridError(f"{name} must be a positive length, got {_mm(v)}")
     return float(v)
 
 
@@ -261,7 +261,7 @@ def resolve_wafer(diameter_m: float, edge_m: float, flat, notch: bool) -> Wafer:
     """Check the wafer parameters and pick the flat or notch; raises GridError."""
     d = _positive("wafer diameter", diameter_m)
     if not isinstance(edge_m, (int, float)) or not math.isfinite(edge_m) or edge_m < 0.0:
-        raise GridError(f"edge exclusion must be zero or a positive length, got {edge_m!r}")
+        raise GridError(f"edge exclusion must be zero or a positive length, got {_mm(edge_m)}")
     if edge_m >= 0.5 * d:
         raise GridError(
             f"edge exclusion {edge_m * 1e3:g} mm is half the wafer diameter ({d * 1e3:g} mm) or more: "
@@ -304,6 +304,15 @@ def _field_pair(field_m) -> tuple[float, float]:
 def _standard_offsets(pitch) -> dict[str, tuple[float, float]]:
     px, py = pitch
     return {"center": (0.0, 0.0), "half-x": (0.5 * px, 0.0), "half-y": (0.0, 0.5 * py), "half": (0.5 * px, 0.5 * py)}
+
+
+def _mm(v) -> str:
+    """A length (m) for a message, in mm; anything that is not a finite number as it is."""
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return repr(v)
+    return f"{f * 1e3:g} mm" if math.isfinite(f) else repr(v)
 
 
 def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, float], str, dict[str, int]]:
@@ -412,7 +421,7 @@ def plan_wafer(
 
     w, h = _field_pair(field_m)
     if not isinstance(scribe_m, (int, float)) or not math.isfinite(scribe_m) or scribe_m < 0.0:
-        raise GridError(f"scribe must be zero or a positive length, got {scribe_m!r}")
+        raise GridError(f"scribe must be zero or a positive length, got {_mm(scribe_m)}")
     wafer = resolve_wafer(diameter_m, edge_m, flat, notch)
     if w > wafer.diameter_m or h > wafer.diameter_m:
         raise GridError(

@@ -40,7 +40,7 @@ def load_program(path, stage):
     try:
         if path.is_dir():
             raise IsADirectoryError(21, "is a directory")
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8").removeprefix("\ufeff")  # a BOM from Windows editors
     except UnicodeDecodeError as exc:
         _fail(name, f"cannot read program '{name}': not UTF-8 text (byte {exc.start})")
     except OSError as exc:

@@ -200,7 +200,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         L.append(table_row(line, text + it, row["duration_s"], row["tracking"], row["power"]["mean_W"]))
     if r.sites:
         L.append("")
-        L.append(f"Step and repeat (settle window +-{r.settle_window_m * 1e9:.0f} nm on x and y; MA, MSD over the dwell after settling)")
+        L.append(f"Step and repeat (settle window +-{r.settle_window_m * 1e9:.0f} nm on x and y; MA, MSD: norms over x, y of the mean and std of the error over the dwell after settling)")
         L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'MA nm':>7} {'MSD nm':>7}")
         for s in r.sites:
             st = "never" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}"
