@@ -45,7 +45,7 @@ def _bode(ax_m, ax_p, rep: ModelReport, axis: str, f_hz: np.ndarray) -> None:
     ax_m.axhline(0, color="k", lw=0.6)
     ax_p.axhline(-180, color="k", lw=0.6)
     ax_m.set_ylim(-80, 120)
-    ax_p.set_ylim(-285, 15)
+    ax_p.set_ylim(-300, 15)  # x, y, phi start at -270 deg: integrator and pure mass
     ax_p.set_yticks([-270, -225, -180, -135, -90, -45, 0])
     ax_m.set_title(f"{LABEL[axis]}: open loop L = C P", fontsize=10)
     ax_p.text(0.03, 0.06, f"PM {c.phase_margin_deg:.1f}° @ {c.crossover_hz:.1f} Hz (continuous)\n"
