@@ -106,9 +106,21 @@ class SiteTracker:
     def add(self, site: np.ndarray, line: np.ndarray, ref: np.ndarray, moving: np.ndarray, err: np.ndarray) -> None:
         """site (n,) int, line (n,), ref (n, 6) setpoint, moving (n,) bool, err (n, 6)."""
         chunk = {"site": site, "line": line, "ref": ref[:, :2], "moving": moving, "err": err[:, :2]}
-        if self._carry is not None:
-            chunk = {k: np.concatenate([self._carry[k], chunk[k]]) for k in chunk}
+        if self._carry is not None and len(site):
+            # only the chunk's first run can continue the carried site: join that run alone,
+            # not the whole chunk (a concatenation of every array of it, each chunk)
+            b0 = int(np.argmax(site != site[0])) or len(site)
+            head = {k: np.concatenate([self._carry[k], v[:b0]]) for k, v in chunk.items()}
             self._carry = None
+            self._runs(head)
+            if b0 == len(site):
+                return
+            self.close()  # the head's last run ends where the next site begins
+            chunk = {k: v[b0:] for k, v in chunk.items()}
+        self._runs(chunk)
+
+    def _runs(self, chunk: dict) -> None:
+        """Finish every run of ``chunk`` but the last; carry that one on if it is a site."""
         s = chunk["site"]
         if len(s) == 0:
             return
@@ -117,7 +129,8 @@ class SiteTracker:
             self._finish(chunk, a, b)
         a = bounds[-2]
         if s[a] >= 0:  # only an open site is carried on; samples outside any site are done
-            self._carry = {k: v[a:] for k, v in chunk.items()}
+            # a copy: the caller may reuse its chunk buffers, and a view would keep them alive
+            self._carry = {k: v[a:].copy() for k, v in chunk.items()}
 
     def close(self) -> None:
         if self._carry is not None and len(self._carry["site"]):
@@ -136,7 +149,9 @@ class SiteTracker:
         n_dwell = len(dwell)
         settle = None
         if n_dwell:
-            outside = np.flatnonzero(np.max(np.abs(dwell), axis=1) > self.window)
+            # max over the two columns as one elementwise maximum: np.max(axis=1) over a
+            # 2-wide axis is about 20x slower
+            outside = np.flatnonzero(np.maximum(np.abs(dwell[:, 0]), np.abs(dwell[:, 1])) > self.window)
             if len(outside) == 0:
                 settle = 0.0
             elif outside[-1] < n_dwell - 1:

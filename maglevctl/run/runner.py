@@ -22,6 +22,7 @@ import numpy as np
 
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats, SiteResult, SiteTracker
+from maglevctl.run.fused import ChunkReducer
 from maglevctl.stage.description import AXES, MOTORS, Stage
 
 DEFAULT_SETTLE_M = 50e-9
@@ -81,6 +82,7 @@ def execute(
                     reuse_buffers=True)  # each chunk is reduced (and what is kept, copied) before the next
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
+    reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
     sites = SiteTracker(settle_m, T)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
@@ -101,23 +103,20 @@ def execute(
         n = res.n_steps
         if n:
             c = c.chunk(0, n)
-            err = res.true[:n] - c.pos
             p = res.power[:n]
-            part = c.approach.astype(np.int64) if c.approach is not None else 0
-            keys = ((c.stmt.astype(np.int64) + 1) * n_iter + (c.iteration.astype(np.int64) + 1)) * 2 + part
-            stats_iter.add(keys, err, p)
-            moving = np.any(c.vel != 0.0, axis=1)
+            ph = res.phase_currents[:n]
+            r = reducer.reduce(res.true[:n], res.measured[:n], c.pos, c.vel, c.stmt, c.iteration, c.approach,
+                               p, res.motor_power[:n], ph, acc_p["peak_motor"], acc_p["sum_i2"])
+            err, meas_err, moving = r.err, r.meas_err, r.moving
+            for j, key in enumerate(r.keys.tolist()):
+                stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
             sites.add(c.site, c.line, c.pos, moving, err)
             summ = res.summary  # the kernel's own reductions over every sample of the chunk
             acc_p["sum"] += summ.power_mean_W * summ.n
             acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
-            acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], res.motor_power[:n].max(axis=0))
-            ph = res.phase_currents[:n]
             acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
-            acc_p["sum_i2"] += np.einsum("ij,ij->j", ph, ph)
             acc_p["dac_sat"] += int(res.dac_saturations)
             acc_p["cur_sat"] += int(res.current_saturations)
-            meas_err = res.measured[:n] - c.pos
             trace.add(t=c.t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
             if series is not None:
                 series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],

@@ -1,0 +1,75 @@
+"""The compiled chunk reduction equals the numpy formulas it replaced, bit for bit."""
+
+import numpy as np
+import pytest
+
+from maglevctl.run.fused import ChunkReducer, _pairwise_sum
+
+N_ITER = 1 << 20
+
+
+def _numpy_reference(true, meas, ref, vel, stmt, iteration, approach, power, motor_power, phase):
+    """The runner's former numpy passes (GroupStats.add and the power sums)."""
+    err = true - ref
+    part = approach.astype(np.int64) if approach is not None else 0
+    keys = ((stmt.astype(np.int64) + 1) * N_ITER + (iteration.astype(np.int64) + 1)) * 2 + part
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    return {
+        "err": err, "meas_err": meas - ref, "moving": np.any(vel != 0.0, axis=1),
+        "keys": keys[starts], "counts": np.diff(np.r_[starts, len(keys)]),
+        "sum_e2": np.add.reduceat(err * err, starts, axis=0),
+        "max_e": np.maximum.reduceat(np.abs(err), starts, axis=0),
+        "sum_p": np.add.reduceat(power, starts), "max_p": np.maximum.reduceat(power, starts),
+        "peak_motor": motor_power.max(axis=0), "sum_i2": np.einsum("ij,ij->j", phase, phase),
+    }
+
+
+def _stream(n, rng, with_approach=True):
+    # runs of very different lengths: 1 sample, under 8, under 128, and long ones
+    lengths = [1, 3, 7, 8, 9, 127, 128, 129, 1000, n]
+    stmt = np.repeat(np.arange(len(lengths), dtype=np.int32), lengths)[:n]
+    iteration = (np.arange(n, dtype=np.int32) // 5000)
+    approach = (np.arange(n) % 3000) < 200 if with_approach else None
+    vel = rng.normal(size=(n, 6)) * (rng.uniform(size=(n, 1)) < 0.5)  # half the samples at rest
+    ref = np.asfortranarray(rng.normal(size=(n, 6)) * 1e-3)  # the stream's layout
+    true = ref + rng.normal(size=(n, 6)) * 1e-7
+    meas = true + rng.normal(size=(n, 6)) * 1e-8
+    power = rng.uniform(40, 60, n)
+    motor_power = rng.uniform(10, 20, (n, 3))
+    phase = rng.normal(size=(n, 9))
+    return true, meas, ref, np.asfortranarray(vel), stmt, iteration, approach, power, motor_power, phase
+
+
+@pytest.mark.parametrize("with_approach", [True, False])
+def test_reduce_chunk_is_bit_identical_to_numpy(with_approach):
+    rng = np.random.default_rng(4)
+    args = _stream(20_000, rng, with_approach)
+    want = _numpy_reference(*args)
+    peak, si2 = np.zeros(3), np.zeros(9)
+    got = ChunkReducer(N_ITER).reduce(*args, peak, si2)
+    for name in ("err", "meas_err", "moving", "keys", "counts", "sum_e2", "max_e", "sum_p", "max_p"):
+        assert np.array_equal(getattr(got, name), want[name]), name
+    assert np.array_equal(peak, want["peak_motor"])
+    assert np.array_equal(si2, want["sum_i2"])
+
+
+def test_running_totals_add_each_chunk_sum():
+    # peak_motor and sum_i2 carry across chunks as the runner kept them: total += chunk sum
+    rng = np.random.default_rng(5)
+    red = ChunkReducer(N_ITER)
+    peak, si2 = np.zeros(3), np.zeros(9)
+    want_peak, want_si2 = np.zeros(3), np.zeros(9)
+    for n in (5000, 1, 3000):
+        args = _stream(n, rng)
+        red.reduce(*args, peak, si2)
+        want_peak = np.maximum(want_peak, args[8].max(axis=0))
+        want_si2 += np.einsum("ij,ij->j", args[9], args[9])
+    assert np.array_equal(peak, want_peak)
+    assert np.array_equal(si2, want_si2)
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 8, 15, 16, 128, 129, 1000, 12345])
+def test_pairwise_sum_matches_numpy(n):
+    a = np.random.default_rng(n).normal(size=n) * 10.0 ** np.random.default_rng(n + 1).integers(-8, 8, n)
+    assert _pairwise_sum(a, 0, n, False) == np.add.reduce(a)
+    assert _pairwise_sum(a, 0, n, True) == np.add.reduce(a * a)
