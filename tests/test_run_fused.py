@@ -73,3 +73,19 @@ def test_pairwise_sum_matches_numpy(n):
     a = np.random.default_rng(n).normal(size=n) * 10.0 ** np.random.default_rng(n + 1).integers(-8, 8, n)
     assert _pairwise_sum(a, 0, n, False) == np.add.reduce(a)
     assert _pairwise_sum(a, 0, n, True) == np.add.reduce(a * a)
+
+
+def test_non_finite_velocity_is_still_refused(stage, tmp_path):
+    # Simulator.run no longer gets ref_vel from the runner: the fused pass checks it instead
+    import dataclasses
+
+    from maglevctl.pipeline import build
+    from maglevctl.run import execute
+
+    prog = tmp_path / "p.prog"
+    prog.write_text("dwell 20ms\nmove rel x=5um\n")
+    sp = build(str(prog), stage).stream
+    vel = sp.vel.copy()
+    vel[len(vel) // 2, 3] = np.nan
+    with pytest.raises(ValueError, match=f"ref_vel is not finite at sample {len(vel) // 2}, axis theta"):
+        execute(stage, dataclasses.replace(sp, vel=vel))

@@ -10,10 +10,13 @@ power sums), so the reported figures do not move (tests/test_run_fused.py checks
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from maglevctl.stage.description import AXES
 
 _PW_BLOCK = 128  # numpy's PW_BLOCKSIZE (umath loops_utils pairwise_sum)
 
@@ -73,13 +76,14 @@ def _first_plus_rest(a, lo, hi, square):
 
 @njit(cache=True, nogil=True)
 def _reduce(true, meas, ref, vel, stmt, iteration, approach, power, motor_power, phase, n_iter,
-            err, meas_err, moving, r_start, r_key, r_s2, r_max, r_sp, r_mp, peak_motor, sum_i2):
+            err, meas_err, moving, r_start, r_key, r_s2, r_max, r_sp, r_mp, peak_motor, sum_i2, bad_vel):
     """Fill err, meas_err (n, 6), moving (n,) and the per-run arrays; return the run count.
 
     A run is a stretch of equal key = ((stmt + 1) * n_iter + iteration + 1) * 2 + approach.
     r_start (n,), r_key (n,), r_s2 / r_max (n, 6), r_sp / r_mp (n,): one row per run.
     peak_motor (3,) is raised to the chunk's per-motor peak power; sum_i2 (9,) gains the
     chunk's sum of squared phase currents, sample by sample (einsum("ij,ij->j")'s order).
+    bad_vel (2,) int64 gets the first (sample, axis) of a non-finite velocity (else -1, -1).
     """
     n = true.shape[0]
     use_app = approach.shape[0] > 0
@@ -109,8 +113,12 @@ def _reduce(true, meas, ref, vel, stmt, iteration, approach, power, motor_power,
         mv = False
         for i in range(6):
             meas_err[k, i] = meas[k, i] - ref[k, i]
-            if vel[k, i] != 0.0:
+            v = vel[k, i]
+            if v != 0.0:
                 mv = True
+            if bad_vel[0] < 0 and not math.isfinite(v):
+                bad_vel[0] = k
+                bad_vel[1] = i
         moving[k] = mv
         for m in range(3):
             if motor_power[k, m] > peak_motor[m]:
@@ -182,7 +190,10 @@ class ChunkReducer:
         n = true.shape[0]
         err, meas_err, moving, start, key, s2, mx, sp, mp = self._buffers(n)
         app = np.zeros(0, bool) if approach is None else approach
+        bad = np.full(2, -1, np.int64)
         nr = _reduce(true, meas, ref, vel, stmt, iteration, app, np.ascontiguousarray(power), motor_power,
-                     phase, self.n_iter, err, meas_err, moving, start, key, s2, mx, sp, mp, peak_motor, sum_i2)
+                     phase, self.n_iter, err, meas_err, moving, start, key, s2, mx, sp, mp, peak_motor, sum_i2, bad)
+        if bad[0] >= 0:  # the check Simulator.run makes of ref_vel, folded into this pass
+            raise ValueError(f"ref_vel is not finite at sample {bad[0]}, axis {AXES[bad[1]]}")
         counts = np.diff(np.r_[start[:nr], n])
         return ChunkReduction(err, meas_err, moving, key[:nr], counts, s2[:nr], mx[:nr], sp[:nr], mp[:nr])

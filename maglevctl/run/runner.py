@@ -73,6 +73,7 @@ def execute(
     ``save_every`` keeps a full-rate (1) or decimated (k) time series in ``extra["series"]``.
     """
     from maglevctl.sim import Simulator
+    from maglevctl.sim.loop import _as_stream
 
     seed = stage.noise.seed if seed is None else int(seed)
     N = len(sp)
@@ -99,8 +100,10 @@ def execute(
         look = sp.chunk(a, b + delay + 1)  # the feedforward looks `delay` + 1 samples ahead
         c = look.chunk(0, b - a)
         ff = aligned_feedforward(look.acc, delay, end=N - a)[: b - a] if feedforward else None
-        res = sim.run(c.pos, c.vel, ff)
+        res = sim.run(c.pos, None, ff)  # ref_vel is unused by the loop; reducer.reduce checks it
         n = res.n_steps
+        if n < b - a:  # a fault: the reducer sees only the samples run, so check all of ref_vel here
+            _as_stream("ref_vel", c.vel, None)
         if n:
             c = c.chunk(0, n)
             p = res.power[:n]
