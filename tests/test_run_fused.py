@@ -8,7 +8,7 @@ from maglevctl.run.fused import ChunkReducer, _pairwise_sum
 N_ITER = 1 << 20
 
 
-def _numpy_reference(true, meas, ref, vel, stmt, iteration, approach, power, motor_power, phase):
+def _numpy_reference(true, meas, ref, vel, stmt, iteration, approach, power):
     """The runner's former numpy passes (GroupStats.add and the power sums)."""
     err = true - ref
     part = approach.astype(np.int64) if approach is not None else 0
@@ -20,7 +20,6 @@ def _numpy_reference(true, meas, ref, vel, stmt, iteration, approach, power, mot
         "sum_e2": np.add.reduceat(err * err, starts, axis=0),
         "max_e": np.maximum.reduceat(np.abs(err), starts, axis=0),
         "sum_p": np.add.reduceat(power, starts), "max_p": np.maximum.reduceat(power, starts),
-        "peak_motor": motor_power.max(axis=0), "sum_i2": np.einsum("ij,ij->j", phase, phase),
     }
 
 
@@ -35,9 +34,7 @@ def _stream(n, rng, with_approach=True):
     true = ref + rng.normal(size=(n, 6)) * 1e-7
     meas = true + rng.normal(size=(n, 6)) * 1e-8
     power = rng.uniform(40, 60, n)
-    motor_power = rng.uniform(10, 20, (n, 3))
-    phase = rng.normal(size=(n, 9))
-    return true, meas, ref, np.asfortranarray(vel), stmt, iteration, approach, power, motor_power, phase
+    return true, meas, ref, np.asfortranarray(vel), stmt, iteration, approach, power
 
 
 @pytest.mark.parametrize("with_approach", [True, False])
@@ -45,27 +42,9 @@ def test_reduce_chunk_is_bit_identical_to_numpy(with_approach):
     rng = np.random.default_rng(4)
     args = _stream(20_000, rng, with_approach)
     want = _numpy_reference(*args)
-    peak, si2 = np.zeros(3), np.zeros(9)
-    got = ChunkReducer(N_ITER).reduce(*args, peak, si2)
+    got = ChunkReducer(N_ITER).reduce(*args)
     for name in ("err", "meas_err", "moving", "keys", "counts", "sum_e2", "max_e", "sum_p", "max_p"):
         assert np.array_equal(getattr(got, name), want[name]), name
-    assert np.array_equal(peak, want["peak_motor"])
-    assert np.array_equal(si2, want["sum_i2"])
-
-
-def test_running_totals_add_each_chunk_sum():
-    # peak_motor and sum_i2 carry across chunks as the runner kept them: total += chunk sum
-    rng = np.random.default_rng(5)
-    red = ChunkReducer(N_ITER)
-    peak, si2 = np.zeros(3), np.zeros(9)
-    want_peak, want_si2 = np.zeros(3), np.zeros(9)
-    for n in (5000, 1, 3000):
-        args = _stream(n, rng)
-        red.reduce(*args, peak, si2)
-        want_peak = np.maximum(want_peak, args[8].max(axis=0))
-        want_si2 += np.einsum("ij,ij->j", args[9], args[9])
-    assert np.array_equal(peak, want_peak)
-    assert np.array_equal(si2, want_si2)
 
 
 @pytest.mark.parametrize("n", [0, 1, 7, 8, 15, 16, 128, 129, 1000, 12345])

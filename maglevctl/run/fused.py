@@ -1,7 +1,7 @@
 """One compiled pass per chunk for the per-sample reductions of ``execute``.
 
 The runner used to reduce each simulated chunk in about fifteen numpy passes (error,
-key runs, reduceat sums and maxima, motor peaks, phase sums of squares, moving flags), which
+key runs, reduceat sums and maxima, moving flags), which
 cost as much as the simulation itself. ``reduce_chunk`` does the same work in one numba
 pass with the same results bit for bit: every sum is taken in the order numpy takes it
 (sequential per column for the (n, 6) reduceat, numpy's pairwise summation for the 1-D
@@ -75,21 +75,18 @@ def _first_plus_rest(a, lo, hi, square):
 
 
 @njit(cache=True, nogil=True)
-def _reduce(true, meas, ref, vel, stmt, iteration, approach, power, motor_power, phase, n_iter,
-            err, meas_err, moving, r_start, r_key, r_s2, r_max, r_sp, r_mp, peak_motor, sum_i2, bad_vel):
+def _reduce(true, meas, ref, vel, stmt, iteration, approach, power, n_iter,
+            err, meas_err, moving, r_start, r_key, r_s2, r_max, r_sp, r_mp, bad_vel):
     """Fill err, meas_err (n, 6), moving (n,) and the per-run arrays; return the run count.
 
     A run is a stretch of equal key = ((stmt + 1) * n_iter + iteration + 1) * 2 + approach.
     r_start (n,), r_key (n,), r_s2 / r_max (n, 6), r_sp / r_mp (n,): one row per run.
-    peak_motor (3,) is raised to the chunk's per-motor peak power; sum_i2 (9,) gains the
-    chunk's sum of squared phase currents, sample by sample (einsum("ij,ij->j")'s order).
     bad_vel (2,) int64 gets the first (sample, axis) of a non-finite velocity (else -1, -1).
     """
     n = true.shape[0]
     use_app = approach.shape[0] > 0
     nr = -1
     prev = np.int64(-1)
-    si2 = np.zeros(9)  # the chunk's own sums, added to the total at the end, as before
     for k in range(n):
         key = ((np.int64(stmt[k]) + 1) * n_iter + (np.int64(iteration[k]) + 1)) * 2
         if use_app and approach[k]:
@@ -120,13 +117,6 @@ def _reduce(true, meas, ref, vel, stmt, iteration, approach, power, motor_power,
                 bad_vel[0] = k
                 bad_vel[1] = i
         moving[k] = mv
-        for m in range(3):
-            if motor_power[k, m] > peak_motor[m]:
-                peak_motor[m] = motor_power[k, m]
-        for j in range(9):
-            si2[j] += phase[k, j] * phase[k, j]
-    for j in range(9):
-        sum_i2[j] += si2[j]
     nr += 1
     for j in range(nr):
         lo = r_start[j]
@@ -182,17 +172,15 @@ class ChunkReducer:
                           np.empty(n, np.int64), np.empty((n, 6)), np.empty((n, 6)), np.empty(n), np.empty(n))
         return tuple(b[:n] for b in self._bufs)
 
-    def reduce(self, true, meas, ref, vel, stmt, iteration, approach, power, motor_power, phase,
-               peak_motor: np.ndarray, sum_i2: np.ndarray) -> ChunkReduction:
+    def reduce(self, true, meas, ref, vel, stmt, iteration, approach, power) -> ChunkReduction:
         """true, meas, ref, vel (n, 6); stmt, iteration (n,) int; approach (n,) bool or None;
-        power (n,) W; motor_power (n, 3) W; phase (n, 9) A. Updated in place: peak_motor (3,)
-        W, the running per-motor peak; sum_i2 (9,) A^2, the running sum of squared currents."""
+        power (n,) W. (Phase and motor sums come from the kernel's Summary.)"""
         n = true.shape[0]
         err, meas_err, moving, start, key, s2, mx, sp, mp = self._buffers(n)
         app = np.zeros(0, bool) if approach is None else approach
         bad = np.full(2, -1, np.int64)
-        nr = _reduce(true, meas, ref, vel, stmt, iteration, app, np.ascontiguousarray(power), motor_power,
-                     phase, self.n_iter, err, meas_err, moving, start, key, s2, mx, sp, mp, peak_motor, sum_i2, bad)
+        nr = _reduce(true, meas, ref, vel, stmt, iteration, app, np.ascontiguousarray(power),
+                     self.n_iter, err, meas_err, moving, start, key, s2, mx, sp, mp, bad)
         if bad[0] >= 0:  # the check Simulator.run makes of ref_vel, folded into this pass
             raise ValueError(f"ref_vel is not finite at sample {bad[0]}, axis {AXES[bad[1]]}")
         counts = np.diff(np.r_[start[:nr], n])

@@ -80,7 +80,8 @@ def execute(
     delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
-                    reuse_buffers=True)  # each chunk is reduced (and what is kept, copied) before the next
+                    reuse_buffers=True,  # each chunk is reduced (and what is kept, copied) before the next
+                    record="all" if save_every else "pose")  # the rest comes from the kernel's summary
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
@@ -107,9 +108,7 @@ def execute(
         if n:
             c = c.chunk(0, n)
             p = res.power[:n]
-            ph = res.phase_currents[:n]
-            r = reducer.reduce(res.true[:n], res.measured[:n], c.pos, c.vel, c.stmt, c.iteration, c.approach,
-                               p, res.motor_power[:n], ph, acc_p["peak_motor"], acc_p["sum_i2"])
+            r = reducer.reduce(res.true[:n], res.measured[:n], c.pos, c.vel, c.stmt, c.iteration, c.approach, p)
             err, meas_err, moving = r.err, r.meas_err, r.moving
             for j, key in enumerate(r.keys.tolist()):
                 stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
@@ -118,12 +117,14 @@ def execute(
             acc_p["sum"] += summ.power_mean_W * summ.n
             acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
             acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
+            acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], summ.motor_power_peak_W)
+            acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
             acc_p["dac_sat"] += int(res.dac_saturations)
             acc_p["cur_sat"] += int(res.current_saturations)
             trace.add(t=c.t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
             if series is not None:
                 series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
-                           control=res.control[:n], phase_currents=ph, power=p, line=c.line)
+                           control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
             best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, c, T)
         done = a + n
         if progress:

@@ -29,7 +29,9 @@ One control period T (200 us) at global sample g, true state x = [q - home, q'] 
    split in S ZOH steps and the force (step 5) is recomputed at each, currents held: the
    test of this against S = 1 measures what the one-evaluation-per-period choice costs.
 7. Power sum(i^2 R) over the 9 applied phase currents; per motor.
-8. Record every ``decimate``-th global sample; update summaries for every sample.
+8. Record every ``decimate``-th global sample; update summaries for every sample. The
+   recording arrays t, control, phase currents and motor power may have no rows: then they
+   are not written (Simulator(record="pose")); measured, true and power always are.
 
 Mode flags (params.pack): noise, sensor quantisation, DAC quantisation, gap dependence,
 commutation error (true vs commutated angle), saturation. ideal = no noise, no quantisation;
@@ -59,7 +61,8 @@ PLANT_AXIS, PLANT_VBLOCK, PLANT_DENSE = 0, 1, 2
 # summary accumulators summ[...]
 U_ERRMAX, U_ERRSQ, U_TERRMAX, U_TERRSQ = 0, 6, 12, 18
 U_PSUM, U_PPEAK, U_PHPEAK, U_DACSAT, U_CURSAT = 24, 25, 26, 35, 36
-N_SUMM = 37
+U_PHSQ, U_MPEAK = 37, 46  # per phase sum of i^2 (sample by sample), per motor peak power
+N_SUMM = 49
 # fault record fault[...]: code (0 none), sample, axis index, motor index, value, limit
 FAULT_TRAVEL, FAULT_VRANGE, FAULT_OVERCURRENT, FAULT_NUMERIC = 1, 2, 3, 4
 N_FAULT = 6
@@ -183,6 +186,10 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     ivres = 1.0 / vres if vres > 0 else 0.0
     idq = 1.0 / dq
 
+    rec_t = r_t.shape[0] > 0
+    rec_ctrl = r_ctrl.shape[0] > 0
+    rec_ph = r_ph.shape[0] > 0
+    rec_mpw = r_mpw.shape[0] > 0
     s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
     pose = np.empty(6)  # true pose (absolute), updated per substep
     tp = np.empty(6)  # true pose at the sample instant
@@ -442,18 +449,30 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         for j in range(9):
             if abs(ph[j]) > summ[U_PHPEAK + j]:
                 summ[U_PHPEAK + j] = abs(ph[j])
+            summ[U_PHSQ + j] += ph[j] * ph[j]
+        if pm0 > summ[U_MPEAK]:
+            summ[U_MPEAK] = pm0
+        if pm1 > summ[U_MPEAK + 1]:
+            summ[U_MPEAK + 1] = pm1
+        if pm2 > summ[U_MPEAK + 2]:
+            summ[U_MPEAK + 2] = pm2
         if dcnt == 0:
-            r_t[ri] = g * T
             for i in range(6):
                 r_meas[ri, i] = meas[i]
                 r_true[ri, i] = tp[i]
-                r_ctrl[ri, i] = w[i]
-            for j in range(9):
-                r_ph[ri, j] = ph[j]
             r_pw[ri] = pw
-            r_mpw[ri, 0] = pm0
-            r_mpw[ri, 1] = pm1
-            r_mpw[ri, 2] = pm2
+            if rec_t:
+                r_t[ri] = g * T
+            if rec_ctrl:
+                for i in range(6):
+                    r_ctrl[ri, i] = w[i]
+            if rec_ph:
+                for j in range(9):
+                    r_ph[ri, j] = ph[j]
+            if rec_mpw:
+                r_mpw[ri, 0] = pm0
+                r_mpw[ri, 1] = pm1
+                r_mpw[ri, 2] = pm2
             ri += 1
         g += 1
         done += 1

@@ -42,11 +42,14 @@ class Simulator:
     period with the force re-evaluated at each (1 = once per period, the default).
     reuse_buffers: record into the same arrays on every run() call, so a result's arrays are
     overwritten by the next call (for streaming callers that reduce each chunk at once).
+    record: "all" (default) or "pose": measured, true and power only; t, control,
+    phase_currents and motor_power then have no rows (the summary still covers them).
     """
 
     def __init__(self, stage: Stage, *, ideal: bool = False, linear: bool = False,
                  seed: int | None = None, feedforward: bool = False, initial_pose=None,
-                 decimate: int = 1, substeps: int = 1, reuse_buffers: bool = False):
+                 decimate: int = 1, substeps: int = 1, reuse_buffers: bool = False,
+                 record: str = "all"):
         if int(decimate) != decimate or decimate < 1:
             raise ValueError(f"decimate must be a positive integer, got {decimate!r}")
         if int(substeps) != substeps or substeps < 1:
@@ -64,6 +67,9 @@ class Simulator:
         self.state = initial_state(stage, self.params, pose0, self.seed)
         self.fault: Fault | None = None
         self.reuse_buffers = bool(reuse_buffers)
+        if record not in ("all", "pose"):
+            raise ValueError(f"record must be 'all' or 'pose', got {record!r}")
+        self.record = record
         self._bufs = None
 
     @property
@@ -111,7 +117,9 @@ class Simulator:
             true_err_max=summ[K.U_TERRMAX:K.U_TERRMAX + 6].copy(),
             true_err_rms=np.sqrt(summ[K.U_TERRSQ:K.U_TERRSQ + 6] / nn),
             power_mean_W=float(summ[K.U_PSUM] / nn), power_peak_W=float(summ[K.U_PPEAK]),
-            phase_peak_A=summ[K.U_PHPEAK:K.U_PHPEAK + 9].copy())
+            phase_peak_A=summ[K.U_PHPEAK:K.U_PHPEAK + 9].copy(),
+            phase_sum_sq_A2=summ[K.U_PHSQ:K.U_PHSQ + 9].copy(),
+            motor_power_peak_W=summ[K.U_MPEAK:K.U_MPEAK + 3].copy())
         return SimResult(
             t=r_t[:kept], measured=r_meas[:kept], true=r_true[:kept], control=r_ctrl[:kept],
             phase_currents=r_ph[:kept], power=r_pw[:kept], motor_power=r_mpw[:kept],
@@ -124,11 +132,13 @@ class Simulator:
         memory every call (first-touch page faults on fresh arrays cost about a third of the
         loop's time)."""
         shapes = ((), (6,), (6,), (6,), (9,), (), (3,))
+        # with record="pose" t, control, phase currents and motor power get no rows
+        rows = (n_rec,) * 7 if self.record == "all" else (0, n_rec, n_rec, 0, 0, n_rec, 0)
         if not self.reuse_buffers:
-            return tuple(np.empty((n_rec, *sh)) for sh in shapes)
-        if self._bufs is None or len(self._bufs[0]) < n_rec:
-            self._bufs = tuple(np.empty((n_rec, *sh)) for sh in shapes)
-        return tuple(b[:n_rec] for b in self._bufs)
+            return tuple(np.empty((r, *sh)) for r, sh in zip(rows, shapes))
+        if self._bufs is None or len(self._bufs[1]) < n_rec:
+            self._bufs = tuple(np.empty((r, *sh)) for r, sh in zip(rows, shapes))
+        return tuple(b[:r] for r, b in zip(rows, self._bufs))
 
     def _fault(self, fault: np.ndarray) -> Fault:
         code, sample, axis, motor, value, limit = fault

@@ -44,7 +44,8 @@ class Summary:
     """Statistics over *every* sample of a run (not only the recorded ones).
 
     err_* are measured - ref, true_err_* true - ref, per axis (m or rad); power in W;
-    phase_peak_A (9,) the largest |applied phase current|.
+    phase_peak_A (9,) the largest |applied phase current|; phase_sum_sq_A2 (9,) the sum of
+    i^2 per phase, added sample by sample; motor_power_peak_W (3,) the peak power per motor.
     """
 
     n: int
@@ -55,6 +56,8 @@ class Summary:
     power_mean_W: float
     power_peak_W: float
     phase_peak_A: np.ndarray
+    phase_sum_sq_A2: np.ndarray
+    motor_power_peak_W: np.ndarray
 
 
 @dataclass(frozen=True, slots=True)
