@@ -87,6 +87,15 @@ def main(argv=None) -> int:
     for name, dt in marks:
         print(f"  {name:40s} {dt:6.3f} s")
     print(f"  {'total in process':40s} {time.perf_counter() - t0:6.3f} s")
+    # issue 4: the simulation at >= 1000x real time, warm (numba loaded, as in a long run)
+    warm = []
+    for _ in range(max(1, args.repeat)):
+        t = time.perf_counter()
+        execute(stage, b.setpoints)
+        warm.append(time.perf_counter() - t)
+    stage_s = len(b.setpoints) * stage.sample_period_s
+    print(f"execute warm, best of {len(warm)}: {min(warm):.3f} s for {stage_s:.1f} s of stage time "
+          f"= {stage_s / min(warm):.0f}x real time")
     if args.hour:
         hour_memory(env)
     return 0

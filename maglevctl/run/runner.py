@@ -8,7 +8,7 @@ accumulators. What it holds is one chunk of setpoints and simulation output (abo
 samples), the samples of one open exposure site, and the standstill tail kept for the
 noise spectrum (at most 2^15 samples), whatever the program's length. The check before it
 walks 250,000-sample blocks. Measured with ``python benchmarks/bench_run.py --hour``: a
-one-hour program (16.6 million samples) peaks at about 320 MB resident, against 3.6 GB for
+one-hour program (16.6 million samples) peaks at about 260 MB resident, against 3.6 GB for
 its stream alone.
 """
 
@@ -22,7 +22,6 @@ import numpy as np
 
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats, SiteResult, SiteTracker
-from maglevctl.run.fused import ChunkReducer
 from maglevctl.stage.description import AXES, MOTORS, Stage
 
 DEFAULT_SETTLE_M = 50e-9
@@ -72,6 +71,7 @@ def execute(
 
     ``save_every`` keeps a full-rate (1) or decimated (k) time series in ``extra["series"]``.
     """
+    from maglevctl.run.fused import ChunkReducer  # numba: imported when a run starts, as the kernel is
     from maglevctl.sim import Simulator
     from maglevctl.sim.loop import _as_stream
 
