@@ -8,7 +8,7 @@ accumulators. What it holds is one chunk of setpoints and simulation output (abo
 samples), the samples of one open exposure site, and the standstill tail kept for the
 noise spectrum (at most 2^15 samples), whatever the program's length. The check before it
 walks 250,000-sample blocks. Measured with ``python benchmarks/bench_run.py --hour``: a
-one-hour program (16.6 million samples) peaks at about 320 MB resident, against 3.6 GB for
+one-hour program (16.6 million samples) peaks at about 260 MB resident, against 3.6 GB for
 its stream alone.
 """
 
@@ -71,16 +71,20 @@ def execute(
 
     ``save_every`` keeps a full-rate (1) or decimated (k) time series in ``extra["series"]``.
     """
+    from maglevctl.run.fused import ChunkReducer  # numba: imported when a run starts, as the kernel is
     from maglevctl.sim import Simulator
+    from maglevctl.sim.loop import _as_stream
 
     seed = stage.noise.seed if seed is None else int(seed)
     N = len(sp)
     delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
-                    reuse_buffers=True)  # each chunk is reduced (and what is kept, copied) before the next
+                    reuse_buffers=True,  # each chunk is reduced (and what is kept, copied) before the next
+                    record="all" if save_every else "pose")  # the rest comes from the kernel's summary
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
+    reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
     sites = SiteTracker(settle_m, T)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
@@ -97,31 +101,30 @@ def execute(
         look = sp.chunk(a, b + delay + 1)  # the feedforward looks `delay` + 1 samples ahead
         c = look.chunk(0, b - a)
         ff = aligned_feedforward(look.acc, delay, end=N - a)[: b - a] if feedforward else None
-        res = sim.run(c.pos, c.vel, ff)
+        res = sim.run(c.pos, None, ff)  # ref_vel is unused by the loop; reducer.reduce checks it
         n = res.n_steps
+        if n < b - a:  # a fault: the reducer sees only the samples run, so check all of ref_vel here
+            _as_stream("ref_vel", c.vel, None)
         if n:
             c = c.chunk(0, n)
-            err = res.true[:n] - c.pos
             p = res.power[:n]
-            part = c.approach.astype(np.int64) if c.approach is not None else 0
-            keys = ((c.stmt.astype(np.int64) + 1) * n_iter + (c.iteration.astype(np.int64) + 1)) * 2 + part
-            stats_iter.add(keys, err, p)
-            moving = np.any(c.vel != 0.0, axis=1)
+            r = reducer.reduce(res.true[:n], res.measured[:n], c.pos, c.vel, c.stmt, c.iteration, c.approach, p)
+            err, meas_err, moving = r.err, r.meas_err, r.moving
+            for j, key in enumerate(r.keys.tolist()):
+                stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
             sites.add(c.site, c.line, c.pos, moving, err)
             summ = res.summary  # the kernel's own reductions over every sample of the chunk
             acc_p["sum"] += summ.power_mean_W * summ.n
             acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
-            acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], res.motor_power[:n].max(axis=0))
-            ph = res.phase_currents[:n]
             acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
-            acc_p["sum_i2"] += np.einsum("ij,ij->j", ph, ph)
+            acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], summ.motor_power_peak_W)
+            acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
             acc_p["dac_sat"] += int(res.dac_saturations)
             acc_p["cur_sat"] += int(res.current_saturations)
-            meas_err = res.measured[:n] - c.pos
             trace.add(t=c.t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
             if series is not None:
                 series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
-                           control=res.control[:n], phase_currents=ph, power=p, line=c.line)
+                           control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
             best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, c, T)
         done = a + n
         if progress:
