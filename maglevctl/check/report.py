@@ -43,12 +43,7 @@ class CheckReport:
         return not any(d.severity == "error" for d in self.diagnostics)
 
     def limits_json(self) -> dict:
-        lims = self.stage.limits
-        out: dict = {"planar_speed_mps": lims.planar_speed_mps}
-        for a in AXES:
-            ax = lims.axis(a)
-            out[a] = {"min": ax.min, "max": ax.max, "vel": ax.vel, "acc": ax.acc, "jerk": ax.jerk}
-        return out
+        return stage_limits_json(self.stage)
 
     def to_json(self) -> dict:
         peaks: dict = {"planar_speed_mps": self.planar_speed_mps}
@@ -87,6 +82,16 @@ class CheckReport:
         n = sum(d.severity == "error" for d in self.diagnostics)
         lines.append("ok" if self.ok else f"{n} limit violation{'s' if n != 1 else ''}")
         return "\n".join(lines)
+
+
+def stage_limits_json(stage) -> dict:
+    """The stage's limits in the check JSON's shape (SI units)."""
+    lims = stage.limits
+    out: dict = {"planar_speed_mps": lims.planar_speed_mps}
+    for a in AXES:
+        ax = lims.axis(a)
+        out[a] = {"min": ax.min, "max": ax.max, "vel": ax.vel, "acc": ax.acc, "jerk": ax.jerk}
+    return out
 
 
 def diagnostic_json(d: Diagnostic) -> dict:

@@ -39,8 +39,11 @@ def check(program, as_json, stage_path):
         b = build(program, stage)
     except DiagnosticError as err:
         if as_json:
+            from maglevctl.check.report import stage_limits_json
+
             click.echo(json.dumps({"ok": False, "duration_s": None, "samples": 0,
-                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=2))
+                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
+                                   "limits": stage_limits_json(stage), "peaks": None}, indent=2))
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check
