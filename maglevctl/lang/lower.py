@@ -318,7 +318,8 @@ class _Lowerer:
             self.err("E-syntax", f"'{v.name}' needs a value: write {v.name}=...", v.span)
         else:
             what = "no positional values" if not flags else "only the word " + " or ".join(f"'{f}'" for f in sorted(flags))
-            self.err("E-unknown-arg", f"unexpected value here; '{node.name}' takes {what} besides name=value arguments"
+            hint = _dym(v.name, flags) if isinstance(v, ast.Ref) and flags else ""
+            self.err("E-unknown-arg", f"unexpected value here; '{node.name}' takes {what} besides name=value arguments{hint}"
                      if node.name not in ("dwell", "sites") else f"unexpected extra value for '{node.name}'", a.span)
         return False
 
