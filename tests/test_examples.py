@@ -36,3 +36,17 @@ def test_run_report(tmp_path):
     prog.write_text("grid cols=2 rows=2 pitch=2mm origin=(-1mm,-1mm) order=serpentine dwell=100ms\n")
     out = run("run_report.py", str(prog))
     assert "W/N" in out and "4 sites" in out
+
+
+def test_readme_example_program_checks(tmp_path):
+    from click.testing import CliRunner
+
+    from maglevctl.cli import cli
+
+    text = (ROOT / "README.md").read_text()
+    start = text.index("let pitch = 10mm")
+    prog = text[start:text.index("}\n", start) + 2]
+    p = tmp_path / "readme.prog"
+    p.write_text(prog)
+    r = CliRunner().invoke(cli, ["check", str(p)])
+    assert r.exit_code == 0, r.output
