@@ -128,6 +128,12 @@ def build(stage: Stage, nonlinear: bool = True, noisy: bool = False, step_durati
     return rep
 
 
+def _rate(stage) -> str:
+    """The sampling rate as a label: '5 kHz' for the paper's 200 us period."""
+    hz = 1.0 / stage.sample_period_s
+    return f"{hz / 1e3:g} kHz" if hz >= 1e3 else f"{hz:g} Hz"
+
+
 def _steps(stage, ctrl, nonlinear, noisy, duration_s) -> dict[str, StepRun]:
     out = {}
     have_sim = nonlinear and steps.nonlinear_available()
@@ -213,11 +219,11 @@ def _figures(r: ModelReport) -> list[Figure]:
                             list(lr.md_dominant) if lr.md_dominant else None, source=lr.source))
         dz = z0.phase_margin_deg - c.phase_margin_deg
         dd = d.phase_margin_deg - z0.phase_margin_deg
-        F.append(Figure(f"loops.{a}.discrete.phase_margin_deg", "loops", f"{a} PM, 5 kHz", "deg",
+        F.append(Figure(f"loops.{a}.discrete.phase_margin_deg", "loops", f"{a} PM, {_rate(r.stage)}", "deg",
                         lr.phase_margin_deg, d.phase_margin_deg,
                         note=f"{d.controller}; ZOH {dz:+.1f} deg, {d.delay_samples}-sample delay {dd:+.1f} deg",
                         source=lr.source + " (continuous design)"))
-        F.append(Figure(f"loops.{a}.discrete.crossover_hz", "loops", f"{a} crossover, 5 kHz", "Hz",
+        F.append(Figure(f"loops.{a}.discrete.crossover_hz", "loops", f"{a} crossover, {_rate(r.stage)}", "Hz",
                         lr.crossover_hz, d.crossover_hz, source=lr.source + " (continuous design)"))
 
     for row in r.roots:
@@ -414,7 +420,7 @@ def _footnotes(r: ModelReport) -> list[str]:
     s = r.stage
     d = s.controllers.computation_delay_samples
     notes = [
-        f"5 kHz loop: exact ZOH plant x {s.controllers.discretisation} controller x z^-{d} "
+        f"{_rate(s)} loop: exact ZOH plant x {s.controllers.discretisation} controller x z^-{d} "
         f"(computation delay {d} sample{'s' if d != 1 else ''}); the paper gives continuous-design figures only.",
         "Dominant poles: the complex closed-loop pair with the largest real part, after dropping poles within "
         f"{loops.CANCEL_REL * 100:g} % of a loop zero (the slow pole at the integrator zero).",
