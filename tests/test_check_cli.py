@@ -95,3 +95,28 @@ def test_compile_refuses_to_write_on_violation(tmp_path):
     r = CliRunner().invoke(cli, ["compile", p, "-o", str(out)])
     assert r.exit_code == 1 and "nothing written" in r.output
     assert not out.exists() and list(tmp_path.iterdir()) == [Path(p)]
+
+
+def test_compile_writes_long_streams_block_by_block(tmp_path, monkeypatch):
+    import numpy as np
+
+    from maglevctl.pipeline import build
+    from maglevctl.plan import export
+    from maglevctl.plan.sample import LazySetpoints
+    from maglevctl.stage import load_stage
+
+    stage = load_stage()
+    b = build(Path(__file__).resolve().parent.parent / "programs" / "circle.prog", stage)
+    monkeypatch.setattr(export, "BLOCK", 997)  # many uneven blocks
+    p = tmp_path / "c.npz"
+    export.write_stream(LazySetpoints(b.trajectory, stage), p)
+    full = b.setpoints
+    with np.load(p, allow_pickle=False) as z:
+        for k in ("t", "pos", "vel", "acc", "jerk", "line", "stmt", "iteration", "site", "approach"):
+            assert np.array_equal(z[k], getattr(full, k)), k
+        assert list(z["statement_text"]) == [s.text for s in full.statements]
+    c = tmp_path / "c.csv"
+    export.write_stream(LazySetpoints(b.trajectory, stage), c)
+    rows = np.loadtxt(c, delimiter=",", skiprows=1)
+    assert rows.shape == (len(full), 26)
+    assert np.array_equal(rows[:, 1:7], full.pos)

@@ -49,5 +49,5 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
         n = sum(d.severity == "error" for d in b.check.diagnostics)
         click.echo(f"{n} error{'s' if n != 1 else ''}; nothing written", err=True)
         sys.exit(1)
-    write_stream(b.setpoints, output)
-    click.echo(f"{output}: {len(b.setpoints)} samples, {b.check.duration_s:.4f} s")
+    write_stream(b.stream, output)  # block by block: a long program is never whole in memory
+    click.echo(f"{output}: {len(b.stream)} samples, {b.check.duration_s:.4f} s")

@@ -37,24 +37,66 @@ def statement_table(statements) -> dict[str, np.ndarray]:
     }
 
 
+BLOCK = 250_000  # samples written per block: long streams never sit in memory whole
+
+
+def _columns(sp) -> dict[str, tuple[tuple, np.dtype]]:
+    """Per-sample arrays of the .npz: name -> (shape after N, dtype)."""
+    f8, i4 = np.dtype(np.float64), np.dtype(np.int32)
+    return {"t": ((), f8), "pos": ((6,), f8), "vel": ((6,), f8), "acc": ((6,), f8), "jerk": ((6,), f8),
+            "line": ((), i4), "stmt": ((), i4), "iteration": ((), i4), "site": ((), i4),
+            "approach": ((), np.dtype(bool))}
+
+
+def _block_arrays(c) -> dict[str, np.ndarray]:
+    n = len(c.t)
+    return {"t": c.t, "pos": c.pos, "vel": c.vel, "acc": c.acc, "jerk": c.jerk, "line": c.line, "stmt": c.stmt,
+            "iteration": c.iteration, "site": c.site,
+            "approach": c.approach if c.approach is not None else np.zeros(n, bool)}
+
+
 def write_stream(sp, path) -> None:
+    """Write ``sp`` (Setpoints, or LazySetpoints for long programs) atomically.
+
+    The stream is sampled and written block by block: each .npz member is a .npy file in
+    the zip archive, appended to a scratch file block by block, so memory stays at one block.
+    """
+    import tempfile
+    import zipfile
+
     path = Path(path)
+    N = len(sp)
     if path.suffix.lower() == ".npz":
-        with atomic_path(path) as tmp:
-            with open(tmp, "wb") as fh:
-                np.savez(fh, t=sp.t, pos=np.ascontiguousarray(sp.pos), vel=np.ascontiguousarray(sp.vel),
-                         acc=np.ascontiguousarray(sp.acc), jerk=np.ascontiguousarray(sp.jerk),
-                         line=sp.line, stmt=sp.stmt, iteration=sp.iteration, site=sp.site,
-                         approach=sp.approach if sp.approach is not None else np.zeros(len(sp.t), bool),
-                         **statement_table(sp.statements))
+        cols = _columns(sp)
+        with tempfile.TemporaryDirectory(dir=path.parent or ".") as scratch:
+            files = {k: open(Path(scratch) / f"{k}.npy", "wb") for k in cols}
+            try:
+                for k, (sh, dt) in cols.items():
+                    np.lib.format.write_array_header_1_0(
+                        files[k], {"descr": np.lib.format.dtype_to_descr(dt), "fortran_order": False, "shape": (N, *sh)})
+                for a in range(0, N, BLOCK):  # appended in order: plain writes, no mapping
+                    for k, v in _block_arrays(sp.chunk(a, a + BLOCK)).items():
+                        files[k].write(np.ascontiguousarray(v, dtype=cols[k][1]).tobytes())
+            finally:
+                for fh in files.values():
+                    fh.close()
+            table = statement_table(sp.statements)
+            with atomic_path(path) as tmp:
+                with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+                    for k in cols:
+                        zf.write(Path(scratch) / f"{k}.npy", arcname=f"{k}.npy")
+                    for k, v in table.items():
+                        with zf.open(f"{k}.npy", "w", force_zip64=True) as fh:
+                            np.lib.format.write_array(fh, v, allow_pickle=False)
         return
     if path.suffix.lower() == ".csv":
-        data = np.column_stack([sp.t, sp.pos, sp.vel, sp.acc, sp.jerk])
         with atomic_path(path) as tmp:
             with open(tmp, "w", encoding="utf-8", newline="") as fh:
                 fh.write(",".join(csv_header()) + "\n")
-                fmt = ",".join(["%.17g"] * data.shape[1]) + ",%d"
-                full = np.column_stack([data, sp.line.astype(np.float64)])
-                np.savetxt(fh, full, fmt=fmt)
+                fmt = ",".join(["%.17g"] * 25) + ",%d"
+                for a in range(0, N, BLOCK):
+                    c = sp.chunk(a, a + BLOCK)
+                    full = np.column_stack([c.t, c.pos, c.vel, c.acc, c.jerk, c.line.astype(np.float64)])
+                    np.savetxt(fh, full, fmt=fmt)
         return
     raise ValueError(f"unknown stream format '{path.suffix}' (use .npz or .csv)")
