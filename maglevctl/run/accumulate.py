@@ -29,6 +29,8 @@ class GroupStats:
 
         Keys come in long runs (one statement after another), so the reduction works on the
         runs in time order, with no sort: reduceat over each run, then a merge per run.
+        The runner now uses the compiled pass of run/fused.py and ``merge``; this numpy form
+        stays as the plain statement of what that pass computes.
         """
         if len(keys) == 0:
             return
@@ -55,11 +57,13 @@ class GroupStats:
             self.sum_p[key] = sum_p
             self.max_p[key] = max_p
 
-    def regroup(self, key_of) -> "GroupStats":
-        """The same sums grouped by ``key_of(key)`` (e.g. statement from statement x iteration)."""
+    def regroup(self, key_of, keep=None) -> "GroupStats":
+        """The same sums grouped by ``key_of(key)`` (e.g. statement from statement x iteration),
+        over the keys for which ``keep(key)`` holds (all when None)."""
         out = GroupStats()
         for k in self.n:
-            out.merge(key_of(k), self.n[k], self.sum_e2[k], self.max_e[k], self.sum_p[k], self.max_p[k])
+            if keep is None or keep(k):
+                out.merge(key_of(k), self.n[k], self.sum_e2[k], self.max_e[k], self.sum_p[k], self.max_p[k])
         return out
 
     def summary(self, key) -> dict:

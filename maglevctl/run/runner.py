@@ -158,16 +158,9 @@ def execute(
     def stmt_of(k):
         return k // 2 // n_iter - 1
 
-    main = GroupStats()
-    for k in stats_iter.n:
-        if k % 2 == 0:
-            main.merge(k, stats_iter.n[k], stats_iter.sum_e2[k], stats_iter.max_e[k], stats_iter.sum_p[k], stats_iter.max_p[k])
+    main = stats_iter.regroup(lambda k: k, keep=lambda k: k % 2 == 0)  # without approach moves
     stats_stmt = main.regroup(stmt_of)
-    approach = GroupStats()
-    for k in stats_iter.n:
-        if k % 2 == 1:
-            approach.merge(stmt_of(k), stats_iter.n[k], stats_iter.sum_e2[k], stats_iter.max_e[k],
-                           stats_iter.sum_p[k], stats_iter.max_p[k])
+    approach = stats_iter.regroup(stmt_of, keep=lambda k: k % 2 == 1)
     stats_all = stats_iter.regroup(lambda k: 0)
     by_iter = {}
     for key in main.n:
