@@ -196,3 +196,19 @@ def test_pattern_approach_is_reported_apart(stage):
     # the 5 mm approach at 0.5 m/s^2 lags tens of um; the circle itself far less
     assert row["approach"]["tracking"]["x"]["max_m"] > 10e-6
     assert row["tracking"]["y"]["rms_m"] < 0.1 * row["approach"]["tracking"]["x"]["rms_m"]
+
+
+def test_feedforward_alignment_and_what_limits_it(stage):
+    # aligning the feedforward with the delay and hold beats applying a[k] at k; what is left
+    # comes from the commutation angle (docs/model.md): the linear model, which has none,
+    # follows to nanometres
+    from maglevctl.sim import simulate
+
+    sp = build(PROGRAMS / "backforth.prog", stage).setpoints
+    d = stage.controllers.computation_delay_samples
+    aligned = aligned_feedforward(sp.acc, d)
+    e_plain = np.abs(simulate(stage, sp.pos, ref_acc=sp.acc, ideal=True, feedforward=True).true - sp.pos)[:, 1].max()
+    e_aligned = np.abs(simulate(stage, sp.pos, ref_acc=aligned, ideal=True, feedforward=True).true - sp.pos)[:, 1].max()
+    e_linear = np.abs(simulate(stage, sp.pos, ref_acc=aligned, linear=True, feedforward=True).true - sp.pos)[:, 1].max()
+    assert e_aligned < 0.7 * e_plain
+    assert e_linear < 10e-9 < e_aligned

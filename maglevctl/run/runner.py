@@ -185,8 +185,7 @@ def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> 
     [t_(k+d), t_(k+d+1)]; for the piecewise-linear acceleration of a jerk-limited plan that is
     (a[k+d] + a[k+d+1]) / 2 exactly. ``acc`` may run ahead of the samples wanted; past
     ``end`` (the stream's end) the last acceleration is held. Without this alignment the
-    feedforward lags by 1.5 samples: on programs/backforth.prog (--ideal) the max y error is
-    1.51 um instead of 0.80 um.
+    feedforward lags by 1.5 samples and leaves more error (tests/test_run.py measures both).
     """
     end = len(acc) if end is None else min(end, len(acc))
     acc = acc[:end]
