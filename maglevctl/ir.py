@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal, Union
 
-from maglevctl.diagnostics import Span
+from maglevctl.diagnostics import Diagnostic, Span
 
 Pose = tuple[float, float, float, float, float, float]
 
@@ -121,6 +121,7 @@ class MotionProgram:
     start_pose: Pose  # the stage's home pose: a program starts there at rest
     statements: tuple[Statement, ...] = ()
     sources: dict[str, str] = field(default_factory=dict)  # file name -> text, for diagnostics
+    diagnostics: tuple[Diagnostic, ...] = ()  # warnings of the front end (errors are raised instead)
 
     def statement(self, origin: Origin) -> Statement:
         return self.statements[origin.stmt]

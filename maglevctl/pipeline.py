@@ -8,7 +8,7 @@ Used by the ``check``, ``compile`` and ``run`` commands and by library users.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +47,7 @@ def build(path: str | Path, stage) -> Build:
 
     Raises DiagnosticError (with ``.sources`` for caret lines) for errors before the check;
     a failed check is returned, not raised: ``build.check.ok`` is False and its diagnostics
-    say why.
+    say why. Warnings of the front end (``W-empty``) lead ``build.check.diagnostics``.
     """
     from maglevctl.check import check_trajectory
     from maglevctl.lang import load_program
@@ -64,7 +64,10 @@ def build(path: str | Path, stage) -> Build:
         if not hasattr(err, "sources"):
             err.sources = program.sources  # type: ignore[attr-defined]
         raise
-    return Build(program, traj, stream, check_trajectory(traj, stage, stream))
+    report = check_trajectory(traj, stage, stream)
+    if program.diagnostics:  # the front end's warnings come first, as in source order
+        report = replace(report, diagnostics=tuple(program.diagnostics) + tuple(report.diagnostics))
+    return Build(program, traj, stream, report)
 
 
 STREAM_KEYS = ("t", "pos", "vel", "acc", "jerk", "line")

@@ -120,3 +120,32 @@ def test_compile_writes_long_streams_block_by_block(tmp_path, monkeypatch):
     rows = np.loadtxt(c, delimiter=",", skiprows=1)
     assert rows.shape == (len(full), 26)
     assert np.array_equal(rows[:, 1:7], full.pos)
+
+
+EMPTY_WARNING = "1:1: warning[W-empty]: program has no motion statements"
+
+
+@pytest.mark.parametrize("text", ["", "# comments only\nlet a = 5mm\nlimits speed=10mm/s\n"],
+                         ids=["empty-file", "settings-only"])
+def test_program_without_motion_warns_in_check_compile_and_run(tmp_path, text):
+    """A program that would be the home pose alone is legal (exit 0) but never silent."""
+    p = write(tmp_path, text)
+    r = CliRunner().invoke(cli, ["check", p])
+    assert r.exit_code == 0, r.output
+    assert r.stderr.startswith(f"{p}:{EMPTY_WARNING}\n")
+    assert r.stdout.rstrip().endswith("ok (1 warning)")
+    r = CliRunner().invoke(cli, ["check", p, "--json"])
+    assert r.exit_code == 0
+    js = json.loads(r.stdout)
+    assert js["ok"] is True and [(d["severity"], d["code"], d["line"], d["column"]) for d in js["diagnostics"]] \
+        == [("warning", "W-empty", 1, 1)]
+    out = tmp_path / "s.npz"
+    r = CliRunner().invoke(cli, ["compile", p, "-o", str(out)])
+    assert r.exit_code == 0 and f"{p}:{EMPTY_WARNING}" in r.stderr and out.exists()
+    r = CliRunner().invoke(cli, ["run", p, "--ideal"])
+    assert r.exit_code == 0 and f"{p}:{EMPTY_WARNING}" in r.stderr and "Traceback" not in r.output
+
+
+def test_a_dwell_is_motion_enough(tmp_path):
+    r = CliRunner().invoke(cli, ["check", write(tmp_path, "dwell 2ms\n")])
+    assert r.exit_code == 0 and "W-empty" not in r.output and r.stdout.rstrip().endswith("ok")

@@ -1,5 +1,6 @@
 """Golden diagnostics: every bad program in tests/golden/lang/*.prog renders exactly as its
-.expected file. Regenerate after a deliberate change with
+.expected file (its errors, or the warnings of a program that compiles). Regenerate after a
+deliberate change with
 
     MAGLEVCTL_UPDATE_GOLDEN=1 PYTHONPATH=$PWD python -m pytest tests/test_lang_golden.py
 
@@ -24,9 +25,11 @@ def render_program(path: Path, stage) -> str:
     """What a user sees for the program at ``path`` (file names relative to the golden dir)."""
     text = path.read_text(encoding="utf-8")
     try:
-        compile_text(text, path.name, stage, base_dir=path.parent)
+        program = compile_text(text, path.name, stage, base_dir=path.parent)
     except DiagnosticError as err:
         return render_all(err.diagnostics, err.sources) + "\n"
+    if program.diagnostics:  # warnings only
+        return render_all(program.diagnostics, program.sources) + "\n"
     return "(no diagnostics)\n"
 
 

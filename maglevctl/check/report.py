@@ -80,7 +80,9 @@ class CheckReport:
         lines.append(f"planar speed {self.planar_speed_mps * 1e3:.5g} mm/s (limit {lims.planar_speed_mps * 1e3:.5g} mm/s)")
         lines.append(f"peak phase current {self.phase_current_A:.4g} A (limit {self.stage.coils.max_current_A:.4g} A)")
         n = sum(d.severity == "error" for d in self.diagnostics)
-        lines.append("ok" if self.ok else f"{n} limit violation{'s' if n != 1 else ''}")
+        w = sum(d.severity == "warning" for d in self.diagnostics)
+        warned = f" ({w} warning{'s' if w != 1 else ''})" if w else ""
+        lines.append(("ok" if self.ok else f"{n} limit violation{'s' if n != 1 else ''}") + warned)
         return "\n".join(lines)
 
 

@@ -33,3 +33,10 @@ def fail_with_diagnostics(err: DiagnosticError, sources: dict[str, str] | None =
     n = sum(d.severity == "error" for d in err.diagnostics)
     click.echo(f"{n} error{'s' if n != 1 else ''}", err=True)
     sys.exit(1)
+
+
+def echo_warnings(diagnostics, sources: dict[str, str] | None = None) -> None:
+    """Print the warnings among ``diagnostics`` to stderr; they never change the exit code."""
+    warns = [d for d in diagnostics if d.severity == "warning"]
+    if warns:
+        click.echo(render_all(warns, sources), err=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, stage_option
+from maglevctl.cli.common import echo_warnings, fail_with_diagnostics, load_stage_or_exit, stage_option
 
 
 @click.command("compile")
@@ -49,5 +49,6 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
         n = sum(d.severity == "error" for d in b.check.diagnostics)
         click.echo(f"{n} error{'s' if n != 1 else ''}; nothing written", err=True)
         sys.exit(1)
+    echo_warnings(b.check.diagnostics, b.sources)
     write_stream(b.stream, output)  # block by block: a long program is never whole in memory
     click.echo(f"{output}: {len(b.stream)} samples, {b.check.duration_s:.4f} s")

@@ -8,7 +8,7 @@ import time
 
 import click
 
-from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, stage_option
+from maglevctl.cli.common import echo_warnings, fail_with_diagnostics, load_stage_or_exit, stage_option
 
 
 class LengthParam(click.ParamType):
@@ -82,6 +82,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
             b = build(source, stage)
             if not b.check.ok:
                 fail_with_diagnostics(DiagnosticError(b.check.diagnostics), b.sources)
+            echo_warnings(b.check.diagnostics, b.sources)
             sp = b.stream
     except DiagnosticError as err:
         fail_with_diagnostics(err, getattr(err, "sources", None))

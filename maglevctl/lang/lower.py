@@ -105,7 +105,13 @@ def lower_partial(program: ast.Program, stage, *, base_dir: Path | None = None,
         err = DiagnosticError(diags)
         err.sources = low.sources  # type: ignore[attr-defined]
         raise err
-    return ir.MotionProgram(tuple(low.ops), tuple(stage.home.pose), tuple(low.statements), low.sources)
+    if not low.ops:
+        # nothing to plan: the stream would be the home pose alone (1 sample), which is almost
+        # surely not what was meant (an empty file, a file of comments, lets and limits)
+        diags.insert(0, Diagnostic("warning", "W-empty", "program has no motion statements",
+                                   Span(program.file, 1, 1)))
+    return ir.MotionProgram(tuple(low.ops), tuple(stage.home.pose), tuple(low.statements), low.sources,
+                            tuple(diags))
 
 
 class _Lowerer:
