@@ -73,3 +73,24 @@ def test_offset_search_finds_narrow_plateaus(stage):
     assert lay.count == 146
     given = plan_wafer(stage, 75e-3, (5e-3, 5e-3), edge_m=1e-3, offset=lay.offset_m)
     assert given.count == 146
+
+
+def test_default_dwell_lets_the_paper_loop_settle(tmp_path):
+    """`grid --format prog` with no --dwell, run as a user would (noise on, feedback only,
+    run's default +-50 nm window): every site settles within its dwell. The 20 ms default of
+    before reported 'never' for every site."""
+    from maglevctl.grid.formats import DEFAULT_DWELL_S
+
+    prog = tmp_path / "g.prog"
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "50mm", "--field", "10mm", "--format", "prog", "-o", str(prog)])
+    assert r.exit_code == 0, r.output
+    assert f"dwell={DEFAULT_DWELL_S * 1e3:g}ms" in prog.read_text()  # the CLI default is the library's
+    r = CliRunner().invoke(cli, ["run", str(prog), "--json"])
+    assert r.exit_code == 0, r.output
+    sites = json.loads(r.stdout)["sites"]
+    assert len(sites) == 9
+    for s in sites:
+        assert s["dwell_s"] == pytest.approx(DEFAULT_DWELL_S, abs=2.01e-4)
+        assert s["settle_s"] is not None, s
+        # the margin the default promises: some of the dwell is left settled for the exposure
+        assert s["settle_s"] < s["dwell_s"] - 0.1, s

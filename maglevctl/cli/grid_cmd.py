@@ -129,7 +129,9 @@ def summary_text(layout) -> str:
 @click.option("--wafer-offset", default="0mm,0mm", show_default=True, metavar="DX,DY", callback=_wafer_offset,
               help="Wafer centre on the stage (stage coordinates).")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="csv", show_default=True, help="Output format.")
-@click.option("--dwell", default="20ms", show_default=True, metavar="TIME", callback=_dwell, help="Dwell per site in prog output.")
+# the default is maglevctl.grid.formats.DEFAULT_DWELL_S (not imported here: --help stays light)
+@click.option("--dwell", default="800ms", show_default=True, metavar="TIME", callback=_dwell,
+              help="Dwell per site in prog output (settling plus exposure), e.g. 300ms.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, writable=True), default=None, metavar="FILE",
               help="Write the output here (atomically); the summary then goes to stdout.")
 @click.option("--plot", type=click.Path(dir_okay=False, writable=True), default=None, metavar="PNG",
@@ -144,6 +146,12 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
     coordinates and exposure order. The summary gives the count beside the gross-die
     estimate and the compiler's total move time of every order. A site outside the stage
     travel is reported; in prog output it is an error (exit 1).
+
+    The default --dwell of 800 ms is the paper loop's settle time plus margin, measured by
+    `maglevctl grid --wafer 100mm --field 10mm --format prog -o g.prog` and
+    `maglevctl run g.prog --seed 0|1|2`: all 54 sites settle into run's default +-50 nm
+    window in 0.61-0.67 s (feedback only, as in the paper; under 0.3 s with --feedforward,
+    where a shorter --dwell will do).
 
     \b
     Example:

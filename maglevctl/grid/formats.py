@@ -15,6 +15,25 @@ from maglevctl.grid.layout import GridError, WaferLayout, unreachable_message
 
 CSV_COLUMNS = ("col", "row", "x_mm", "y_mm")
 
+DEFAULT_DWELL_S = 0.8
+"""Default dwell per site in ``prog`` output (s): long enough for the paper loop to settle.
+
+Measured with ``maglevctl run`` (built-in stage, feedback only, noise on, the default
++-50 nm window). The settle time after a move grows with the move and saturates once the
+move reaches the planar speed limit:
+
+* ``maglevctl grid --wafer 50mm --field 10mm --format prog --dwell 2s -o g.prog`` then
+  ``maglevctl run g.prog --seed 0|1``: 9 sites settle in 0.61-0.65 s;
+* ``maglevctl grid --wafer 100mm --field 10mm --format prog -o g100.prog`` (this default)
+  then ``maglevctl run g100.prog --seed 0|1|2``: all 54 sites settle with each seed, in
+  0.61-0.67 s (worst 668 ms);
+* single x steps of 1, 2, 5 mm settle in 0.53, 0.56-0.59, 0.62-0.63 s (seeds 0, 1).
+
+0.8 s leaves at least 130 ms (20 %) of each dwell settled for the exposure. The former 20 ms
+default never settled. With ``run --feedforward`` the 9 sites above settle in 0.18-0.28 s, so
+a shorter ``--dwell`` suits that loop.
+"""
+
 
 def _mm(v_m: float) -> float:
     return round(v_m * 1e3, 6)
@@ -64,7 +83,7 @@ def to_json(layout: WaferLayout) -> str:
     return json.dumps(d, indent=1) + "\n"
 
 
-def to_prog(layout: WaferLayout, dwell_s: float = 20e-3) -> str:
+def to_prog(layout: WaferLayout, dwell_s: float = DEFAULT_DWELL_S) -> str:
     """A motion program visiting every site in order: one ``site`` statement per site.
 
     ``site x= y= dwell=`` moves there and dwells, and `maglevctl run` reports each one
