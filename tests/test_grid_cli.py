@@ -60,7 +60,24 @@ def test_csv_with_unreachable_sites_warns():
     # half-x puts field centres at x = +-65 mm; centred ones would end exactly on +-60 mm (reachable)
     r = run("--wafer", "150mm", "--field", "10mm", "--offset", "half-x")
     assert r.exit_code == 0
-    assert "warning: wafer too big for the stage:" in r.stderr
+    assert "warning: wafer too big for the stage: 6 of 138" in r.stderr
+    assert "they are left out of the exposure order and the move times" in r.stderr
+    # the csv is the exposure order: the 132 reachable sites; the summary names the other 6
+    rows = formats.read_csv(r.stdout)
+    assert len(rows) == 132 and all(abs(x) <= 60 and abs(y) <= 60 for _, _, x, y in rows)
+    assert "unreachable:     6 of 138" in r.stderr and "not in the order or the move times" in r.stderr
+    assert r.stderr.count("  unreachable col ") == 6 and "unreachable col   6 row   0 at x   65.0000 mm" in r.stderr
+
+
+def test_json_lists_unreachable_sites_apart():
+    r = run("--wafer", "150mm", "--field", "10mm", "--offset", "half-x", "--order", "fastest", "--format", "json")
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert (d["count"], d["reachable"], d["unreachable"]) == (138, 132, 6)
+    assert len(d["sites"]) == 132 and all(abs(s["x_mm"]) <= 60 for s in d["sites"])
+    assert sorted((u["col"], u["row"], u["x_mm"]) for u in d["unreachable_sites"]) == sorted(
+        (c, r_, 65.0 if c > 0 else -65.0) for c in (-7, 6) for r_ in (-1, 0, 1))
+    assert not {(u["col"], u["row"]) for u in d["unreachable_sites"]} & {(s["col"], s["row"]) for s in d["sites"]}
 
 
 def test_wafer_offset_counts_unreachable_sites():

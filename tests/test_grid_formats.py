@@ -109,3 +109,26 @@ def test_example_script_runs(tmp_path, capsys):
     rows = formats.read_csv((tmp_path / "wafer_grid.csv").read_text())
     assert len(rows) == int(out.split()[0])
     assert (tmp_path / "wafer_grid.prog").read_text().count("\nsite ") == len(rows)
+
+
+def test_plot_draws_unreachable_sites_as_crosses_off_the_path(far):
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from maglevctl.grid.plot import PATH_GID, UNREACHABLE_GID, layout_figure
+
+    fig = layout_figure(far)
+    try:
+        ax = fig.axes[0]
+        crosses = [ln for ln in ax.lines if ln.get_gid() == UNREACHABLE_GID]
+        assert len(crosses) == 1 and crosses[0].get_marker() == "x"
+        got = np.array(sorted(zip(crosses[0].get_xdata(), crosses[0].get_ydata())))
+        want = np.array(sorted((s.x_m / mm, s.y_m / mm) for s in far.unreachable))
+        assert len(want) > 0 and np.allclose(got, want, atol=1e-9)
+        (path,) = [c for c in ax.collections if c.get_gid() == PATH_GID]
+        ends = np.concatenate(path.get_segments())  # every vertex of the drawn exposure path
+        assert len(path.get_segments()) == len(far.sites) - 1
+        for u in far.unreachable:
+            assert np.min(np.hypot(ends[:, 0] - u.x_m / mm, ends[:, 1] - u.y_m / mm)) > 1.0
+    finally:
+        plt.close(fig)

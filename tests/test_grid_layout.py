@@ -95,10 +95,38 @@ def test_wafer_offset_moves_sites_and_reachability(stage):
 
 def test_150mm_wafer_has_unreachable_sites(stage):
     lay = plan(stage, 150, (10, 10), offset="half-x")
-    far = [s for s in lay.sites if abs(s.x_m) > 60 * mm or abs(s.y_m) > 60 * mm]
-    assert len(lay.unreachable) == len(far) > 0
+    fields = lay.sites + lay.unreachable  # every complete field
+    far = [s for s in fields if abs(s.x_m) > 60 * mm or abs(s.y_m) > 60 * mm]
+    assert len(lay.unreachable) == len(far) > 0 and lay.count == len(fields)
     with pytest.raises(GridError, match=rf"{len(far)} of {lay.count} complete fields lie outside the stage travel"):
         lay.require_reachable()
+
+
+@pytest.mark.parametrize("order", ["raster", "serpentine", "fastest"])
+def test_unreachable_sites_are_in_no_order_and_no_move_time(stage, order):
+    """A site the stage cannot reach is listed apart, not visited: every order and every move
+    time covers the reachable sites alone."""
+    from maglevctl.grid import order as ordering
+
+    lay = plan(stage, 150, (10, 10), offset="half-x", order=order, compare=True)
+    far = {(s.col, s.row) for s in lay.unreachable}
+    assert len(far) == 6  # x = +-65 mm, rows -1..1 (the half-x centres beyond +-60 mm)
+    assert all(abs(s.x_m) > 60 * mm for s in lay.unreachable)
+    assert not far & {(s.col, s.row) for s in lay.sites}
+    assert all(abs(s.x_m) <= 60 * mm and abs(s.y_m) <= 60 * mm for s in lay.sites)
+    assert lay.count == len(lay.sites) + 6 == 138
+    # the reported totals are the compiler's over the reachable sites only
+    cost = ordering.compiler_cost(stage)
+    assert lay.move_time_s == pytest.approx(sum(cost(a, b) for a, b in zip(lay.sites, lay.sites[1:])), abs=1e-9)
+    res = ordering.order_sites(lay.sites, ("raster", "serpentine"), cost)
+    for k in ("raster", "serpentine"):
+        assert lay.move_times_s[k] == pytest.approx(res.times_s[k], abs=1e-9)
+
+
+def test_a_wafer_off_the_stage_has_no_order(stage):
+    lay = plan(stage, 50, (10, 10), offset="center", wafer_offset_m=(200 * mm, 0.0))
+    assert lay.sites == [] and lay.count == len(lay.unreachable) > 0
+    assert lay.move_time_s == 0.0
 
 
 def test_notch_removes_the_field_at_its_tip(stage):

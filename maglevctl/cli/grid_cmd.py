@@ -10,6 +10,7 @@ import click
 from maglevctl.cli.common import load_stage_or_exit, stage_option
 
 FORMATS = ("csv", "json", "prog", "g85")
+UNREACHABLE_LISTED = 10  # the summary names this many unreachable sites; json lists them all
 
 
 def _length(text: str, what: str, unit_hint: str | None = None) -> float:
@@ -110,7 +111,14 @@ def summary_text(layout) -> str:
         f"unreachable:     {len(layout.unreachable)} of {layout.count} "
         f"(stage travel x [{x0 * mm:g}, {x1 * mm:g}] mm, y [{y0 * mm:g}, {y1 * mm:g}] mm, "
         f"wafer centre at {layout.wafer_offset_m[0] * mm:g}, {layout.wafer_offset_m[1] * mm:g} mm)"
+        + ("; not in the order or the move times" if layout.unreachable else "")
     )
+    shown = layout.unreachable[:UNREACHABLE_LISTED]
+    for u in shown:
+        lines.append(f"  unreachable col {u.col:>3} row {u.row:>3} at x {u.x_m * mm:9.4f} mm, y {u.y_m * mm:9.4f} mm")
+    if len(layout.unreachable) > len(shown):
+        lines.append(f"  ... and {len(layout.unreachable) - len(shown)} more (all of them in --format json, "
+                     "'unreachable_sites')")
     return "\n".join(lines)
 
 
@@ -145,7 +153,8 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
     wafer centre, +y away from the flat or notch (SEMI G85); sites are printed in stage
     coordinates and exposure order. The summary gives the count beside the gross-die
     estimate and the compiler's total move time of every order. A site outside the stage
-    travel is reported; in prog output it is an error (exit 1).
+    travel is listed as unreachable and left out of the order and the move times; in prog
+    output it is an error (exit 1).
 
     The default --dwell of 800 ms is the paper loop's settle time plus margin, measured by
     `maglevctl grid --wafer 100mm --field 10mm --format prog -o g.prog` and
@@ -200,9 +209,11 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
     if output:
         write_text_atomic(output, text)
         click.echo(report)
-        click.echo(f"wrote {output} ({fmt}, {layout.count} sites)" + (f" and {plot}" if plot else ""))
+        n = f"{layout.count} fields" if fmt == "g85" else f"{len(layout.sites)} sites"
+        click.echo(f"wrote {output} ({fmt}, {n})" + (f" and {plot}" if plot else ""))
     else:
         click.echo(text, nl=False)
         click.echo(report, err=True)
     if layout.unreachable:
-        click.echo(f"warning: {formats.unreachable_message(layout)}", err=True)
+        click.echo(f"warning: {formats.unreachable_message(layout)}; they are left out of the exposure order "
+                   "and the move times", err=True)

@@ -1,8 +1,9 @@
 """Text outputs of a :class:`~maglevctl.grid.layout.WaferLayout`: csv, json and prog.
 
 Positions are stage coordinates in mm with 6 decimals (1 nm). Sites are listed in exposure
-order. ``prog`` is a motion program in the maglevctl language: one ``move`` and one
-``dwell`` per site; it refuses a layout with unreachable sites.
+order; sites outside the stage travel are in no order: csv leaves them out, json lists them
+apart (``unreachable_sites``). ``prog`` is a motion program in the maglevctl language: one
+``site`` statement per site; it refuses a layout with unreachable sites.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ def summary_dict(layout: WaferLayout) -> dict:
         "order": layout.order,
         "move_time_s": round(layout.move_time_s, 6),
         "move_times_s": {k: round(v, 6) for k, v in layout.move_times_s.items()},
-        "unreachable": len(layout.unreachable),
+        "unreachable": len(layout.unreachable),  # complete fields outside the travel: not in "sites"
+        "reachable": len(layout.sites),
         "partial": len(layout.partial),
         "wafer": {
             "diameter_mm": _mm(wf.diameter_m),
@@ -79,7 +81,8 @@ def summary_dict(layout: WaferLayout) -> dict:
 def to_json(layout: WaferLayout) -> str:
     d = summary_dict(layout)
     d["sites"] = [{"col": s.col, "row": s.row, "x_mm": _mm(s.x_m), "y_mm": _mm(s.y_m)} for s in layout.sites]
-    d["unreachable_sites"] = [{"col": s.col, "row": s.row} for s in layout.unreachable]
+    d["unreachable_sites"] = [{"col": s.col, "row": s.row, "x_mm": _mm(s.x_m), "y_mm": _mm(s.y_m)}
+                              for s in layout.unreachable]
     return json.dumps(d, indent=1) + "\n"
 
 

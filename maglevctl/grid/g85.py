@@ -41,9 +41,10 @@ BINS = {
 
 def to_g85(layout: WaferLayout, wafer_id: str = "maglevctl-grid") -> str:
     cells: dict[tuple[int, int], int] = {}
-    unreachable = {(s.col, s.row) for s in layout.unreachable}
     for s in layout.sites:
-        cells[(s.col, s.row)] = 3 if (s.col, s.row) in unreachable else 1
+        cells[(s.col, s.row)] = 1
+    for s in layout.unreachable:
+        cells[(s.col, s.row)] = 3
     for s in layout.partial:
         cells[(s.col, s.row)] = 2
     cols = [c for c, _ in cells] + [0]

@@ -14,7 +14,8 @@ so the distance from the whole rectangle to the notch is tested, not just the co
 field is *partial* when it touches the wafer but is not complete.
 
 Stage coordinates are wafer coordinates plus ``wafer_offset_m``: a site is reachable when its
-stage position lies inside ``stage.limits.x/y`` (both ends inclusive).
+stage position lies inside ``stage.limits.x/y`` (both ends inclusive). Only reachable sites are
+ordered and timed; the others are listed apart (``WaferLayout.unreachable``).
 """
 
 from __future__ import annotations
@@ -89,11 +90,13 @@ class Wafer:
 class WaferLayout:
     """A planned wafer: complete fields in exposure order and the numbers that go with them.
 
-    ``sites`` are the complete fields in exposure order (stage coordinates); ``partial``
-    the fields that touch the wafer without being complete; ``unreachable`` the sites outside
-    the stage travel (a subset of ``sites``). ``move_time_s`` is the total of the compiler's
-    move times between consecutive sites of ``order``; ``move_times_s`` holds the same total
-    for every order that was evaluated, so the orders can be compared.
+    ``sites`` are the reachable complete fields in exposure order (stage coordinates);
+    ``unreachable`` the complete fields whose position lies outside the stage travel, in
+    raster order: they are in no exposure order and in no move time. ``count`` is every
+    complete field, reachable or not. ``partial`` are the fields that touch the wafer without
+    being complete. ``move_time_s`` is the total of the compiler's move times between
+    consecutive sites of ``order``; ``move_times_s`` holds the same total for every order that
+    was evaluated, so the orders can be compared.
     """
 
     wafer: Wafer
@@ -116,7 +119,8 @@ class WaferLayout:
 
     @property
     def count(self) -> int:
-        return len(self.sites)
+        """Complete fields: the ordered sites plus the unreachable ones."""
+        return len(self.sites) + len(self.unreachable)
 
     def require_reachable(self) -> None:
         """Raise GridError when any site lies outside the stage travel."""
@@ -414,8 +418,9 @@ def plan_wafer(
     With ``compare`` the move time of every order is computed (``fastest`` runs a fixed
     routing search capped at ``time_limit_s``), otherwise only raster, serpentine and ``order``.
 
-    Raises GridError for bad input. Unreachable sites do not raise: they are listed in
-    ``.unreachable`` (call ``require_reachable()`` where they must not occur).
+    Raises GridError for bad input. Unreachable sites do not raise: they are left out of
+    the orders and the move times and listed in ``.unreachable`` (call
+    ``require_reachable()`` where they must not occur).
     """
     from maglevctl.grid import order as ordering
 
@@ -454,10 +459,14 @@ def plan_wafer(
     inside = lambda s: (travel[0][0] - tol <= s.x_m <= travel[0][1] + tol
                         and travel[1][0] - tol <= s.y_m <= travel[1][1] + tol)
 
+    # a site the stage cannot reach is never visited: order and time only the others
+    reachable = [s for s in sites if inside(s)]
+    unreachable = ordering.raster([s for s in sites if not inside(s)])
+
     if cost is None:
         cost = ordering.compiler_cost(stage)
     orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))
-    result = ordering.order_sites(sites, orders, cost, time_limit_s=time_limit_s)
+    result = ordering.order_sites(reachable, orders, cost, time_limit_s=time_limit_s)
     path = result.paths[order]
     return WaferLayout(
         wafer=wafer,
@@ -470,7 +479,7 @@ def plan_wafer(
         wafer_offset_m=(wox, woy),
         sites=path,
         partial=[to_site(t) for t in partial],
-        unreachable=[s for s in path if not inside(s)],
+        unreachable=unreachable,
         order=order,
         move_time_s=result.times_s[order],
         move_times_s=dict(result.times_s),

@@ -1,7 +1,10 @@
 """PNG wafer map: wafer outline with flat or notch, edge exclusion, complete and partial
 fields, unreachable sites, the stage travel and the exposure order. Stage coordinates, mm.
 
-matplotlib is imported inside :func:`plot_layout` (Agg backend), never at import time.
+Unreachable sites (outside the stage travel) are grey fields with a grey cross at the centre;
+the exposure path joins only the reachable sites, as the order does.
+
+matplotlib is imported inside :func:`layout_figure` (Agg backend), never at import time.
 """
 
 from __future__ import annotations
@@ -34,8 +37,23 @@ def _outline(layout: WaferLayout, inset: float) -> tuple[np.ndarray, np.ndarray]
     return x, y
 
 
+UNREACHABLE_GID = "unreachable"  # gid of the cross markers, so tests can find them
+PATH_GID = "exposure-order"
+
+
 def plot_layout(layout: WaferLayout, path, dpi: int = 130) -> None:
     """Write the wafer map of ``layout`` as a PNG to ``path``."""
+    fig = layout_figure(layout)  # first: it selects the Agg backend before pyplot is imported
+    import matplotlib.pyplot as plt
+
+    try:
+        fig.savefig(path, dpi=dpi)
+    finally:
+        plt.close(fig)
+
+
+def layout_figure(layout: WaferLayout):
+    """The wafer map of ``layout`` as a matplotlib Figure (the caller closes it)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -61,12 +79,13 @@ def plot_layout(layout: WaferLayout, path, dpi: int = 130) -> None:
     def rects(sites, **kw):
         return PatchCollection([Rectangle(((s.x_m - w / 2) * mm, (s.y_m - h / 2) * mm), w * mm, h * mm) for s in sites], **kw)
 
-    bad = {(s.col, s.row) for s in layout.unreachable}
-    good = [s for s in layout.sites if (s.col, s.row) not in bad]
     ax.add_collection(rects(layout.partial, fc="#e4e4e4", ec="#a8a8a8", lw=0.5, hatch="//", zorder=2))
-    ax.add_collection(rects(good, fc="#9cc3e6", ec="#2b5d8a", lw=0.6, zorder=2))
-    if layout.unreachable:
-        ax.add_collection(rects(layout.unreachable, fc="#f4a6a6", ec="#a31f1f", lw=0.6, zorder=2))
+    ax.add_collection(rects(layout.sites, fc="#9cc3e6", ec="#2b5d8a", lw=0.6, zorder=2))
+    if layout.unreachable:  # complete but never visited: grey, crossed, off the path
+        ax.add_collection(rects(layout.unreachable, fc="#d0d0d0", ec="#6e6e6e", lw=0.6, zorder=2))
+        ux = [u.x_m * mm for u in layout.unreachable]
+        uy = [u.y_m * mm for u in layout.unreachable]
+        ax.plot(ux, uy, ls="none", marker="x", ms=6, mew=1.4, color="#5a5a5a", zorder=6, gid=UNREACHABLE_GID)
 
     xs = np.array([s.x_m for s in layout.sites]) * mm
     ys = np.array([s.y_m for s in layout.sites]) * mm
@@ -74,6 +93,7 @@ def plot_layout(layout: WaferLayout, path, dpi: int = 130) -> None:
         seg = np.stack([np.column_stack([xs[:-1], ys[:-1]]), np.column_stack([xs[1:], ys[1:]])], axis=1)
         lc = LineCollection(seg, cmap="viridis", lw=1.6, zorder=5)
         lc.set_array(np.arange(len(seg)))
+        lc.set_gid(PATH_GID)
         ax.add_collection(lc)
     ax.plot(xs[:1], ys[:1], marker="o", ms=8, color="tab:green", mec="k", zorder=6, ls="none")
     ax.plot(xs[-1:], ys[-1:], marker="s", ms=7, color="tab:red", mec="k", zorder=6, ls="none")
@@ -100,14 +120,15 @@ def plot_layout(layout: WaferLayout, path, dpi: int = 130) -> None:
     ax.set_title(
         f"{wf.diameter_m * mm:g} mm wafer ({shape}), {w * mm:g} x {h * mm:g} mm fields, scribe {layout.scribe_m * mm:g} mm\n"
         f"{layout.count} complete (DPW estimate {layout.dpw_estimate:.1f}), {len(layout.partial)} partial, "
-        f"{len(layout.unreachable)} unreachable; offset {layout.offset_m[0] * mm:.3g}, {layout.offset_m[1] * mm:.3g} mm ({layout.offset_mode})\n"
+        f"{len(layout.unreachable)} unreachable (not in the order); offset {layout.offset_m[0] * mm:.3g}, {layout.offset_m[1] * mm:.3g} mm ({layout.offset_mode})\n"
         f"order {layout.order}: move time {layout.move_time_s:.2f} s  [{times}]",
         fontsize=9,
     )
     handles = [
         Patch(fc="#9cc3e6", ec="#2b5d8a", label="complete field"),
         Patch(fc="#e4e4e4", ec="#a8a8a8", hatch="//", label="partial field"),
-        Patch(fc="#f4a6a6", ec="#a31f1f", label="outside stage travel"),
+        plt.Line2D([], [], ls="none", marker="x", mew=1.4, color="#5a5a5a", mfc="#d0d0d0",
+                   label="outside stage travel (not visited)"),
         plt.Line2D([], [], color="#222222", lw=1.5, label="wafer"),
         plt.Line2D([], [], color="tab:orange", ls="--", label=f"edge exclusion {wf.edge_m * mm:g} mm"),
         plt.Line2D([], [], color="tab:purple", ls=(0, (6, 3)), label="stage travel"),
@@ -117,5 +138,4 @@ def plot_layout(layout: WaferLayout, path, dpi: int = 130) -> None:
     ]
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=5, fontsize=7.5, frameon=False)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    return fig
