@@ -149,3 +149,54 @@ def test_program_without_motion_warns_in_check_compile_and_run(tmp_path, text):
 def test_a_dwell_is_motion_enough(tmp_path):
     r = CliRunner().invoke(cli, ["check", write(tmp_path, "dwell 2ms\n")])
     assert r.exit_code == 0 and "W-empty" not in r.output and r.stdout.rstrip().endswith("ok")
+
+
+def _argv(cmd, path, tmp_path):
+    return [cmd, path] + (["-o", str(tmp_path / "out.npz")] if cmd == "compile" else [])
+
+
+@pytest.mark.parametrize("cmd", ["check", "compile", "run"])
+@pytest.mark.parametrize("kind", ["missing", "directory", "missing-npz"])
+def test_unreadable_program_path_is_a_usage_error(tmp_path, cmd, kind):
+    """Exit 2 and one 'error:' line naming the path, as click does for a bad path argument.
+    (A missing file used to exit 1 with an E-file diagnostic, a directory 2 with click's
+    usage text.)"""
+    if kind == "directory":
+        (tmp_path / "d.prog").mkdir()
+        path, reason = str(tmp_path / "d.prog"), "is a directory"
+    else:
+        path, reason = str(tmp_path / ("none.npz" if kind == "missing-npz" else "none.prog")), "no such file or directory"
+    what = "stream" if cmd == "run" and path.endswith(".npz") else "program"
+    r = CliRunner().invoke(cli, _argv(cmd, path, tmp_path))
+    assert r.exit_code == 2, r.output
+    assert r.stderr == f"error: cannot read {what} '{path}': {reason}\n" and r.stdout == ""
+    assert not (tmp_path / "out.npz").exists()
+
+
+@pytest.mark.parametrize("cmd", ["check", "compile", "run"])
+def test_unreadable_program_file_is_a_usage_error(tmp_path, monkeypatch, cmd):
+    import builtins
+    import os
+
+    from maglevctl.cli import common
+
+    p = write(tmp_path, "move x=1mm\n")
+    if os.geteuid() == 0:  # root reads a mode-000 file: simulate the refusal the OS would give
+        def fake_open(f, *a, **k):
+            if str(f) == p:
+                raise PermissionError(13, "Permission denied", p)
+            return builtins.open(f, *a, **k)
+
+        monkeypatch.setattr(common, "open", fake_open, raising=False)
+    else:
+        os.chmod(p, 0)
+    r = CliRunner().invoke(cli, _argv(cmd, p, tmp_path))
+    assert r.exit_code == 2, r.output
+    assert r.stderr == f"error: cannot read program '{p}': permission denied\n"
+
+
+def test_a_file_that_is_not_a_program_is_still_a_program_error(tmp_path):
+    p = tmp_path / "b.prog"
+    p.write_bytes(b"\xff\xfe\x00")
+    r = CliRunner().invoke(cli, ["check", str(p)])
+    assert r.exit_code == 1 and "error[E-file]: cannot read program" in r.stderr and "not UTF-8" in r.stderr

@@ -7,11 +7,11 @@ import sys
 
 import click
 
-from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, stage_option
+from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit, stage_option
 
 
 @click.command("check")
-@click.argument("program", type=click.Path(dir_okay=False), metavar="PROGRAM")
+@click.argument("program", type=click.Path(), metavar="PROGRAM")  # checked by readable_file_or_exit
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (SI units).")
 @stage_option
 def check(program, as_json, stage_path):
@@ -22,7 +22,8 @@ def check(program, as_json, stage_path):
     gravity are checked at every 5 kHz sample and at the exact extrema between samples.
     Prints compiler-style diagnostics and a summary of the peaks against their limits.
 
-    Exit status: 0 clean, 1 program error or limit violation, 2 usage error.
+    Exit status: 0 clean, 1 program error or limit violation, 2 usage error (also a
+    PROGRAM path that is missing, a directory or unreadable).
 
     \b
     Examples:
@@ -34,6 +35,7 @@ def check(program, as_json, stage_path):
     from maglevctl.diagnostics import DiagnosticError, render_all
     from maglevctl.pipeline import build
 
+    readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
     try:
         b = build(program, stage)

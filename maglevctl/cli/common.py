@@ -27,6 +27,28 @@ def load_stage_or_exit(path):
         sys.exit(2)
 
 
+def readable_file_or_exit(path, what: str) -> None:
+    """Exit 2 with one ``error:`` line naming ``path`` unless it is a file we can open.
+
+    A missing path, a directory or an unreadable file is a usage error (exit 2), as click
+    treats a bad path argument; a file that opens but is not a valid ``what`` is a program
+    error reported later (exit 1). The test opens the file, so permissions, ACLs and
+    read-only mounts all count as they will for the real read.
+    """
+    import errno
+    import os
+
+    try:
+        if os.path.isdir(path):
+            raise IsADirectoryError(errno.EISDIR, "is a directory")
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        click.echo(f"error: cannot read {what} '{path}': {reason[:1].lower() + reason[1:]}", err=True)
+        sys.exit(2)
+
+
 def fail_with_diagnostics(err: DiagnosticError, sources: dict[str, str] | None = None) -> None:
     """Print every diagnostic to stderr and exit 1 (program errors)."""
     click.echo(render_all(err.diagnostics, sources), err=True)

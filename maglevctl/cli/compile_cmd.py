@@ -7,11 +7,12 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import echo_warnings, fail_with_diagnostics, load_stage_or_exit, stage_option
+from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit,
+                                  stage_option)
 
 
 @click.command("compile")
-@click.argument("program", type=click.Path(dir_okay=False), metavar="PROGRAM")
+@click.argument("program", type=click.Path(), metavar="PROGRAM")  # checked by readable_file_or_exit
 @click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False), metavar="FILE.npz|FILE.csv",
               help="Output stream: .npz (arrays t, pos, vel, acc, jerk, line, stmt, iteration, site) or .csv.")
 @stage_option
@@ -23,7 +24,8 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
     stmt, iteration, site (N,). The .csv has one header row naming each column with its
     unit. The file is written atomically.
 
-    Exit status: 0 written, 1 program error or limit violation, 2 usage error.
+    Exit status: 0 written, 1 program error or limit violation, 2 usage error (also a
+    PROGRAM path that is missing, a directory or unreadable).
 
     \b
     Examples:
@@ -39,6 +41,7 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
         raise click.UsageError(f"output must end in .npz or .csv, got '{output}'")
     if not Path(output).resolve().parent.is_dir():
         raise click.UsageError(f"output folder does not exist: '{Path(output).parent}'")
+    readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
     try:
         b = build(program, stage)

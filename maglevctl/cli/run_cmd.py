@@ -8,7 +8,8 @@ import time
 
 import click
 
-from maglevctl.cli.common import echo_warnings, fail_with_diagnostics, load_stage_or_exit, stage_option
+from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit,
+                                  stage_option)
 
 
 class LengthParam(click.ParamType):
@@ -29,7 +30,7 @@ class LengthParam(click.ParamType):
 
 
 @click.command("run")
-@click.argument("source", type=click.Path(dir_okay=False), metavar="PROGRAM|STREAM.npz")
+@click.argument("source", type=click.Path(), metavar="PROGRAM|STREAM.npz")  # checked by readable_file_or_exit
 @stage_option
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None,
               help="Noise seed, a non-negative integer (default: the stage's noise.seed).")
@@ -52,7 +53,8 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     runs directly. The stage starts levitated at rest at the stream's first pose (the home
     pose for a program). Tracking error is the actual (true) pose minus the setpoint.
 
-    Exit status: 0 ok, 1 program error, limit violation or fault, 2 usage error.
+    Exit status: 0 ok, 1 program error, limit violation or fault, 2 usage error (also a
+    PROGRAM or STREAM path that is missing, a directory or unreadable).
 
     \b
     Examples:
@@ -74,6 +76,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     if source.lower().endswith(".csv"):
         raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
                                  param_hint="PROGRAM|STREAM.npz")
+    readable_file_or_exit(source, "stream" if source.endswith(".npz") else "program")
     stage = load_stage_or_exit(stage_path)
     try:
         if source.endswith(".npz"):
