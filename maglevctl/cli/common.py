@@ -2,11 +2,59 @@
 
 from __future__ import annotations
 
+import re
 import sys
 
 import click
 
 from maglevctl.diagnostics import DiagnosticError, render_all
+
+_BARE_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+_TRAILING_UNIT = re.compile(r"[A-Za-zµμ]+$")
+
+
+class LengthParam(click.ParamType):
+    """A length with its unit ("50nm", "2.5mm", "1e-3m") -> metres (float).
+
+    ``positive`` rejects zero and negative lengths ("must be positive, got 0nm"); without it
+    the sign is left to the library, whose messages name the quantity. :meth:`parse` and
+    :meth:`parse_pair` serve option callbacks that accept a length among other forms, e.g.
+    ``--field 10x12mm``, where a bare first number takes the unit of the second.
+    """
+
+    name = "LENGTH"
+
+    def __init__(self, positive: bool = False):
+        self.positive = positive
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        return self.parse(value, param, ctx)
+
+    def parse(self, text: str, param=None, ctx=None, unit_hint: str | None = None) -> float:
+        """``text`` in metres; a bare number takes ``unit_hint`` when one is given."""
+        from maglevctl.units import LENGTH, UnitError, parse_quantity
+
+        t = text.strip()
+        if unit_hint and _BARE_NUMBER.fullmatch(t):
+            t += unit_hint  # "10x12mm": the first number takes the second's unit
+        try:
+            v = parse_quantity(t, LENGTH)
+        except UnitError as exc:
+            self.fail(str(exc), param, ctx)
+        if self.positive and not v > 0:
+            self.fail(f"must be positive, got {text}", param, ctx)
+        return v
+
+    def parse_pair(self, text: str, sep: str, what: str, param=None, ctx=None) -> tuple[float, float]:
+        """Two lengths joined by ``sep`` ("10mmx12mm", "10x12mm", "2.5mm,0mm") in metres."""
+        parts = text.split(sep)
+        if len(parts) != 2:
+            self.fail(f"{what} must be two lengths separated by '{sep}', e.g. 10mm{sep}12mm; got '{text}'", param, ctx)
+        m = _TRAILING_UNIT.search(parts[1].strip())
+        hint = m.group(0) if m else None
+        return self.parse(parts[0], param, ctx, hint), self.parse(parts[1], param, ctx, hint)
 
 
 def stage_option(f):

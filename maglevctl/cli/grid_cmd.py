@@ -2,59 +2,32 @@
 
 from __future__ import annotations
 
-import re
 import sys
 
 import click
 
-from maglevctl.cli.common import load_stage_or_exit, stage_option
+from maglevctl.cli.common import LengthParam, load_stage_or_exit, stage_option
 
 FORMATS = ("csv", "json", "prog", "g85")
 UNREACHABLE_LISTED = 10  # the summary names this many unreachable sites; json lists them all
 
 
-def _length(text: str, what: str, unit_hint: str | None = None) -> float:
-    from maglevctl.units import LENGTH, UnitError, parse_quantity
-
-    t = text.strip()
-    if unit_hint and re.fullmatch(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?", t):
-        t += unit_hint  # "10x12mm": the first number takes the second's unit
-    try:
-        return parse_quantity(t, LENGTH)
-    except UnitError as exc:
-        raise click.BadParameter(str(exc)) from None
-
-
-def _unit_of(text: str) -> str | None:
-    m = re.search(r"[A-Za-zµμ]+$", text.strip())
-    return m.group(0) if m else None
-
-
-def _pair(text: str, what: str, sep: str) -> tuple[float, float]:
-    parts = text.split(sep)
-    if len(parts) != 2:
-        raise click.BadParameter(f"{what} must be two lengths separated by '{sep}', e.g. 10mm{sep}12mm; got '{text}'")
-    hint = _unit_of(parts[1])
-    return _length(parts[0], what, hint), _length(parts[1], what, hint)
+LENGTH = LengthParam()  # signs and sizes are checked by the layout, whose messages name them
 
 
 def _field(ctx, param, value):
     if value is None:
         return None
     if "x" in value.lower():  # no length unit contains an x
-        return _pair(value.lower(), "--field", "x")
-    w = _length(value, "--field")
+        return LENGTH.parse_pair(value.lower(), "x", "--field", param, ctx)
+    w = LENGTH.parse(value, param, ctx)
     return (w, w)
-
-
-def _one(ctx, param, value):
-    return None if value is None else _length(value, f"--{param.name.replace('_', '-')}")
 
 
 def _flat(ctx, param, value):
     if value in ("auto", "none"):
         return value
-    return _length(value, "--flat")
+    return LENGTH.parse(value, param, ctx)
 
 
 def _offset(ctx, param, value):
@@ -62,11 +35,11 @@ def _offset(ctx, param, value):
         return value
     if "," not in value:
         raise click.BadParameter(f"use auto, center, half, half-x, half-y or DX,DY (e.g. 2.5mm,0mm); got '{value}'")
-    return _pair(value, "--offset", ",")
+    return LENGTH.parse_pair(value, ",", "--offset", param, ctx)
 
 
 def _wafer_offset(ctx, param, value):
-    return _pair(value, "--wafer-offset", ",")
+    return LENGTH.parse_pair(value, ",", "--wafer-offset", param, ctx)
 
 
 def _dwell(ctx, param, value):
@@ -123,10 +96,10 @@ def summary_text(layout) -> str:
 
 
 @click.command("grid")
-@click.option("--wafer", "wafer", required=True, metavar="LEN", callback=_one, help="Wafer diameter, e.g. 100mm.")
+@click.option("--wafer", "wafer", required=True, metavar="LEN", type=LENGTH, help="Wafer diameter, e.g. 100mm.")
 @click.option("--field", "field", required=True, metavar="W[xH]", callback=_field, help="Field size, e.g. 10mm or 10mmx12mm.")
-@click.option("--scribe", default="0mm", show_default=True, metavar="LEN", callback=_one, help="Scribe lane: pitch = field + scribe.")
-@click.option("--edge", default="3mm", show_default=True, metavar="LEN", callback=_one, help="Edge exclusion.")
+@click.option("--scribe", default="0mm", show_default=True, metavar="LEN", type=LENGTH, help="Scribe lane: pitch = field + scribe.")
+@click.option("--edge", default="3mm", show_default=True, metavar="LEN", type=LENGTH, help="Edge exclusion.")
 @click.option("--flat", default="auto", show_default=True, metavar="auto|none|LEN", callback=_flat,
               help="Primary flat length; auto = SEMI M1 (50-150 mm wafers), a notch for 200/300 mm, else none.")
 @click.option("--notch", is_flag=True, help="Orientation notch (1 mm deep, 90 deg) instead of a flat.")

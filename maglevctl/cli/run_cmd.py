@@ -8,25 +8,8 @@ import time
 
 import click
 
-from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit,
-                                  stage_option)
-
-
-class LengthParam(click.ParamType):
-    name = "LENGTH"
-
-    def convert(self, value, param, ctx):
-        from maglevctl.units import LENGTH, UnitError, parse_quantity
-
-        if isinstance(value, float):
-            return value
-        try:
-            v = parse_quantity(value, LENGTH)
-        except UnitError as exc:
-            self.fail(str(exc), param, ctx)
-        if not v > 0:
-            self.fail(f"must be positive, got {value}", param, ctx)
-        return v
+from maglevctl.cli.common import (LengthParam, echo_warnings, fail_with_diagnostics, load_stage_or_exit,
+                                  readable_file_or_exit, stage_option)
 
 
 @click.command("run")
@@ -36,7 +19,7 @@ class LengthParam(click.ParamType):
               help="Noise seed, a non-negative integer (default: the stage's noise.seed).")
 @click.option("--ideal", is_flag=True, help="No sensor noise, no sensor or DAC quantisation.")
 @click.option("--feedforward", is_flag=True, help="Add acceleration feedforward m*a and J*alpha to the paper's feedback loop.")
-@click.option("--settle", "settle_m", type=LengthParam(), default="50nm", show_default=True,
+@click.option("--settle", "settle_m", type=LengthParam(positive=True), default="50nm", show_default=True,
               help="Settle window for step-and-repeat sites (on x and y, about the setpoint).")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
