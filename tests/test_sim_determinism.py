@@ -1,6 +1,7 @@
 """Seeds, chunking and decimation: same inputs give bit-identical outputs."""
 
 import numpy as np
+import pytest
 
 from maglevctl.sim import Simulator, simulate
 from sim_helpers import hold, smooth_step
@@ -57,3 +58,54 @@ def test_decimate_keeps_every_kth_global_sample_across_chunks(stage):
     peak = max(p.summary.power_peak_W for p in parts)
     assert peak == whole.power.max()
     assert parts[1].summary.n == 993
+
+
+def test_noise_drawn_ahead_gives_the_same_run(stage):
+    """The noise is one stream apart from the loop: drawing blocks ahead (as run.runner does
+    while the previous chunk runs) changes nothing."""
+    ref = _ref(stage, 2000)
+    whole = simulate(stage, ref, seed=5)
+    sim = Simulator(stage, seed=5)
+    n1 = sim.draw_noise(800)
+    n2 = sim.draw_noise(1200)  # drawn before the first block is used
+    parts = [sim.run(ref[:800], noise=n1), sim.run(ref[800:], noise=n2)]
+    for f in FIELDS:
+        assert np.array_equal(np.concatenate([getattr(p, f) for p in parts]), getattr(whole, f)), f
+    assert np.std(n1[:, 0]) > 0  # the blocks really carry the noise
+
+
+def test_noise_misuse_is_refused(stage):
+    ref = _ref(stage, 100)
+    sim = Simulator(stage, seed=5)
+    sim.draw_noise(100)
+    with pytest.raises(ValueError, match="drawn ahead"):
+        sim.run(ref)  # the drawn block must be passed, not silently skipped
+    with pytest.raises(ValueError, match="noise must be"):
+        Simulator(stage).run(ref, noise=np.zeros((99, 6)))
+
+
+def test_ideal_noise_blocks_are_zero(stage):
+    assert not Simulator(stage, ideal=True).draw_noise(10).any()
+
+
+def test_alternating_buffers_keep_the_previous_chunk(stage):
+    """reuse_buffers=2: a chunk's arrays survive the next run() call (and are reused after it)."""
+    ref = _ref(stage, 600)
+    whole = simulate(stage, ref, seed=2)
+    sim = Simulator(stage, seed=2, reuse_buffers=2)
+    a = sim.run(ref[:300])
+    kept = a.true.copy()
+    b = sim.run(ref[300:])
+    assert np.array_equal(a.true, kept) and not np.shares_memory(a.true, b.true)
+    assert np.array_equal(np.concatenate([a.true, b.true]), whole.true)
+    c = sim.run(np.repeat(ref[-1:], 300, axis=0))  # the third call writes into the first call's arrays again
+    assert np.shares_memory(a.true, c.true)
+
+
+def test_error_summary_off_changes_nothing_else(stage):
+    ref = _ref(stage, 500)
+    on = simulate(stage, ref, seed=4)
+    off = Simulator(stage, seed=4, error_summary=False).run(ref)
+    _same(on, off)
+    assert off.summary.err_rms is None and off.summary.true_err_max is None
+    assert on.summary.err_rms is not None and off.summary.power_mean_W == on.summary.power_mean_W

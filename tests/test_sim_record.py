@@ -21,9 +21,11 @@ def test_pose_record_matches_full_record_and_summaries(stage):
         assert np.array_equal(getattr(pose, name), getattr(full, name)), name
     for name in ("t", "control", "phase_currents", "motor_power"):
         assert len(getattr(pose, name)) == 0, name
-    # the summaries replace the arrays not recorded, exactly (sample-by-sample sums)
+    # the summaries replace the arrays not recorded: the kernel adds i^2 sample by sample with
+    # fused multiply-adds (fastmath 'contract'), einsum rounds each square first, so the two
+    # sums agree to rounding (3000 terms of ~0.3 A^2: a few ulp of the total)
     ph = full.phase_currents
-    assert np.array_equal(pose.summary.phase_sum_sq_A2, np.einsum("ij,ij->j", ph, ph))
+    np.testing.assert_allclose(pose.summary.phase_sum_sq_A2, np.einsum("ij,ij->j", ph, ph), rtol=1e-13, atol=0)
     assert np.array_equal(pose.summary.motor_power_peak_W, full.motor_power.max(axis=0))
     assert np.array_equal(full.summary.phase_sum_sq_A2, pose.summary.phase_sum_sq_A2)
 

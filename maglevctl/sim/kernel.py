@@ -1,4 +1,4 @@
-"""The 5 kHz closed loop, compiled with numba (njit, cache=True, nogil, no fastmath).
+"""The 5 kHz closed loop, compiled with numba (njit, cache=True, nogil, fastmath='contract' only).
 
 One control period T (200 us) at global sample g, true state x = [q - home, q'] (12,):
 
@@ -33,6 +33,12 @@ One control period T (200 us) at global sample g, true state x = [q - home, q'] 
    recording arrays t, control, phase currents and motor power may have no rows: then they
    are not written (Simulator(record="pose")); measured, true and power always are.
 
+Arithmetic: fastmath='contract' lets LLVM fuse a*b + c into one rounding (FMA); nothing is
+reordered, so results stay deterministic on a given machine, and the only change from plain
+IEEE evaluation is the one rounding fewer per fused pair. It made the loop about 14 % faster
+(benchmarks/bench_sim.py). The measurement noise is drawn apart from the loop in blocks
+(noise.draw_block) and read here per period: it does not depend on the loop's state.
+
 Mode flags (params.pack): noise, sensor quantisation, DAC quantisation, gap dependence,
 commutation error (true vs commutated angle), saturation. ideal = no noise, no quantisation;
 linear = ideal plus no gap dependence, no commutation error, no saturation: exactly LTI.
@@ -45,17 +51,16 @@ import math
 import numpy as np
 from numba import njit
 
-from maglevctl.sim.noise import gauss
 
 # scalar parameters sc[...]
 S_T, S_KF, S_GAMMA1, S_ZHOME, S_R, S_DACQ, S_IMAX, S_ITRIP = 0, 1, 2, 3, 4, 5, 6, 7
 S_LATRES, S_VERTRES, S_VLO, S_VHI, S_XMIN, S_XMAX, S_YMIN, S_YMAX = 8, 9, 10, 11, 12, 13, 14, 15
-S_PHI1, S_PHI2, S_NOISESV, S_MG, S_NOISEB1, S_NOISEB2 = 16, 17, 18, 19, 20, 21
+S_PHI1, S_PHI2, S_NOISESV, S_MG, S_NOISEB1, S_NOISEB2 = 16, 17, 18, 19, 20, 21  # noise: KernelParams.noise_args
 N_SC = 22
 # integer flags fl[...]
 F_NOISE, F_QSENS, F_QDAC, F_GAPDEP, F_COMMERR, F_SAT = 0, 1, 2, 3, 4, 5
-F_DELAY, F_SUBSTEPS, F_PLANT, F_TRIPSAT, F_FF, F_DECIMATE = 6, 7, 8, 9, 10, 11
-N_FL = 12
+F_DELAY, F_SUBSTEPS, F_PLANT, F_TRIPSAT, F_FF, F_DECIMATE, F_ERRSUMM = 6, 7, 8, 9, 10, 11, 12
+N_FL = 13
 # plant structure fl[F_PLANT]: decoupled axes, vertical 6x6 block + lateral 2x2, dense 12x12
 PLANT_AXIS, PLANT_VBLOCK, PLANT_DENSE = 0, 1, 2
 # summary accumulators summ[...]
@@ -79,7 +84,13 @@ _R12, _R20, _R30, _R42, _R56 = 1.0 / 12.0, 1.0 / 20.0, 1.0 / 30.0, 1.0 / 42.0, 1
 
 @njit(inline="always", cache=True)
 def sincos(a):
-    """(sin a, cos a); a 7th/8th-order series for |a| < 0.05 (error < 1e-17), else math."""
+    """(sin a, cos a): series for small |a| (the angles here are steps of at most a few mrad),
+    else math. For |a| < 2^-8, sin to a^5 and cos to a^4: the first terms left out, a^7/5040
+    < 3e-21 and a^6/720 < 5e-18, are far below half an ulp of the results. For |a| < 0.05,
+    sin to a^7 and cos to a^8 (error < 1e-17)."""
+    if abs(a) < 0.00390625:
+        a2 = a * a
+        return a * (1.0 - a2 * _R6 * (1.0 - a2 * _R20)), 1.0 - a2 * 0.5 * (1.0 - a2 * _R12)
     if abs(a) < 0.05:
         a2 = a * a
         s = a * (1.0 - a2 * _R6 * (1.0 - a2 * _R20 * (1.0 - a2 * _R42)))
@@ -90,7 +101,10 @@ def sincos(a):
 
 @njit(inline="always", cache=True)
 def exp_small(x):
-    """e^x; an 8th-order series for |x| < 0.02 (error < 1e-19), else math.exp."""
+    """e^x: to x^5 for |x| < 2^-10 (x^6/720 < 2e-21, far below half an ulp of e^x), to x^8
+    for |x| < 0.02 (error < 1e-19), else math.exp. x = -gamma1 dgap: 1e-3 is 8 um of gap."""
+    if abs(x) < 0.0009765625:
+        return 1.0 + x * (1.0 + x * 0.5 * (1.0 + x * _R3 * (1.0 + x * _R4 * (1.0 + x * _R5))))
     if abs(x) < 0.02:
         return 1.0 + x * (1.0 + x * 0.5 * (1.0 + x * _R3 * (1.0 + x * _R4 * (1.0 + x * _R5 * (
             1.0 + x * _R6 * (1.0 + x * _R7 * (1.0 + x * _R8)))))))
@@ -137,17 +151,18 @@ def command_phases(w, pose, sc, Tinv, mxy, latx, Cinv, slot):
         slot[DB_S + k] = s
 
 
-@njit(cache=True, nogil=True, fastmath=False)
+@njit(cache=True, nogil=True, fastmath={'contract'})
 def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, Cinv, Pcl,
-        Ad, Bd, gn, ki, wi, fi, home,
-        xs, ce, cu, dbuf, cm, satc, rng, ar, step,
+        Ad, Bd, home,
+        xs, ce, cu, dbuf, cm, satc, step, nzs,
         r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault):
     """Advance the loop over ref (n, 6) (acc (n, 6) or (1, 6) when fl[F_FF] == 0).
 
     State arrays (xs (12,), ce/cu (6, 2) controller e/u history, dbuf (D+1, 18) delay ring,
     cm (3, 3) last commutation [angle, cos, sin] per motor,
-    satc (9,) int64 saturation run lengths, rng (4,) uint64, ar (6, 2) noise filter state,
-    step (1,) int64 global sample index) are advanced in place. Recording arrays r_* have
+    satc (9,) int64 saturation run lengths, step (1,) int64 global sample index) are
+    advanced in place. nzs (n, 6) is the measurement noise of each period in pose space
+    (noise.draw_block; not read when fl[F_NOISE] == 0, and may then have no rows). Recording arrays r_* have
     one row per recorded sample; summ (N_SUMM,) accumulates; fault (N_FAULT,) is filled on a
     fault. Returns the number of periods completed (== n unless a fault stopped the run).
     """
@@ -161,11 +176,6 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     itrip = sc[S_ITRIP]
     lres = sc[S_LATRES]
     vres = sc[S_VERTRES]
-    phi1 = sc[S_PHI1]
-    phi2 = sc[S_PHI2]
-    sv = sc[S_NOISESV]
-    svb1 = sv * sc[S_NOISEB1]
-    svb2 = sv * sc[S_NOISEB2]
     mg = sc[S_MG]
     use_noise = fl[F_NOISE] != 0
     qsens = fl[F_QSENS] != 0
@@ -179,6 +189,7 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     tripsat = fl[F_TRIPSAT]
     ff = fl[F_FF] != 0
     dec = fl[F_DECIMATE]
+    errsumm = fl[F_ERRSUMM] != 0
     nslot = D + 1
     hdt = 0.5 * T / nsub
     ikf = 1.0 / kf
@@ -190,7 +201,6 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     rec_ctrl = r_ctrl.shape[0] > 0
     rec_ph = r_ph.shape[0] > 0
     rec_mpw = r_mpw.shape[0] > 0
-    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
     pose = np.empty(6)  # true pose (absolute), updated per substep
     tp = np.empty(6)  # true pose at the sample instant
     meas = np.empty(6)
@@ -212,8 +222,8 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         # ---- 1. true pose, numeric and travel checks ----------------------------------------
         z0 = 0.0
         for i in range(12):
-            z0 += xs[i] * 0.0  # NaN if any state is inf or NaN
-        if z0 != 0.0:
+            z0 += xs[i]
+        if z0 - z0 != 0.0:  # NaN if any state is inf or NaN (inf - inf is NaN too)
             fault[0] = FAULT_NUMERIC
             fault[1] = g
             fault[2] = -1
@@ -226,13 +236,8 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
             tp[i] = pose[i]
         # ---- sensors --------------------------------------------------------------------------
         if use_noise:
-            # AR(2) + white per axis as the equivalent ARMA(2, 2): one variate (noise.py)
             for i in range(6):
-                ev, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
-                y = ar[i, 0] + sv * ev
-                ar[i, 0] = phi1 * y + svb1 * ev + ar[i, 1]
-                ar[i, 1] = phi2 * y + svb2 * ev
-                nz[i] = gn[i] * y
+                nz[i] = nzs[n_i, i]
         # lateral: [x, y, phi] = indices 0, 1, 5
         pl0 = pose[0] + nz[0]
         pl1 = pose[1] + nz[1]
@@ -434,15 +439,16 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         pm2 = R * (ph[6] * ph[6] + ph[7] * ph[7] + ph[8] * ph[8])
         pw = pm0 + pm1 + pm2
         # ---- 8. summaries (every sample) and recording (every dec-th) ------------------------
-        for i in range(6):
-            em = meas[i] - ref[n_i, i]
-            summ[U_ERRSQ + i] += em * em
-            if abs(em) > summ[U_ERRMAX + i]:
-                summ[U_ERRMAX + i] = abs(em)
-            et = tp[i] - ref[n_i, i]
-            summ[U_TERRSQ + i] += et * et
-            if abs(et) > summ[U_TERRMAX + i]:
-                summ[U_TERRMAX + i] = abs(et)
+        if errsumm:  # off for callers that reduce the recorded error themselves (run.runner)
+            for i in range(6):
+                em = meas[i] - ref[n_i, i]
+                summ[U_ERRSQ + i] += em * em
+                if abs(em) > summ[U_ERRMAX + i]:
+                    summ[U_ERRMAX + i] = abs(em)
+                et = tp[i] - ref[n_i, i]
+                summ[U_TERRSQ + i] += et * et
+                if abs(et) > summ[U_TERRMAX + i]:
+                    summ[U_TERRMAX + i] = abs(et)
         summ[U_PSUM] += pw
         if pw > summ[U_PPEAK]:
             summ[U_PPEAK] = pw
@@ -480,6 +486,5 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         rslot = rslot + 1 if rslot + 1 < nslot else 0
         dcnt = dcnt + 1 if dcnt + 1 < dec else 0
         anchor = anchor + 1 if anchor < 255 else 0
-    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
     step[0] = g
     return done

@@ -10,9 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 from maglevctl.sim import kernel as K
+from maglevctl.sim.noise import draw_block
 from maglevctl.sim.params import Mode, initial_state, pack
 from maglevctl.sim.result import FAULT_KINDS, Fault, SimResult, Summary
 from maglevctl.stage.description import AXES, MOTORS, Stage
+
+
+_NO_NOISE = np.zeros((0, 6))  # the kernel reads no noise rows when the noise is off
 
 
 class SimulatorHalted(RuntimeError):
@@ -40,16 +44,23 @@ class Simulator:
     initial_pose (6,): start at rest there (default stage.home.pose). decimate: record every
     k-th sample (counts, summaries and faults cover every sample). substeps: plant steps per
     period with the force re-evaluated at each (1 = once per period, the default).
-    reuse_buffers: record into the same arrays on every run() call, so a result's arrays are
-    overwritten by the next call (for streaming callers that reduce each chunk at once).
+    reuse_buffers: k > 0 records into k sets of arrays used in turn, so a result's arrays are
+    overwritten k calls later (True = 1: for streaming callers that reduce each chunk at once;
+    2 lets a caller reduce one chunk while the next one runs). 0 / False: fresh arrays.
     record: "all" (default) or "pose": measured, true and power only; t, control,
     phase_currents and motor_power then have no rows (the summary still covers them).
+    error_summary: False leaves the summary's error fields None (the loop then skips them;
+    for callers that reduce the recorded error themselves).
+
+    The measurement noise is one stream independent of the loop: ``draw_noise(n)`` gives the
+    next n periods of it, and ``run(..., noise=block)`` consumes a block drawn so (run draws
+    it itself when not given). Drawing ahead changes nothing in the results.
     """
 
     def __init__(self, stage: Stage, *, ideal: bool = False, linear: bool = False,
                  seed: int | None = None, feedforward: bool = False, initial_pose=None,
-                 decimate: int = 1, substeps: int = 1, reuse_buffers: bool = False,
-                 record: str = "all"):
+                 decimate: int = 1, substeps: int = 1, reuse_buffers: int = 0,
+                 record: str = "all", error_summary: bool = True):
         if int(decimate) != decimate or decimate < 1:
             raise ValueError(f"decimate must be a positive integer, got {decimate!r}")
         if int(substeps) != substeps or substeps < 1:
@@ -62,25 +73,48 @@ class Simulator:
         pose0 = np.array(stage.home.pose if initial_pose is None else initial_pose, dtype=float)
         if pose0.shape != (6,) or not np.all(np.isfinite(pose0)):
             raise ValueError(f"initial_pose must be 6 finite numbers in AXES order, got {initial_pose!r}")
+        self.error_summary = bool(error_summary)
         self.params = pack(stage, self.mode, feedforward=self.feedforward, decimate=self.decimate,
-                           substeps=int(substeps))
+                           substeps=int(substeps), error_summary=self.error_summary)
         self.state = initial_state(stage, self.params, pose0, self.seed)
         self.fault: Fault | None = None
-        self.reuse_buffers = bool(reuse_buffers)
+        if int(reuse_buffers) != reuse_buffers or reuse_buffers < 0:
+            raise ValueError(f"reuse_buffers must be a count >= 0, got {reuse_buffers!r}")
+        self.reuse_buffers = int(reuse_buffers)
+        self._noise_on = bool(self.params.fl[K.F_NOISE])
+        self._noise_drawn = 0  # periods of noise drawn so far (>= self.step)
         if record not in ("all", "pose"):
             raise ValueError(f"record must be 'all' or 'pose', got {record!r}")
         self.record = record
-        self._bufs = None
+        self._bufs: list = []
+        self._next_buf = 0
 
     @property
     def step(self) -> int:
         """Global index of the next sample."""
         return int(self.state.step[0])
 
-    def run(self, ref_pos, ref_vel=None, ref_acc=None) -> SimResult:
+    def draw_noise(self, n: int, out: np.ndarray | None = None) -> np.ndarray:
+        """(n, 6) the measurement noise of the next n periods not yet drawn (m, rad, in pose
+        space; zeros without noise), into ``out`` (n, 6) float64 when given. Pass the
+        blocks to ``run`` in the order drawn."""
+        n = int(n)
+        if out is None:
+            out = np.empty((n, 6))
+        elif out.shape != (n, 6) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError(f"out must be a C-contiguous float64 ({n}, 6) array, got {out.shape}")
+        if self._noise_on:
+            draw_block(self.state.rng, self.state.ar, out, *self.params.noise_args())
+        else:
+            out[:] = 0.0
+        self._noise_drawn += n
+        return out
+
+    def run(self, ref_pos, ref_vel=None, ref_acc=None, *, noise=None) -> SimResult:
         """Advance by len(ref_pos) periods. ref_pos (N, 6) absolute poses at 5 kHz; ref_vel is
         checked but unused (the plant has no damping, so velocity feedforward is zero);
-        ref_acc (N, 6) is required with feedforward."""
+        ref_acc (N, 6) is required with feedforward. noise (N, 6): this stretch's block from
+        ``draw_noise`` (drawn here when None)."""
         if self.fault is not None:
             raise SimulatorHalted(f"the simulator stopped on a fault: {self.fault.message()}")
         ref = _as_stream("ref_pos", ref_pos, None)
@@ -96,6 +130,15 @@ class Simulator:
                 _as_stream("ref_acc", ref_acc, n)
             acc = np.zeros((1, 6))
         g0 = self.step
+        if noise is None:
+            if self._noise_drawn != g0:
+                raise ValueError(f"noise for samples {g0}..{self._noise_drawn - 1} was drawn ahead: pass it to run()")
+            nzs = self.draw_noise(n) if self._noise_on else _NO_NOISE
+            self._noise_drawn = g0 + n
+        else:
+            nzs = np.asarray(noise)
+            if nzs.shape != (n, 6) or nzs.dtype != np.float64 or not nzs.flags.c_contiguous:
+                raise ValueError(f"noise must be a C-contiguous float64 ({n}, 6) block from draw_noise, got {nzs.shape}")
         d = self.decimate
         first = -(-g0 // d) * d  # first recorded global index >= g0
         n_rec = max(0, -(-(g0 + n - first) // d))
@@ -103,7 +146,7 @@ class Simulator:
         summ = np.zeros(K.N_SUMM)
         fault = np.zeros(K.N_FAULT)
         done = K.run(ref, acc, *self.params.args(), *self.state.args(),
-                     r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault)
+                     nzs, r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault)
         faults = []
         if fault[0] != 0:
             f = self._fault(fault)
@@ -111,11 +154,12 @@ class Simulator:
             faults.append(f)
         kept = max(0, -(-(g0 + done - first) // d))
         nn = max(done, 1)
+        es = self.error_summary
         summary = Summary(
-            n=done, err_max=summ[K.U_ERRMAX:K.U_ERRMAX + 6].copy(),
-            err_rms=np.sqrt(summ[K.U_ERRSQ:K.U_ERRSQ + 6] / nn),
-            true_err_max=summ[K.U_TERRMAX:K.U_TERRMAX + 6].copy(),
-            true_err_rms=np.sqrt(summ[K.U_TERRSQ:K.U_TERRSQ + 6] / nn),
+            n=done, err_max=summ[K.U_ERRMAX:K.U_ERRMAX + 6].copy() if es else None,
+            err_rms=np.sqrt(summ[K.U_ERRSQ:K.U_ERRSQ + 6] / nn) if es else None,
+            true_err_max=summ[K.U_TERRMAX:K.U_TERRMAX + 6].copy() if es else None,
+            true_err_rms=np.sqrt(summ[K.U_TERRSQ:K.U_TERRSQ + 6] / nn) if es else None,
             power_mean_W=float(summ[K.U_PSUM] / nn), power_peak_W=float(summ[K.U_PPEAK]),
             phase_peak_A=summ[K.U_PHPEAK:K.U_PHPEAK + 9].copy(),
             phase_sum_sq_A2=summ[K.U_PHSQ:K.U_PHSQ + 9].copy(),
@@ -128,17 +172,21 @@ class Simulator:
             mode=self.mode.name)
 
     def _buffers(self, n_rec: int):
-        """Record arrays for n_rec samples: fresh ones, or with ``reuse_buffers`` the same
-        memory every call (first-touch page faults on fresh arrays cost about a third of the
+        """Record arrays for n_rec samples: fresh ones, or with ``reuse_buffers`` = k the next
+        of k sets in turn (first-touch page faults on fresh arrays cost about a third of the
         loop's time)."""
         shapes = ((), (6,), (6,), (6,), (9,), (), (3,))
         # with record="pose" t, control, phase currents and motor power get no rows
         rows = (n_rec,) * 7 if self.record == "all" else (0, n_rec, n_rec, 0, 0, n_rec, 0)
         if not self.reuse_buffers:
             return tuple(np.empty((r, *sh)) for r, sh in zip(rows, shapes))
-        if self._bufs is None or len(self._bufs[1]) < n_rec:
-            self._bufs = tuple(np.empty((r, *sh)) for r, sh in zip(rows, shapes))
-        return tuple(b[:r] for r, b in zip(rows, self._bufs))
+        i = self._next_buf
+        self._next_buf = (i + 1) % self.reuse_buffers
+        if i == len(self._bufs):
+            self._bufs.append(None)
+        if self._bufs[i] is None or len(self._bufs[i][1]) < n_rec:
+            self._bufs[i] = tuple(np.empty((r, *sh)) for r, sh in zip(rows, shapes))
+        return tuple(b[:r] for r, b in zip(rows, self._bufs[i]))
 
     def _fault(self, fault: np.ndarray) -> Fault:
         code, sample, axis, motor, value, limit = fault

@@ -167,6 +167,29 @@ def fill_normal(state, out, ki, wi, fi):
     state[0], state[1], state[2], state[3] = s0, s1, s2, s3
 
 
+@njit(cache=True, nogil=True)
+def draw_block(rng, ar, out, gn, phi1, phi2, sv, b1, b2, ki, wi, fi):
+    """Fill ``out`` (n, 6) with the next n periods of measurement noise in pose space.
+
+    Per period and axis i (AXES order): one unit variate v through the ARMA(2, 2) filter
+    (direct form II transposed, state ar (6, 2)), y = ar[i, 0] + sv v, scaled by gn[i] (m or
+    rad). rng (4,) uint64 and ar are advanced in place, so consecutive blocks continue one
+    stream. The noise does not depend on the loop's state, so it is drawn apart from the
+    loop (kernel.run reads ``out``) and may be drawn ahead while the loop runs (run.runner).
+    """
+    svb1 = sv * b1
+    svb2 = sv * b2
+    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
+    for k in range(out.shape[0]):
+        for i in range(6):
+            ev, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
+            y = ar[i, 0] + sv * ev
+            ar[i, 0] = phi1 * y + svb1 * ev + ar[i, 1]
+            ar[i, 1] = phi2 * y + svb2 * ev
+            out[k, i] = gn[i] * y
+    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+
+
 def normal(state: np.ndarray, n: int) -> np.ndarray:
     """(n,) standard normal variates from the generator ``state`` (advanced in place)."""
     out = np.empty(n)

@@ -62,9 +62,16 @@ class KernelParams:
     home: np.ndarray
 
     def args(self) -> tuple:
+        """The kernel's parameter arguments (kernel.run)."""
         return (self.sc, self.fl, self.bq, self.Tm, self.Tinv, self.Mm, self.mxy, self.latx,
                 self.Sl, self.Sl_inv, self.Sv, self.Sv_inv, self.Cinv, self.Pcl, self.Ad, self.Bd,
-                self.gn, self.ki, self.wi, self.fi, self.home)
+                self.home)
+
+    def noise_args(self) -> tuple:
+        """The noise generator's parameter arguments (noise.draw_block)."""
+        sc = self.sc
+        return (self.gn, sc[K.S_PHI1], sc[K.S_PHI2], sc[K.S_NOISESV], sc[K.S_NOISEB1], sc[K.S_NOISEB2],
+                self.ki, self.wi, self.fi)
 
 
 def plant_stiffness(stage: Stage, gap_law: bool) -> np.ndarray:
@@ -179,7 +186,8 @@ def check_allocation_blocks(Tm: np.ndarray, Tinv: np.ndarray) -> None:
         raise ValueError("allocation matrix is not lateral/vertical block diagonal")
 
 
-def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps: int = 1) -> KernelParams:
+def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps: int = 1,
+         error_summary: bool = True) -> KernelParams:
     T = stage.sample_period_s
     se, co, fl_ = stage.sensors, stage.coils, stage.force_law
     nm = noise_model(stage)
@@ -219,6 +227,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     fl[K.F_TRIPSAT] = max(1, int(math.floor(co.trip_saturated_s / T + 1e-9)))
     fl[K.F_FF] = feedforward
     fl[K.F_DECIMATE] = decimate
+    fl[K.F_ERRSUMM] = error_summary
     if fl[K.F_QSENS] and (se.interferometer_resolution_m <= 0 or se.vertical_resolution_m <= 0):
         raise ValueError("sensor resolutions must both be positive to quantise (or both zero)")
     ki, wi, fi = ziggurat_tables()
@@ -250,7 +259,8 @@ class LoopState:
     step: np.ndarray  # (1,) int64 global sample index
 
     def args(self) -> tuple:
-        return (self.xs, self.ce, self.cu, self.dbuf, self.cm, self.satc, self.rng, self.ar, self.step)
+        """The loop state the kernel advances (kernel.run); rng and ar belong to the noise."""
+        return (self.xs, self.ce, self.cu, self.dbuf, self.cm, self.satc, self.step)
 
 
 def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed: int) -> LoopState:

@@ -43,16 +43,17 @@ class Fault:
 class Summary:
     """Statistics over *every* sample of a run (not only the recorded ones).
 
-    err_* are measured - ref, true_err_* true - ref, per axis (m or rad); power in W;
+    err_* are measured - ref, true_err_* true - ref, per axis (m or rad; None when the
+    simulator was built with error_summary=False); power in W;
     phase_peak_A (9,) the largest |applied phase current|; phase_sum_sq_A2 (9,) the sum of
     i^2 per phase, added sample by sample; motor_power_peak_W (3,) the peak power per motor.
     """
 
     n: int
-    err_max: np.ndarray
-    err_rms: np.ndarray
-    true_err_max: np.ndarray
-    true_err_rms: np.ndarray
+    err_max: np.ndarray | None
+    err_rms: np.ndarray | None
+    true_err_max: np.ndarray | None
+    true_err_rms: np.ndarray | None
     power_mean_W: float
     power_peak_W: float
     phase_peak_A: np.ndarray
