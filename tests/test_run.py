@@ -50,6 +50,20 @@ def test_same_seed_same_report_and_chunking_invariant(stage, hover_1s):
     assert a["tracking"]["x"]["rms_m"] != c["tracking"]["x"]["rms_m"]
 
 
+@pytest.mark.parametrize("feedforward", [False, True])
+def test_overlapped_loop_gives_the_serial_report(stage, feedforward):
+    """threads=True runs the loop on chunk k while chunk k - 1 is reduced and k + 1's noise
+    is drawn; the report must be the serial one exactly, sites and faults included."""
+    sp = build(PROGRAMS / "wafer.prog", stage).setpoints.chunk(0, 60_000)
+    kw = dict(seed=11, feedforward=feedforward, chunk_samples=7_001)
+    serial = execute(stage, sp, threads=False, **kw)
+    overlapped = execute(stage, sp, threads=True, **kw)
+    assert json.dumps(to_json(serial), default=float) == json.dumps(to_json(overlapped), default=float)
+    assert len(serial.sites) > 0 and serial.n_run == len(sp)
+    for k in serial.trace:
+        assert np.array_equal(serial.trace[k], overlapped.trace[k]), k
+
+
 def _arc_error(stage, name):
     """Actual - setpoint on the constant-speed middle of a paper program's arc.
 
@@ -119,6 +133,23 @@ def test_stream_past_travel_faults_cleanly(tmp_path, stage):
     assert 2.95 < f["t_s"] < 3.1  # the ramp crosses 60 mm at 3 s; the type-3 loop has no velocity lag
     assert j["simulated_s"] < 3.1
     assert np.isfinite(j["tracking"]["x"]["max_m"])
+
+
+def test_overlapped_loop_stops_at_the_same_fault(tmp_path, stage):
+    from maglevctl.pipeline import load_stream
+
+    T = stage.sample_period_s
+    n = int(4.0 / T)
+    t = np.arange(n) * T
+    pos = np.tile(np.array(stage.home.pose), (n, 1))
+    pos[:, 0] = np.minimum(t * 0.02, 0.07)
+    p = tmp_path / "far.npz"
+    np.savez(p, t=t, pos=pos, vel=np.zeros_like(pos), acc=np.zeros_like(pos), jerk=np.zeros_like(pos),
+             line=np.ones(n, dtype=np.int32))
+    sp = load_stream(p, stage)
+    serial = to_json(execute(stage, sp, seed=2, threads=False, chunk_samples=4_000))
+    overlapped = to_json(execute(stage, sp, seed=2, threads=True, chunk_samples=4_000))
+    assert serial["faults"] and serial == overlapped
 
 
 def test_run_refuses_a_violating_program(tmp_path):

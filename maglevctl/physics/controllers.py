@@ -75,10 +75,24 @@ def continuous_crossover(stage: Stage, axis: str) -> float:
     above = np.nonzero(m >= 1.0)[0]
     if len(above) == 0 or above[-1] == len(w) - 1:
         raise ValueError(f"{axis} loop has no gain crossover below Nyquist")
-    lo, hi = w[above[-1]], w[above[-1] + 1]
+    lo, hi = float(w[above[-1]]), float(w[above[-1] + 1])
+    numc, denc = [complex(v) for v in num], [complex(v) for v in den]
+
+    def mag1(w: float) -> float:
+        # the same |C P| in Python complex arithmetic: 80 numpy calls on one-element arrays
+        # cost 2 ms per axis, and the simulator designs six controllers at start-up
+        s = 1j * w
+        c = ll.gain * (s + ll.zero) / (s + ll.pole) * (s + ll.integrator_zero) / s
+        pn = pd = 0j
+        for v in numc:
+            pn = pn * s + v
+        for v in denc:
+            pd = pd * s + v
+        return abs(c * pn / pd)
+
     for _ in range(80):  # bisection in log w
         mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if mag(np.array([mid]))[0] >= 1.0 else (lo, mid)
+        lo, hi = (mid, hi) if mag1(mid) >= 1.0 else (lo, mid)
     return math.sqrt(lo * hi)
 
 

@@ -1,20 +1,29 @@
 """Execute a setpoint stream on the simulated closed loop, chunk by chunk, and reduce it.
 
 ``execute`` drives :class:`maglevctl.sim.Simulator` with chunks of ``chunk_samples`` samples
-(default 100,000 = 20 s of stage time), sampled from the trajectory block by block when
+(default 50,000 = 10 s of stage time), sampled from the trajectory block by block when
 the stream is long (plan.sample.LazySetpoints), and feeds each chunk to the streaming
-accumulators. What it holds is one chunk of setpoints and simulation output (about
-100,000 x 60 float64 = 48 MB), the decimated trace kept for plots (at most ``trace_points``
-samples), the samples of one open exposure site, and the standstill tail kept for the
-noise spectrum (at most 2^15 samples), whatever the program's length. The check before it
-walks 250,000-sample blocks. Measured with ``python benchmarks/bench_run.py --hour``: a
-one-hour program (16.6 million samples) peaks at about 260 MB resident, against 3.6 GB for
-its stream alone.
+accumulators.
+
+Two stages overlap on two cores. A worker thread runs the loop (kernel.run releases the
+GIL) on chunk k while this thread reduces chunk k - 1 and prepares chunk k + 1: its
+setpoints, feedforward and measurement-noise block (noise.draw_block, also GIL-free). The
+results do not depend on the overlap (``threads=False`` runs the same steps one after
+another; tests/test_run.py compares the two). On one core it is the same work, serially.
+
+What it holds is two chunks of setpoints, noise and simulation output (about
+2 x 50,000 x 66 float64 = 53 MB), the decimated trace kept for plots (at most
+``trace_points`` samples), the samples of one open exposure site, and the standstill tail
+kept for the noise spectrum (at most 2^15 samples), whatever the program's length. The
+check before it walks 250,000-sample blocks. ``python benchmarks/bench_run.py --hour``
+measures the peak resident memory of a one-hour program (16.6 million samples).
 """
 
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -62,14 +71,17 @@ def execute(
     ideal: bool = False,
     feedforward: bool = False,
     settle_m: float = DEFAULT_SETTLE_M,
-    chunk_samples: int = 100_000,
+    chunk_samples: int = 50_000,
     trace_points: int = 20_000,
     save_every: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    threads: bool | None = None,
 ) -> RunResult:
     """Run ``sp`` on the stage starting levitated at rest at the stream's first pose.
 
     ``save_every`` keeps a full-rate (1) or decimated (k) time series in ``extra["series"]``.
+    ``threads``: run the loop in a worker thread, overlapped with the reductions (default:
+    when the machine has more than one core); the results are the same either way.
     """
     from maglevctl.run.fused import ChunkReducer  # numba: imported when a run starts, as the kernel is
     from maglevctl.sim import Simulator
@@ -80,8 +92,10 @@ def execute(
     delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
-                    reuse_buffers=True,  # each chunk is reduced (and what is kept, copied) before the next
-                    record="all" if save_every else "pose")  # the rest comes from the kernel's summary
+                    # two buffer sets: chunk k is reduced (what is kept, copied) while k + 1 runs
+                    reuse_buffers=2,
+                    record="all" if save_every else "pose",  # the rest comes from the kernel's summary
+                    error_summary=False)  # the reducer takes the error per statement from the records
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
@@ -96,45 +110,77 @@ def execute(
     best_still: dict | None = None
     run_still = None  # the still stretch open at the end of the last chunk
     done = 0
-    for a in range(0, N, chunk_samples):
-        b = min(N, a + chunk_samples)
+    bounds = [(a, min(N, a + chunk_samples)) for a in range(0, N, chunk_samples)]
+    noise_bufs = [np.empty((min(N, chunk_samples), 6)) for _ in range(2)]  # block k in k % 2
+
+    def prepare(k: int) -> _Chunk:
+        """Chunk k's setpoints, feedforward and noise block (this thread, while k - 1 runs)."""
+        a, b = bounds[k]
         look = sp.chunk(a, b + delay + 1)  # the feedforward looks `delay` + 1 samples ahead
-        c = look.chunk(0, b - a)
         ff = aligned_feedforward(look.acc, delay, end=N - a)[: b - a] if feedforward else None
-        res = sim.run(c.pos, None, ff)  # ref_vel is unused by the loop; reducer.reduce checks it
-        n = res.n_steps
-        if n < b - a:  # a fault: the reducer sees only the samples run, so check all of ref_vel here
-            _as_stream("ref_vel", c.vel, None)
-        if n:
-            c = c.chunk(0, n)
-            p = res.power[:n]
-            r = reducer.reduce(res.true[:n], res.measured[:n], c.pos, c.vel, c.stmt, c.iteration, c.approach, p)
-            err, meas_err, moving = r.err, r.meas_err, r.moving
-            for j, key in enumerate(r.keys.tolist()):
-                stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
-            sites.add(c.site, c.line, c.pos, moving, err)
-            summ = res.summary  # the kernel's own reductions over every sample of the chunk
-            acc_p["sum"] += summ.power_mean_W * summ.n
-            acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
-            acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
-            acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], summ.motor_power_peak_W)
-            acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
-            acc_p["dac_sat"] += int(res.dac_saturations)
-            acc_p["cur_sat"] += int(res.current_saturations)
-            trace.add(t=c.t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
-            if series is not None:
-                series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
-                           control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
-            best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, c, T)
-        done = a + n
-        if progress:
-            progress(done, N)
-        for f in res.faults:
-            k = min(max(int(f.sample) - a, 0), len(look) - 1)  # Fault.sample counts from the run's start
-            faults.append({"t_s": float(look.t[k]), "what": f.what, "axis": f.axis, "motor": f.motor,
-                           "value": float(f.value), "limit": float(f.limit), "line": int(look.line[k])})
-        if res.faults or n < b - a:
-            break
+        c = look.chunk(0, b - a)
+        # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not in the worker
+        return _Chunk(a, b, look, c, np.ascontiguousarray(c.pos, dtype=float), ff,
+                      sim.draw_noise(b - a, noise_bufs[k % 2][: b - a]))
+
+    def launch(c: _Chunk) -> Future:
+        # ref_vel is unused by the loop; reducer.reduce checks it
+        if pool is None:
+            f: Future = Future()
+            f.set_result(sim.run(c.pos, None, c.ff, noise=c.noise))
+            return f
+        return pool.submit(sim.run, c.pos, None, c.ff, noise=c.noise)
+
+    use_threads = (os.cpu_count() or 1) > 1 if threads is None else bool(threads)
+    pool = ThreadPoolExecutor(1, thread_name_prefix="maglevctl-loop") if use_threads and len(bounds) > 1 else None
+    try:
+        cur = prepare(0)
+        running = launch(cur)
+        for k in range(len(bounds)):
+            nxt = prepare(k + 1) if k + 1 < len(bounds) else None  # overlaps the loop on chunk k
+            res = running.result()
+            a, b = cur.a, cur.b
+            n = res.n_steps
+            stop = bool(res.faults) or n < b - a
+            if nxt is not None and not stop:
+                running = launch(nxt)  # the loop on chunk k + 1 overlaps the reduction of k
+            look, c = cur.look, cur.sp
+            if n < b - a:  # a fault: the reducer sees only the samples run, so check all of ref_vel here
+                _as_stream("ref_vel", c.vel, None)
+            if n:
+                c = c.chunk(0, n)
+                p = res.power[:n]
+                r = reducer.reduce(res.true[:n], res.measured[:n], c.pos, c.vel, c.stmt, c.iteration, c.approach, p)
+                err, meas_err, moving = r.err, r.meas_err, r.moving
+                for j, key in enumerate(r.keys.tolist()):
+                    stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
+                sites.add(c.site, c.line, c.pos, moving, err)
+                summ = res.summary  # the kernel's own reductions over every sample of the chunk
+                acc_p["sum"] += summ.power_mean_W * summ.n
+                acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
+                acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
+                acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], summ.motor_power_peak_W)
+                acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
+                acc_p["dac_sat"] += int(res.dac_saturations)
+                acc_p["cur_sat"] += int(res.current_saturations)
+                trace.add(t=c.t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
+                if series is not None:
+                    series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
+                               control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
+                best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, c, T)
+            done = a + n
+            if progress:
+                progress(done, N)
+            for f in res.faults:
+                i = min(max(int(f.sample) - a, 0), len(look) - 1)  # Fault.sample counts from the run's start
+                faults.append({"t_s": float(look.t[i]), "what": f.what, "axis": f.axis, "motor": f.motor,
+                               "value": float(f.value), "limit": float(f.limit), "line": int(look.line[i])})
+            if stop:
+                break
+            cur = nxt
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     best_still, _ = _track_standstill(best_still, run_still, done, np.ones(1, bool), None, None, T, flush=True)
     sites.close()
     n_run = max(done, 1)
@@ -175,6 +221,21 @@ def execute(
         trace=trace.arrays() if trace.parts else {}, standstill=best_still, statements=sp.statements,
         extra={"series": series.arrays()} if series is not None and series.parts else {},
     )
+
+
+@dataclass
+class _Chunk:
+    """Samples [a, b) ready to run: ``look`` runs ``delay`` + 1 samples past b (for the
+    feedforward), ``sp`` is [a, b) and ``pos`` its setpoints, C-contiguous (b - a, 6);
+    ff (b - a, 6) or None; noise (b - a, 6)."""
+
+    a: int
+    b: int
+    look: Setpoints
+    sp: Setpoints
+    pos: np.ndarray
+    ff: np.ndarray | None
+    noise: np.ndarray
 
 
 def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> np.ndarray:
