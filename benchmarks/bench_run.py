@@ -87,15 +87,22 @@ def main(argv=None) -> int:
     for name, dt in marks:
         print(f"  {name:40s} {dt:6.3f} s")
     print(f"  {'total in process':40s} {time.perf_counter() - t0:6.3f} s")
-    # issue 4: the simulation at >= 1000x real time, warm (numba loaded, as in a long run)
-    warm = []
-    for _ in range(max(1, args.repeat)):
-        t = time.perf_counter()
-        execute(stage, b.setpoints)
-        warm.append(time.perf_counter() - t)
+    # issue 4: the simulation at >= 1000x real time, warm (numba loaded, as in a long run);
+    # the peer is the same execute with the loop and the reductions one after another
     stage_s = len(b.setpoints) * stage.sample_period_s
-    print(f"execute warm, best of {len(warm)}: {min(warm):.3f} s for {stage_s:.1f} s of stage time "
-          f"= {stage_s / min(warm):.0f}x real time")
+    best = {}
+    for threads in (True, False):
+        walls, cpus = [], []
+        for _ in range(max(1, args.repeat)):
+            t, c = time.perf_counter(), time.process_time()
+            execute(stage, b.setpoints, threads=threads)
+            walls.append(time.perf_counter() - t)
+            cpus.append(time.process_time() - c)
+        best[threads] = min(walls)
+        print(f"execute warm, {'loop overlapped (default)' if threads else 'serial (threads=False)   '}, "
+              f"best of {len(walls)}: {min(walls):.3f} s wall, {min(cpus):.3f} s cpu for {stage_s:.1f} s of "
+              f"stage time = {stage_s / min(walls):.0f}x real time")
+    print(f"  overlapped / serial speed-up {best[False] / best[True]:.2f}x on {os.cpu_count()} cores")
     if args.hour:
         hour_memory(env)
     return 0

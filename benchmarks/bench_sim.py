@@ -115,6 +115,19 @@ def main(argv=None) -> int:
     _, best_w, best_c = best_of(k, lambda: Simulator(stage, decimate=n).run(ref))
     print(f"  decimate={n} (summaries only), best of {k}  wall {best_w:.3f} s  cpu {best_c:.3f} s"
           f"  ({real_s / best_w:.0f}x real time)")
+    # as `maglevctl run` drives it: the noise drawn ahead (on the other core), error sums left
+    # to the caller (the runner reduces the recorded error per statement)
+    loop_w = noise_w = float("inf")
+    for _ in range(k):
+        sim = Simulator(stage, decimate=n, error_summary=False)
+        t = time.perf_counter()
+        nz = sim.draw_noise(n)
+        noise_w = min(noise_w, time.perf_counter() - t)
+        t = time.perf_counter()
+        sim.run(ref, noise=nz)
+        loop_w = min(loop_w, time.perf_counter() - t)
+    print(f"  loop alone (noise drawn ahead, no error sums), best of {k}  wall {loop_w:.3f} s"
+          f"  ({real_s / loop_w:.0f}x real time); the noise block alone {noise_w:.3f} s")
     return 0 if ok else 1
 
 

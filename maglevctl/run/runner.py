@@ -1,7 +1,7 @@
 """Execute a setpoint stream on the simulated closed loop, chunk by chunk, and reduce it.
 
 ``execute`` drives :class:`maglevctl.sim.Simulator` with chunks of ``chunk_samples`` samples
-(default 50,000 = 10 s of stage time), sampled from the trajectory block by block when
+(default 25,000 = 5 s of stage time), sampled from the trajectory block by block when
 the stream is long (plan.sample.LazySetpoints), and feeds each chunk to the streaming
 accumulators.
 
@@ -12,7 +12,7 @@ results do not depend on the overlap (``threads=False`` runs the same steps one 
 another; tests/test_run.py compares the two). On one core it is the same work, serially.
 
 What it holds is two chunks of setpoints, noise and simulation output (about
-2 x 50,000 x 66 float64 = 53 MB), the decimated trace kept for plots (at most
+2 x 25,000 x 66 float64 = 26 MB), the decimated trace kept for plots (at most
 ``trace_points`` samples), the samples of one open exposure site, and the standstill tail
 kept for the noise spectrum (at most 2^15 samples), whatever the program's length. The
 check before it walks 250,000-sample blocks. ``python benchmarks/bench_run.py --hour``
@@ -71,7 +71,7 @@ def execute(
     ideal: bool = False,
     feedforward: bool = False,
     settle_m: float = DEFAULT_SETTLE_M,
-    chunk_samples: int = 50_000,
+    chunk_samples: int = 25_000,
     trace_points: int = 20_000,
     save_every: int | None = None,
     progress: Callable[[int, int], None] | None = None,
