@@ -75,7 +75,12 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
 
     # about a second of simulation and up: a progress bar on an interactive terminal
     progress = _progress_bar(len(sp)) if sys.stderr.isatty() and len(sp) > 1_000_000 else None
+    t_load = time.perf_counter()
+    # one sample first: it loads the compiled loop and reductions (numba's cache, or a compile
+    # on the first run after an install), so the speed printed below is the simulation's own
+    execute(stage, sp.chunk(0, 1), seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m)
     t0 = time.perf_counter()
+    load = t0 - t_load
     result = execute(stage, sp, seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m,
                      save_every=save_every if save_path else None, progress=progress)
     if progress:
@@ -100,12 +105,14 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     if as_json:
         out = to_json(result, source, stage.source)
         out["wall_s"] = wall
+        out["load_s"] = load
         click.echo(json.dumps(out, indent=1, default=_np_default))
     else:
         click.echo(to_text(result, source, stage.source), nl=False)
         speed = result.n_run * result.period_s / max(wall, 1e-9)
         click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall"
-                   + (f" ({speed:.0f}x real time)" if speed >= 1 else ""))
+                   + (f" ({speed:.0f}x real time)" if speed >= 1 else "")
+                   + f", after {load:.2f} s loading the compiled loop")
     if result.faults:
         sys.exit(1)
 
