@@ -87,7 +87,7 @@ def test_wafer_offset_counts_unreachable_sites():
     assert r.exit_code == 0 and "warning" not in r.stderr
     r = run("--wafer", "100mm", "--field", "10mm", "--offset", "center", "--flat", "none", "--wafer-offset", "25mm,0mm")
     assert r.exit_code == 0
-    assert "warning: wafer too big for the stage: 1 of 49" in r.stderr
+    assert "warning: wafer placed off the stage: 1 of 49" in r.stderr  # 100 mm fits the 120 mm travel
 
 
 @pytest.mark.parametrize(

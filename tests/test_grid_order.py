@@ -87,3 +87,45 @@ def test_injected_cost_is_used(stage):
     lay = plan_wafer(stage, 100 * mm, 10 * mm, order="serpentine", cost=free_x, compare=True)
     rows = sorted({s.row for s in lay.sites})
     assert lay.move_times_s["serpentine"] == pytest.approx((rows[-1] - rows[0]) * 10 * mm * 100.0)
+
+
+def test_large_layouts_skip_the_fastest_search(stage, monkeypatch):
+    """Above FASTEST_MAX_SITES no n x n matrix is built: fastest is the serpentine, said so,
+    and an explicit --order fastest is refused with the count."""
+    from maglevctl.grid.layout import GridError
+
+    monkeypatch.setattr(ordering, "FASTEST_MAX_SITES", 20)
+    monkeypatch.setattr(ordering, "cost_matrix", lambda *a: pytest.fail("matrix built"))
+    lay = plan_wafer(stage, 100 * mm, (10 * mm, 10 * mm), order="serpentine", compare=True)
+    assert lay.move_times_s["fastest"] == lay.move_times_s["serpentine"]
+    assert "not searched" in lay.solver and str(len(lay.sites)) in lay.solver
+    with pytest.raises(GridError, match="at most 20 sites"):
+        plan_wafer(stage, 100 * mm, (10 * mm, 10 * mm), order="fastest")
+
+
+def test_a_narrow_field_grid_runs_in_bounded_memory():
+    """10 um x 12 mm fields on a 100 mm wafer: 49,597 sites. It used to build a 49,597^2
+    matrix and 1024 x 1e5 offset arrays (tens of GB); now it finishes in a few seconds."""
+    import resource
+    import subprocess
+    import sys
+
+    code = ("from maglevctl.cli import cli\n"
+            "try:\n    cli(['grid', '--wafer', '100mm', '--field', '10umx12mm'], prog_name='maglevctl')\n"
+            "except SystemExit as e:\n    assert e.code in (0, None), e.code\n"
+            "import resource, sys\nprint(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "complete fields: 49597" in p.stderr  # the summary; the site CSV is on stdout
+    assert p.stdout.count("\n") > 40_000
+    assert int(p.stderr.strip().splitlines()[-1]) < 600 * 1024  # KB: well under a GB
+
+
+def test_blocked_offset_counts_equal_one_block(stage, monkeypatch):
+    from maglevctl.grid import layout as L
+
+    wafer = L.resolve_wafer(100 * mm, 3 * mm, "auto", False)
+    offs = np.array([[0.0, 0.0], [1 * mm, 2 * mm], [5 * mm, 5 * mm], [9.9 * mm, 0.1 * mm]])
+    whole = L.count_complete(wafer, offs, (10 * mm, 10 * mm), (10 * mm, 10 * mm))
+    monkeypatch.setattr(L, "_COUNT_BLOCK", 1)  # one offset per block
+    assert np.array_equal(L.count_complete(wafer, offs, (10 * mm, 10 * mm), (10 * mm, 10 * mm)), whole)

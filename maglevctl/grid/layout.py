@@ -130,8 +130,11 @@ class WaferLayout:
 
 def unreachable_message(layout: WaferLayout) -> str:
     (x0, x1), (y0, y1) = layout.travel_m
+    # a wafer that would fit the travel is not too big: it is placed off the stage
+    fits = layout.wafer.diameter_m <= min(x1 - x0, y1 - y0)
+    what = "wafer placed off the stage" if fits else "wafer too big for the stage"
     return (
-        f"wafer too big for the stage: {len(layout.unreachable)} of {layout.count} complete fields "
+        f"{what}: {len(layout.unreachable)} of {layout.count} complete fields "
         f"lie outside the stage travel x [{x0 * 1e3:g}, {x1 * 1e3:g}] mm, y [{y0 * 1e3:g}, {y1 * 1e3:g}] mm "
         f"(wafer centre at {layout.wafer_offset_m[0] * 1e3:g}, {layout.wafer_offset_m[1] * 1e3:g} mm)"
     )
@@ -243,13 +246,26 @@ def _cells(wafer: Wafer, offset, pitch, field_wh):
     return c.ravel(), r.ravel()
 
 
+_COUNT_BLOCK = 1 << 21
+"""Offsets x cells evaluated at once by count_complete (2 M: about 16 MB per temporary)."""
+
+
 def count_complete(wafer: Wafer, offsets: np.ndarray, pitch, field_wh) -> np.ndarray:
-    """Complete-field count for each (dx, dy) row of ``offsets`` (k, 2), all in [0, pitch)."""
+    """Complete-field count for each (dx, dy) row of ``offsets`` (k, 2), all in [0, pitch).
+
+    Offsets go in blocks of at most _COUNT_BLOCK offset-cell pairs: all 1024 search offsets
+    against the 1e5 cells of a narrow field at once would need gigabytes.
+    """
     # one cell range that covers every offset in [0, pitch)
     c, r = _cells(wafer, (0.0, 0.0), pitch, field_wh)
-    cx = offsets[:, :1] + c[None, :] * pitch[0]
-    cy = offsets[:, 1:] + r[None, :] * pitch[1]
-    return complete_mask(wafer, cx, cy, *field_wh).sum(axis=1)
+    out = np.empty(len(offsets), dtype=np.int64)
+    step = max(1, _COUNT_BLOCK // max(1, len(c)))
+    for a in range(0, len(offsets), step):
+        o = offsets[a:a + step]
+        cx = o[:, :1] + c[None, :] * pitch[0]
+        cy = o[:, 1:] + r[None, :] * pitch[1]
+        out[a:a + step] = complete_mask(wafer, cx, cy, *field_wh).sum(axis=1)
+    return out
 
 
 # --- input checks -------------------------------------------------------------------------
@@ -463,6 +479,9 @@ def plan_wafer(
     reachable = [s for s in sites if inside(s)]
     unreachable = ordering.raster([s for s in sites if not inside(s)])
 
+    if order == "fastest" and len(reachable) > ordering.FASTEST_MAX_SITES:
+        raise GridError(f"order fastest searches at most {ordering.FASTEST_MAX_SITES} sites; this layout has "
+                        f"{len(reachable)} reachable sites (use serpentine or raster)")
     if cost is None:
         cost = ordering.compiler_cost(stage)
     orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))

@@ -14,6 +14,11 @@ The pair cost is a callable ``(Site, Site) -> s``. The default is the compiler's
 jerk-limited, phase-synchronised straight-line move (``maglevctl.plan.ptp``), which depends
 only on ``(|dx|, |dy|)``; the cost matrix is therefore built from one call per distinct
 ``(|dcol|, |drow|)`` on the site lattice, a few hundred calls for any wafer.
+
+Raster and serpentine times are summed over their consecutive pairs, with no matrix. The
+n x n matrix (and OR-Tools' copy of it) is built for ``fastest`` only, up to
+FASTEST_MAX_SITES sites; a layout with more is ordered serpentine and says so (an explicit
+``fastest`` there is refused by ``plan_wafer``).
 """
 
 from __future__ import annotations
@@ -86,6 +91,25 @@ def cost_matrix(sites: Sequence[Site], cost: Cost) -> np.ndarray:
     return m
 
 
+FASTEST_MAX_SITES = 1000
+"""Most sites ``fastest`` searches: its matrix is n^2 (about 36 MB as OR-Tools' Python list at
+1000 sites), and beyond a thousand sites the 2 s search no longer improves much on the
+serpentine."""
+
+
+def pair_times(path: Sequence[Site], cost: Cost) -> float:
+    """Total move time (s) of visiting ``path`` in order, one ``cost`` call per distinct
+    (|dcol|, |drow|) step (the lattice argument of ``cost_matrix``), without a matrix."""
+    memo: dict[tuple[int, int], float] = {}
+    total = 0.0
+    for a, b in zip(path, path[1:]):
+        key = (abs(a.col - b.col), abs(a.row - b.row))
+        if key not in memo:
+            memo[key] = cost(a, b)
+        total += memo[key]
+    return total
+
+
 def path_time(path: Sequence[int], m: np.ndarray) -> float:
     """Total move time (s) of a path given as indices into the matrix."""
     p = np.asarray(path)
@@ -153,15 +177,18 @@ class OrderResult:
 def order_sites(sites: Sequence[Site], orders: Sequence[str], cost: Cost, time_limit_s: float = 2.0) -> OrderResult:
     """Each requested order of ``sites`` with its total move time (s) under ``cost``."""
     sites = list(sites)
-    index = {(s.col, s.row): i for i, s in enumerate(sites)}
-    m = cost_matrix(sites, cost)
-    idx = {
-        "raster": [index[(s.col, s.row)] for s in raster(sites)],
-        "serpentine": [index[(s.col, s.row)] for s in serpentine(sites)],
-    }
+    paths = {"raster": raster(sites), "serpentine": serpentine(sites)}
+    times = {k: pair_times(p, cost) for k, p in paths.items()}
     solver = ""
     if "fastest" in orders:
-        idx["fastest"], solver = solve_fastest(m, idx["serpentine"], time_limit_s)
-    paths = {k: [sites[i] for i in idx[k]] for k in orders}
-    times = {k: path_time(idx[k], m) for k in orders}
-    return OrderResult(paths, times, solver)
+        if len(sites) > FASTEST_MAX_SITES:
+            paths["fastest"], times["fastest"] = paths["serpentine"], times["serpentine"]
+            solver = (f"not searched: {len(sites)} sites, more than the {FASTEST_MAX_SITES} it searches; "
+                      "the serpentine is given")
+        else:
+            index = {(s.col, s.row): i for i, s in enumerate(sites)}
+            m = cost_matrix(sites, cost)
+            path, solver = solve_fastest(m, [index[(s.col, s.row)] for s in paths["serpentine"]], time_limit_s)
+            paths["fastest"] = [sites[i] for i in path]
+            times["fastest"] = path_time(path, m)
+    return OrderResult({k: paths[k] for k in orders}, {k: times[k] for k in orders}, solver)
