@@ -29,21 +29,26 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("program", nargs="?", default=str(ROOT / "programs" / "wafer.prog"))
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=8)
     ap.add_argument("--hour", action="store_true", help="also measure the memory of a one-hour program")
     args = ap.parse_args(argv)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "maglevctl", "run", args.program]
-    walls = []
+    walls, speeds = [], []
     for i in range(max(1, args.repeat) + 1):
         t = time.perf_counter()
-        p = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        p = subprocess.run(cmd + ["--json"], env=env, capture_output=True, text=True)
         walls.append(time.perf_counter() - t)
         if p.returncode not in (0, 1):
             print(p.stderr, file=sys.stderr)
             return 2
+        j = json.loads(p.stdout)
+        speeds.append(j["simulated_s"] / j["wall_s"])  # the speed `run` prints: its timed execute only
     print(f"maglevctl run {Path(args.program).name}: first {walls[0]:.2f} s (may compile), "
           f"best of {len(walls) - 1} warm {min(walls[1:]):.2f} s wall (exit {p.returncode})")
+    sp = sorted(speeds)
+    print(f"  its simulation speed over {len(sp)} fresh processes: min {sp[0]:.0f}x, median "
+          f"{sp[len(sp) // 2]:.0f}x, max {sp[-1]:.0f}x real time")
     checks = []
     for _ in range(max(1, args.repeat)):
         t = time.perf_counter()

@@ -41,12 +41,32 @@ def test_hover_power_matches_model_hover_figure(stage, hover_1s):
     assert noisy["power"]["energy_J"] == pytest.approx(noisy["power"]["mean_W"] * noisy["duration_s"], rel=1e-3)
 
 
+def _same_to_rounding(a, b, path=""):
+    """Equal structure, equal ints, strings and None; floats equal to 1e-12 relative (sums
+    taken over different chunk boundaries round differently)."""
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _same_to_rounding(a[k], b[k], f"{path}/{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for i, (u, v) in enumerate(zip(a, b)):
+            _same_to_rounding(u, v, f"{path}[{i}]")
+    elif isinstance(a, float) and not isinstance(b, bool):
+        assert a == pytest.approx(b, rel=1e-12, abs=0, nan_ok=True), path
+    else:
+        assert a == b, path
+
+
 def test_same_seed_same_report_and_chunking_invariant(stage, hover_1s):
     sp = build(PROGRAMS / "step_x.prog", stage).setpoints
+    assert len(sp) > 3 * 97  # so the second run really is chunked
     a = to_json(execute(stage, sp, seed=7))
-    b = to_json(execute(stage, sp, seed=7, chunk_samples=997))
+    a2 = to_json(execute(stage, sp, seed=7))
+    b = to_json(execute(stage, sp, seed=7, chunk_samples=97))
     c = to_json(execute(stage, sp, seed=8))
-    assert json.dumps(a, default=float) == json.dumps(b, default=float)
+    assert json.dumps(a, default=float) == json.dumps(a2, default=float)  # same seed: the same report
+    _same_to_rounding(a, b)  # the simulation is chunk-invariant; only float sums round differently
     assert a["tracking"]["x"]["rms_m"] != c["tracking"]["x"]["rms_m"]
 
 

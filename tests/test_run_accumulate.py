@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from maglevctl.run.accumulate import Decimator, GroupStats, SiteTracker
+from maglevctl.run.accumulate import Decimator, GroupStats
+from maglevctl.run.sites import SiteTracker
 
 
 def test_group_stats_match_numpy():

@@ -65,25 +65,36 @@ def sample(traj: Trajectory, stage=None, max_samples: int = MAX_SAMPLES) -> Setp
     return sample_range(traj, T, 0, n)
 
 
-def sample_range(traj: Trajectory, T: float, start: int, stop: int) -> Setpoints:
-    """Samples k = start .. stop-1 of ``traj`` (t = k T) as a Setpoints block."""
+def segment_tables(traj: Trajectory) -> tuple[np.ndarray, ...]:
+    """Per segment (S,): statement, iteration, site (int32), approach (bool); and the source
+    line per statement, plus -1 for none (len(statements) + 1,). Built once per stream."""
+    segs = traj.segments
+    return (np.array([s.origin.stmt for s in segs], dtype=np.int32),
+            np.array([s.origin.iteration for s in segs], dtype=np.int32),
+            np.array([s.origin.site for s in segs], dtype=np.int32),
+            np.array([getattr(s, "approach", False) for s in segs], dtype=bool),
+            np.array([s.span.line for s in traj.statements] + [-1], dtype=np.int32))
+
+
+def sample_range(traj: Trajectory, T: float, start: int, stop: int, tables=None) -> Setpoints:
+    """Samples k = start .. stop-1 of ``traj`` (t = k T) as a Setpoints block. ``tables``:
+    ``segment_tables(traj)``, when the caller samples many blocks of one stream."""
     k = np.arange(start, stop, dtype=np.int64)
     n = len(k)
     t = k * T
-    pos, vel, acc, jerk = traj.evaluate(t)
     S = len(traj.segments)
     if S:
+        # the owning segment by integer cycle, once, for both the evaluation and the tags
         idx = np.clip(np.searchsorted(traj.start_cycle, k, side="right") - 1, 0, S - 1)
-        st = np.array([s.origin.stmt for s in traj.segments], dtype=np.int32)
-        it = np.array([s.origin.iteration for s in traj.segments], dtype=np.int32)
-        si = np.array([s.origin.site for s in traj.segments], dtype=np.int32)
-        lines_by_stmt = np.array([s.span.line for s in traj.statements] + [-1], dtype=np.int32)
+        pos, vel, acc, jerk = traj.evaluate(t, idx=idx)
+        st, it, si, app, lines_by_stmt = segment_tables(traj) if tables is None else tables
         stmt = st[idx]
         safe = np.where((stmt >= 0) & (stmt < len(traj.statements)), stmt, len(traj.statements))
         line = lines_by_stmt[safe]
         iteration, site = it[idx], si[idx]
-        approach = np.array([getattr(s, "approach", False) for s in traj.segments], dtype=bool)[idx]
+        approach = app[idx]
     else:
+        pos, vel, acc, jerk = traj.evaluate(t)
         stmt = np.full(n, -1, dtype=np.int32)
         line, iteration, site = stmt.copy(), stmt.copy(), stmt.copy()
         approach = np.zeros(n, dtype=bool)
@@ -107,9 +118,10 @@ class LazySetpoints:
             raise too_large(prog, traj.segments[-1].origin if traj.segments else None, self.n - 1,
                             self.sample_period_s, max_samples)
         self.statements = traj.statements
+        self._tables = segment_tables(traj)
 
     def __len__(self) -> int:
         return self.n
 
     def chunk(self, start: int, stop: int) -> Setpoints:
-        return sample_range(self.traj, self.sample_period_s, start, min(stop, self.n))
+        return sample_range(self.traj, self.sample_period_s, start, min(stop, self.n), self._tables)

@@ -263,10 +263,12 @@ class Trajectory:
         idx = np.searchsorted(self.starts_s, t, side="right") - 1
         return np.clip(idx, 0, len(self.segments) - 1)
 
-    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, t, idx=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(pos, vel, acc, jerk), each (n, 6) SI, at times t (n,) s; any order, any range.
 
-        The arrays are transposed views of (6, n) buffers (each axis contiguous).
+        ``idx`` (n,): the segment of each time, when the caller has it (the sampler finds it
+        by integer cycle); by default ``segment_index(t)``. The arrays are transposed views
+        of (6, n) buffers (each axis contiguous).
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         n = t.shape[0]
@@ -275,7 +277,7 @@ class Trajectory:
         if not self.segments:
             P[:] = self.start_pose[:, None]
             return P.T, V.T, A.T, J.T
-        idx = self.segment_index(t)
+        idx = self.segment_index(t) if idx is None else np.asarray(idx)
         order = None
         if n > 1 and np.any(np.diff(idx) < 0):
             order = np.argsort(idx, kind="stable")

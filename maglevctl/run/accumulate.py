@@ -1,4 +1,5 @@
-"""Streaming reductions of a closed-loop run, chunk by chunk, in bounded memory.
+"""Streaming reductions of a closed-loop run, chunk by chunk, in bounded memory (the
+per-site figures are in run/sites.py).
 
 Every accumulator takes chunks of the setpoint stream and the simulation result for the same
 samples and keeps only fixed-size state (or one open site), so a one-hour program holds no
@@ -75,98 +76,6 @@ class GroupStats:
             "mean_W": self.sum_p[key] / n,
             "peak_W": self.max_p[key],
         }
-
-
-@dataclass
-class SiteResult:
-    index: int
-    x_m: float
-    y_m: float
-    line: int
-    move_s: float
-    settle_s: float | None
-    dwell_s: float
-    ma_m: float
-    msd_m: float
-
-
-class SiteTracker:
-    """Per exposure site: move time, settle time into +-window, MA and MSD over the dwell.
-
-    A site is the run of consecutive samples with the same site index >= 0. Its move ends at
-    the last sample with a moving setpoint; the rest is the dwell. Settle time counts from the
-    end of the move until the planar error max(|e_x|, |e_y|) enters the window and stays
-    there to the end of the dwell; None when it never does. MA and MSD are the norms over
-    (x, y) of the mean and standard deviation of the error over the exposure, i.e. the
-    dwell after settling (the whole dwell when the site never settles).
-    """
-
-    def __init__(self, window_m: float, period_s: float):
-        self.window = window_m
-        self.T = period_s
-        self.sites: list[SiteResult] = []
-        self._carry: dict | None = None
-
-    def add(self, site: np.ndarray, line: np.ndarray, ref: np.ndarray, moving: np.ndarray, err: np.ndarray) -> None:
-        """site (n,) int, line (n,), ref (n, 6) setpoint, moving (n,) bool, err (n, 6)."""
-        chunk = {"site": site, "line": line, "ref": ref[:, :2], "moving": moving, "err": err[:, :2]}
-        if self._carry is not None and len(site):
-            # only the chunk's first run can continue the carried site: join that run alone,
-            # not the whole chunk (a concatenation of every array of it, each chunk)
-            b0 = int(np.argmax(site != site[0])) or len(site)
-            head = {k: np.concatenate([self._carry[k], v[:b0]]) for k, v in chunk.items()}
-            self._carry = None
-            self._runs(head)
-            if b0 == len(site):
-                return
-            self.close()  # the head's last run ends where the next site begins
-            chunk = {k: v[b0:] for k, v in chunk.items()}
-        self._runs(chunk)
-
-    def _runs(self, chunk: dict) -> None:
-        """Finish every run of ``chunk`` but the last; carry that one on if it is a site."""
-        s = chunk["site"]
-        if len(s) == 0:
-            return
-        bounds = np.flatnonzero(np.r_[True, s[1:] != s[:-1], True])
-        for a, b in zip(bounds[:-2], bounds[1:-1]):
-            self._finish(chunk, a, b)
-        a = bounds[-2]
-        if s[a] >= 0:  # only an open site is carried on; samples outside any site are done
-            # a copy: the caller may reuse its chunk buffers, and a view would keep them alive
-            self._carry = {k: v[a:].copy() for k, v in chunk.items()}
-
-    def close(self) -> None:
-        if self._carry is not None and len(self._carry["site"]):
-            self._finish(self._carry, 0, len(self._carry["site"]))
-        self._carry = None
-
-    def _finish(self, c: dict, a: int, b: int) -> None:
-        idx = int(c["site"][a])
-        if idx < 0:
-            return
-        moving = c["moving"][a:b]
-        mv = np.flatnonzero(moving)
-        move_end = int(mv[-1]) + 1 if len(mv) else 0
-        err = c["err"][a:b]
-        dwell = err[move_end:]
-        n_dwell = len(dwell)
-        settle = None
-        if n_dwell:
-            # max over the two columns as one elementwise maximum: np.max(axis=1) over a
-            # 2-wide axis is about 20x slower
-            outside = np.flatnonzero(np.maximum(np.abs(dwell[:, 0]), np.abs(dwell[:, 1])) > self.window)
-            if len(outside) == 0:
-                settle = 0.0
-            elif outside[-1] < n_dwell - 1:
-                settle = (int(outside[-1]) + 1) * self.T
-        # MA and MSD over the exposure: the dwell after settling (all of it if it never settles)
-        expo = dwell[int(round(settle / self.T)):] if settle is not None else dwell
-        ma = float(np.hypot(*expo.mean(axis=0))) if len(expo) else float("nan")
-        msd = float(np.hypot(*expo.std(axis=0))) if len(expo) else float("nan")
-        ref = c["ref"][b - 1]
-        self.sites.append(SiteResult(idx, float(ref[0]), float(ref[1]), int(c["line"][a]),
-                                     move_end * self.T, settle, n_dwell * self.T, ma, msd))
 
 
 class Decimator:

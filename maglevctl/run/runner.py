@@ -1,9 +1,9 @@
 """Execute a setpoint stream on the simulated closed loop, chunk by chunk, and reduce it.
 
 ``execute`` drives :class:`maglevctl.sim.Simulator` with chunks of ``chunk_samples`` samples
-(default 25,000 = 5 s of stage time), sampled from the trajectory block by block when
-the stream is long (plan.sample.LazySetpoints), and feeds each chunk to the streaming
-accumulators.
+(default 50,000 = 10 s of stage time; the first and last are 5,000), sampled from the
+trajectory block by block when the stream is long (plan.sample.LazySetpoints), and feeds
+each chunk to the streaming accumulators.
 
 Two stages overlap on two cores. A worker thread runs the loop (kernel.run releases the
 GIL) on chunk k while this thread reduces chunk k - 1 and prepares chunk k + 1: its
@@ -12,9 +12,9 @@ results do not depend on the overlap (``threads=False`` runs the same steps one 
 another; tests/test_run.py compares the two). On one core it is the same work, serially.
 
 What it holds is two chunks of setpoints, noise and simulation output (about
-2 x 25,000 x 66 float64 = 26 MB), the decimated trace kept for plots (at most
-``trace_points`` samples), the samples of one open exposure site, and the standstill tail
-kept for the noise spectrum (at most 2^15 samples), whatever the program's length. The
+2 x 50,000 x 66 float64 = 53 MB), the decimated trace kept for plots (at most
+``trace_points`` samples) and the standstill tail kept for the noise spectrum (at most
+2^15 samples), whatever the program's length; sites are reduced on the fly (run/sites.py). The
 check before it walks 250,000-sample blocks. ``python benchmarks/bench_run.py --hour``
 measures the peak resident memory of a one-hour program (16.6 million samples).
 """
@@ -23,14 +23,15 @@ from __future__ import annotations
 
 import math
 import os
-from concurrent.futures import Future, ThreadPoolExecutor
+import queue
+import threading
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from maglevctl.plan.sample import Setpoints
-from maglevctl.run.accumulate import Decimator, GroupStats, SiteResult, SiteTracker
+from maglevctl.run.accumulate import Decimator, GroupStats
 from maglevctl.stage.description import AXES, MOTORS, Stage
 
 DEFAULT_SETTLE_M = 50e-9
@@ -54,7 +55,7 @@ class RunResult:
     by_statement: dict  # stmt -> summary of the statement itself (its approach move apart)
     by_iteration: dict  # (stmt, iteration) -> summary, without approach moves
     by_approach: dict  # stmt -> summary of the automatic approach move of a pattern statement
-    sites: list[SiteResult]
+    sites: list  # run.sites.SiteResult, in time order
     power: dict
     faults: list[dict]
     trace: dict[str, np.ndarray]
@@ -71,7 +72,7 @@ def execute(
     ideal: bool = False,
     feedforward: bool = False,
     settle_m: float = DEFAULT_SETTLE_M,
-    chunk_samples: int = 25_000,
+    chunk_samples: int = 50_000,
     trace_points: int = 20_000,
     save_every: int | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -84,6 +85,7 @@ def execute(
     when the machine has more than one core); the results are the same either way.
     """
     from maglevctl.run.fused import ChunkReducer  # numba: imported when a run starts, as the kernel is
+    from maglevctl.run.sites import SiteTracker
     from maglevctl.sim import Simulator
     from maglevctl.sim.loop import _as_stream
 
@@ -110,40 +112,36 @@ def execute(
     best_still: dict | None = None
     run_still = None  # the still stretch open at the end of the last chunk
     done = 0
-    bounds = [(a, min(N, a + chunk_samples)) for a in range(0, N, chunk_samples)]
+    bounds = chunk_bounds(N, chunk_samples)
     noise_bufs = [np.empty((min(N, chunk_samples), 6)) for _ in range(2)]  # block k in k % 2
 
     def prepare(k: int) -> _Chunk:
-        """Chunk k's setpoints, feedforward and noise block (this thread, while k - 1 runs)."""
+        """Chunk k's setpoints, feedforward and noise block, checked (this thread, while the
+        loop runs earlier chunks)."""
         a, b = bounds[k]
         look = sp.chunk(a, b + delay + 1)  # the feedforward looks `delay` + 1 samples ahead
         ff = aligned_feedforward(look.acc, delay, end=N - a)[: b - a] if feedforward else None
         c = look.chunk(0, b - a)
         # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not in the worker
-        return _Chunk(a, b, look, c, np.ascontiguousarray(c.pos, dtype=float), ff,
-                      sim.draw_noise(b - a, noise_bufs[k % 2][: b - a]))
-
-    def launch(c: _Chunk) -> Future:
+        noise = sim.draw_noise(b - a, noise_bufs[k % 2][: b - a])
         # ref_vel is unused by the loop; reducer.reduce checks it
-        if pool is None:
-            f: Future = Future()
-            f.set_result(sim.run(c.pos, None, c.ff, noise=c.noise))
-            return f
-        return pool.submit(sim.run, c.pos, None, c.ff, noise=c.noise)
+        return _Chunk(a, b, look, c, sim.inputs(np.ascontiguousarray(c.pos, dtype=float), None, ff, noise=noise))
 
     use_threads = (os.cpu_count() or 1) > 1 if threads is None else bool(threads)
-    pool = ThreadPoolExecutor(1, thread_name_prefix="maglevctl-loop") if use_threads and len(bounds) > 1 else None
+    worker = _LoopThread(sim) if use_threads and len(bounds) > 1 else _Serial(sim)
+    # two chunks in flight: chunk k + 2 is prepared (into k's noise block) and sent once the
+    # loop is done with k and k is reduced (the loop then writes k + 2 into k's record buffers)
+    prepared = {}
     try:
-        cur = prepare(0)
-        running = launch(cur)
+        for k in range(min(2, len(bounds))):
+            prepared[k] = prepare(k)
+            worker.send(prepared[k])
         for k in range(len(bounds)):
-            nxt = prepare(k + 1) if k + 1 < len(bounds) else None  # overlaps the loop on chunk k
-            res = running.result()
+            res = worker.receive()
+            cur = prepared.pop(k)
             a, b = cur.a, cur.b
             n = res.n_steps
             stop = bool(res.faults) or n < b - a
-            if nxt is not None and not stop:
-                running = launch(nxt)  # the loop on chunk k + 1 overlaps the reduction of k
             look, c = cur.look, cur.sp
             if n < b - a:  # a fault: the reducer sees only the samples run, so check all of ref_vel here
                 _as_stream("ref_vel", c.vel, None)
@@ -177,10 +175,11 @@ def execute(
                                "value": float(f.value), "limit": float(f.limit), "line": int(look.line[i])})
             if stop:
                 break
-            cur = nxt
+            if k + 2 < len(bounds):
+                prepared[k + 2] = prepare(k + 2)
+                worker.send(prepared[k + 2])
     finally:
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+        worker.close()
     best_still, _ = _track_standstill(best_still, run_still, done, np.ones(1, bool), None, None, T, flush=True)
     sites.close()
     n_run = max(done, 1)
@@ -223,19 +222,81 @@ def execute(
     )
 
 
+def chunk_bounds(n: int, chunk: int, edge: int | None = None) -> list[tuple[int, int]]:
+    """[start, stop) chunks over n samples: at most ``chunk`` long, with a short first and
+    last one of ``edge`` (default chunk // 10) samples. Only the first chunk's preparation and
+    the last one's reduction do not overlap the loop, so they are kept short."""
+    chunk = max(1, int(chunk))
+    edge = max(1, min(chunk, chunk // 10 if edge is None else int(edge)))
+    cuts = [0, min(n, edge)]
+    while cuts[-1] + chunk < n - edge:
+        cuts.append(cuts[-1] + chunk)
+    cuts += [max(cuts[-1], n - edge), n]
+    cuts = sorted(set(cuts))
+    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+
+
 @dataclass
 class _Chunk:
     """Samples [a, b) ready to run: ``look`` runs ``delay`` + 1 samples past b (for the
-    feedforward), ``sp`` is [a, b) and ``pos`` its setpoints, C-contiguous (b - a, 6);
-    ff (b - a, 6) or None; noise (b - a, 6)."""
+    feedforward), ``sp`` is [a, b); ``inputs`` the loop's checked (ref, acc, noise) arrays
+    (Simulator.inputs)."""
 
     a: int
     b: int
     look: Setpoints
     sp: Setpoints
-    pos: np.ndarray
-    ff: np.ndarray | None
-    noise: np.ndarray
+    inputs: tuple
+
+
+class _Serial:
+    """Runs each chunk when its result is asked for, in this thread."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        self._todo: list[_Chunk] = []
+
+    def send(self, c: _Chunk) -> None:
+        self._todo.append(c)
+
+    def receive(self):
+        return self.sim.advance(self._todo.pop(0).inputs)
+
+    def close(self) -> None:
+        self._todo.clear()
+
+
+class _LoopThread:
+    """One worker thread that advances the simulator over the chunks sent, in order, as soon
+    as each arrives, so the loop goes from one chunk to the next without waiting for this
+    thread (the kernel holds no GIL while it runs)."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        self._todo: queue.SimpleQueue = queue.SimpleQueue()
+        self._done: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._work, name="maglevctl-loop", daemon=True)
+        self._thread.start()
+
+    def _work(self) -> None:
+        while (c := self._todo.get()) is not None:
+            try:
+                self._done.put(self.sim.advance(c.inputs))
+            except BaseException as exc:  # handed to receive(); after a fault: SimulatorHalted
+                self._done.put(exc)
+
+    def send(self, c: _Chunk) -> None:
+        self._todo.put(c)
+
+    def receive(self):
+        r = self._done.get()
+        if isinstance(r, BaseException):
+            raise r
+        return r
+
+    def close(self) -> None:
+        self._todo.put(None)
+        self._thread.join()
 
 
 def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> np.ndarray:

@@ -117,6 +117,12 @@ class Simulator:
         ``draw_noise`` (drawn here when None)."""
         if self.fault is not None:
             raise SimulatorHalted(f"the simulator stopped on a fault: {self.fault.message()}")
+        return self.advance(self.inputs(ref_pos, ref_vel, ref_acc, noise=noise))
+
+    def inputs(self, ref_pos, ref_vel=None, ref_acc=None, *, noise=None) -> tuple:
+        """The checks of ``run``: (ref, acc, noise) arrays as the loop reads them, for
+        ``advance``. With ``noise`` given this reads no loop state, so a caller may check the
+        next stretch while another thread advances the current one (run.runner)."""
         ref = _as_stream("ref_pos", ref_pos, None)
         n = ref.shape[0]
         if ref_vel is not None:
@@ -129,8 +135,8 @@ class Simulator:
             if ref_acc is not None:
                 _as_stream("ref_acc", ref_acc, n)
             acc = np.zeros((1, 6))
-        g0 = self.step
         if noise is None:
+            g0 = self.step
             if self._noise_drawn != g0:
                 raise ValueError(f"noise for samples {g0}..{self._noise_drawn - 1} was drawn ahead: pass it to run()")
             nzs = self.draw_noise(n) if self._noise_on else _NO_NOISE
@@ -139,6 +145,16 @@ class Simulator:
             nzs = np.asarray(noise)
             if nzs.shape != (n, 6) or nzs.dtype != np.float64 or not nzs.flags.c_contiguous:
                 raise ValueError(f"noise must be a C-contiguous float64 ({n}, 6) block from draw_noise, got {nzs.shape}")
+        return ref, acc, nzs
+
+    def advance(self, inputs: tuple) -> SimResult:
+        """Advance by the stretch ``inputs`` (from ``inputs``; the noise blocks in the order
+        drawn)."""
+        if self.fault is not None:
+            raise SimulatorHalted(f"the simulator stopped on a fault: {self.fault.message()}")
+        ref, acc, nzs = inputs
+        n = ref.shape[0]
+        g0 = self.step
         d = self.decimate
         first = -(-g0 // d) * d  # first recorded global index >= g0
         n_rec = max(0, -(-(g0 + n - first) // d))

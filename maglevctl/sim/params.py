@@ -7,6 +7,7 @@ the ziggurat tables. See kernel.py for the index constants and the loop itself.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -186,8 +187,13 @@ def check_allocation_blocks(Tm: np.ndarray, Tinv: np.ndarray) -> None:
         raise ValueError("allocation matrix is not lateral/vertical block diagonal")
 
 
+@functools.lru_cache(maxsize=32)
 def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps: int = 1,
          error_summary: bool = True) -> KernelParams:
+    """The kernel's parameters for ``stage`` in ``mode``. Cached per (frozen, hashable) stage
+    and options: designing the six controllers and the ZOH plant takes ~4 ms, and ``run``
+    builds a simulator twice (a one-sample warm-up, then the run). The arrays are shared
+    between simulators and only ever read."""
     T = stage.sample_period_s
     se, co, fl_ = stage.sensors, stage.coils, stage.force_law
     nm = noise_model(stage)
