@@ -36,6 +36,11 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     runs directly. The stage starts levitated at rest at the stream's first pose (the home
     pose for a program). Tracking error is the actual (true) pose minus the setpoint.
 
+    Long programs run in 50,000-sample chunks (10 s of stage time), so memory stays bounded:
+    a one-hour step-and-repeat program peaks at under 300 MB resident, most of it the
+    imports (python benchmarks/bench_run.py --hour measures it). --save holds its series
+    in memory: decimate it with --save-every for long programs.
+
     Exit status: 0 ok, 1 program error, limit violation or fault, 2 usage error (also a
     PROGRAM or STREAM path that is missing, a directory or unreadable).
 
