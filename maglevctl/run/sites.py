@@ -63,6 +63,21 @@ def _finish(st, T, out, j):
     out[j, _O_MSD] = math.hypot(math.sqrt(vx), math.sqrt(vy))
 
 
+@njit(inline="always", cache=True)
+def _accumulate(st, b, ex, ey, first):
+    """Add (ex, ey) to the sums at st[b:b + 6] = [shift x, y, sum x, y, sum of squares x, y];
+    ``first`` restarts them, shifted by this sample."""
+    if first:
+        st[b], st[b + 1] = ex, ey
+        for i in range(2, 6):
+            st[b + i] = 0.0
+    dx, dy = ex - st[b], ey - st[b + 1]
+    st[b + 2] += dx
+    st[b + 3] += dy
+    st[b + 4] += dx * dx
+    st[b + 5] += dy * dy
+
+
 @njit(cache=True, nogil=True)
 def _site_pass(site, line, ref, moving, err, window, T, st, out):
     """Advance the site state ``st`` (_NST,) over one chunk; finished sites go to out (rows);
@@ -89,26 +104,12 @@ def _site_pass(site, line, ref, moving, err, window, T, st, out):
             st[_EN] = 0.0
             continue
         ex, ey = err[k, 0], err[k, 1]
-        if st[_NDWELL] == 0.0:
-            st[_W0X], st[_W0Y] = ex, ey
-            st[_W1X] = st[_W1Y] = st[_W2X] = st[_W2Y] = 0.0
-        dx, dy = ex - st[_W0X], ey - st[_W0Y]
-        st[_W1X] += dx
-        st[_W1Y] += dy
-        st[_W2X] += dx * dx
-        st[_W2Y] += dy * dy
+        _accumulate(st, _W0X, ex, ey, st[_NDWELL] == 0.0)
         if max(abs(ex), abs(ey)) > window:
             st[_LASTOUT] = st[_NDWELL]
             st[_EN] = 0.0
         else:
-            if st[_EN] == 0.0:
-                st[_E0X], st[_E0Y] = ex, ey
-                st[_E1X] = st[_E1Y] = st[_E2X] = st[_E2Y] = 0.0
-            dx, dy = ex - st[_E0X], ey - st[_E0Y]
-            st[_E1X] += dx
-            st[_E1Y] += dy
-            st[_E2X] += dx * dx
-            st[_E2Y] += dy * dy
+            _accumulate(st, _E0X, ex, ey, st[_EN] == 0.0)
             st[_EN] += 1.0
         st[_NDWELL] += 1.0
     return n_out
