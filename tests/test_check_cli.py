@@ -144,6 +144,9 @@ def test_program_without_motion_warns_in_check_compile_and_run(tmp_path, text):
     assert r.exit_code == 0 and f"{p}:{EMPTY_WARNING}" in r.stderr and out.exists()
     r = CliRunner().invoke(cli, ["run", p, "--ideal"])
     assert r.exit_code == 0 and f"{p}:{EMPTY_WARNING}" in r.stderr and "Traceback" not in r.output
+    r = CliRunner().invoke(cli, ["run", p, "--ideal", "--json"])  # machines get it in the report
+    assert r.exit_code == 0
+    assert [(d["code"], d["line"], d["column"]) for d in json.loads(r.stdout)["warnings"]] == [("W-empty", 1, 1)]
 
 
 def test_a_dwell_is_motion_enough(tmp_path):

@@ -66,6 +66,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
                                  param_hint="PROGRAM|STREAM.npz")
     readable_file_or_exit(source, "stream" if source.endswith(".npz") else "program")
     stage = load_stage_or_exit(stage_path)
+    warnings = []
     try:
         if source.endswith(".npz"):
             sp = load_stream(source, stage)
@@ -74,6 +75,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
             if not b.check.ok:
                 fail_with_diagnostics(DiagnosticError(b.check.diagnostics), b.sources)
             echo_warnings(b.check.diagnostics, b.sources)
+            warnings = [d for d in b.check.diagnostics if d.severity == "warning"]
             sp = b.stream
     except DiagnosticError as err:
         fail_with_diagnostics(err, getattr(err, "sources", None))
@@ -111,6 +113,9 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
         out = to_json(result, source, stage.source)
         out["wall_s"] = wall
         out["load_s"] = load
+        from maglevctl.check.report import diagnostic_json
+
+        out["warnings"] = [diagnostic_json(d) for d in warnings]  # as in check --json
         click.echo(json.dumps(out, indent=1, default=_np_default))
     else:
         click.echo(to_text(result, source, stage.source), nl=False)
