@@ -832,9 +832,9 @@ class _Lowerer:
         for d in res.diagnostics:
             span = d.span if d.span is not None else f.span
             self.err(d.code, d.message, span, *d.notes)
-        if res.diagnostics:
-            return
-        ok = True
+        # the rows that did parse are still checked against the travel, so that one pass
+        # reports every problem of the file; nothing is expanded when any row is bad
+        ok = not res.diagnostics
         for row in res.rows:
             for i, v in ((0, row.x_m), (1, row.y_m)):
                 ok &= self.in_travel(i, v, row.span, f"site {row.label()} at ")
