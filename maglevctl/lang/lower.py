@@ -45,15 +45,19 @@ _UNITS = {LENGTH: "m", ANGLE: "rad", TIME: "s", SPEED: "m/s", ACCEL: "m/s^2", JE
           ANG_SPEED: "rad/s", ANG_ACCEL: "rad/s^2", ANG_JERK: "rad/s^3"}
 
 
-def fmt(v: float, dim: Dim) -> str:
-    """A value in SI with a readable prefix: fmt(0.05, SPEED) -> '50 mm/s'."""
+def fmt(v: float, dim: Dim, scale: float | None = None) -> str:
+    """A value in SI with a readable prefix: fmt(0.05, SPEED) -> '50 mm/s'.
+
+    ``scale`` (SI) chooses the prefix instead of ``v``, so that two values compared in one
+    message share their unit: fmt(0.5, ACCEL, scale=98.7) -> '0.5 m/s^2', not '500 mm/s^2'.
+    """
     if dim == FREQUENCY:
         return f"{v:.4g} Hz"
     if dim == DIMENSIONLESS:
         return f"{v:.6g}"
     unit = _UNITS.get(dim, dim.si_unit())
-    a = abs(v)
-    if a == 0:
+    a = abs(v) if scale is None else abs(scale)
+    if v == 0:
         return "0"
     if not math.isfinite(v) or a >= 1:
         return f"{v:.4g} {unit}"
@@ -496,7 +500,9 @@ class _Lowerer:
              *notes: str) -> bool:
         if value <= limit * (1 + _REL):
             return True
-        self.err(code, f"{what} {fmt(value, dim)} exceeds {limit_name} {fmt(limit, dim)}", span, *notes)
+        # both in the unit of the larger, so the two numbers compare at a glance
+        big = max(abs(value), abs(limit))
+        self.err(code, f"{what} {fmt(value, dim, big)} exceeds {limit_name} {fmt(limit, dim, big)}", span, *notes)
         return False
 
     # ---------------------------------------------------------------- statements
