@@ -203,3 +203,18 @@ def test_a_file_that_is_not_a_program_is_still_a_program_error(tmp_path):
     p.write_bytes(b"\xff\xfe\x00")
     r = CliRunner().invoke(cli, ["check", str(p)])
     assert r.exit_code == 1 and "error[E-file]: cannot read program" in r.stderr and "not UTF-8" in r.stderr
+
+
+def test_summary_table_columns_line_up(tmp_path):
+    """The header and the six axis rows are one width, so every column sits under its title
+    (the angle rows' 'mrad' used to push them two characters right per unit)."""
+    p = write(tmp_path, "move x=1mm theta=0.1mrad\n")
+    r = CliRunner().invoke(cli, ["check", p])
+    assert r.exit_code == 0, r.output
+    lines = r.output.splitlines()
+    head = next(i for i, ln in enumerate(lines) if ln.startswith("axis"))
+    table = lines[head:head + 7]
+    assert [ln.split()[0] for ln in table[1:]] == ["x", "y", "z", "theta", "psi", "phi"]
+    assert len({len(ln) for ln in table}) == 1, "\n".join(table)
+    col = table[0].index("|vel|") + len("|vel|")  # right-aligned numbers end under their title
+    assert all(ln[col - 1] != " " and ln[col] == " " for ln in table[1:]), "\n".join(table)

@@ -64,15 +64,16 @@ class CheckReport:
         lims = self.stage.limits
         lines = [f"duration {self.duration_s:.4f} s, {self.samples} samples at "
                  f"{1 / self.stage.sample_period_s:.0f} Hz"]
-        lines.append(f"{'axis':<6} {'min':>12} {'max':>12} {'range':>27} {'|vel|':>11} {'limit':>9} "
-                     f"{'|acc|':>9} {'limit':>7} {'|jerk|':>9} {'limit':>7}")
+        # every row is the same width: units are padded to 4 ("mm", "um", "mrad")
+        lines.append(f"{'axis':<6} {'min':>9} {'':<4} {'max':>9} {'':<4} {'range':>22} {'':<4} {'|vel|':>11} "
+                     f"{'limit':>9} {'|acc|':>9} {'limit':>7} {'|jerk|':>9} {'limit':>7}")
         for a in AXES:
             p, ax = self.peaks[a], lims.axis(a)
             k = 1e3 if a in ("x", "y", "theta", "psi", "phi") else 1e6
             unit = {"x": "mm", "y": "mm", "z": "um"}.get(a, "mrad")
             vk = 1e3
             lines.append(
-                f"{a:<6} {p.min * k:>9.4f} {unit:<2} {p.max * k:>9.4f} {unit:<2} "
+                f"{a:<6} {p.min * k:>9.4f} {unit:<4} {p.max * k:>9.4f} {unit:<4} "
                 f"[{ax.min * k:>9.4f}, {ax.max * k:>9.4f}] {unit:<4} "
                 f"{p.vel * vk:>11.5g} {ax.vel * vk:>9.4g} {p.acc:>9.4g} {ax.acc:>7.4g} {p.jerk:>9.4g} {ax.jerk:>7.4g}"
             )
