@@ -84,7 +84,9 @@ def parse_partial(text: str, file: str) -> tuple[ast.Program, list[Diagnostic]]:
             m = _LET_RE.match(line)
             if m:
                 broken.add(m.group(1))
-            if code.rstrip().endswith("{"):
+            # a broken 'repeat' header still opens its block, so its '}' matches; a '{' on any
+            # other line opens nothing (it would leave a phantom block and iteration notes)
+            if code.rstrip().endswith("{") and re.match(r"\s*repeat\b", code):
                 node = ast.Repeat(None, (), _line_span(file, lineno, line), text=line.strip())
             elif code.strip() == "}":
                 node = "close"
