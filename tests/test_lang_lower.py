@@ -242,3 +242,17 @@ def test_every_example_in_the_language_doc_compiles(stage):
         compile_(stage, block)
         checked += 1
     assert checked >= 11
+
+
+def test_grid_range_error_names_each_axis_travel_of_an_asymmetric_stage(tmp_path):
+    """With x and y travels that differ, the message gives both (it gave the x range as 'x, y')."""
+    from maglevctl.stage import load_stage
+
+    toml = tmp_path / "narrow.toml"
+    toml.write_text("[limits.x]\nmin = -0.03\nmax = 0.03\n", encoding="utf-8")
+    narrow = load_stage(toml)
+    with pytest.raises(DiagnosticError) as ei:
+        compile_(narrow, "grid cols=9 rows=9 pitch=10mm origin=(-40mm,-40mm)\n")
+    (d,) = ei.value.diagnostics
+    assert d.code == "E-range"
+    assert d.message == "18 of 81 grid sites are outside the travel x in [-30 mm, 30 mm], y in [-60 mm, 60 mm]"

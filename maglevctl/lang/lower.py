@@ -658,8 +658,10 @@ class _Lowerer:
         bad = [(x, y) for x, y in xy if not (lim.x.min - _EPS_POS <= x <= lim.x.max + _EPS_POS
                                              and lim.y.min - _EPS_POS <= y <= lim.y.max + _EPS_POS)]
         if bad:
-            self.err("E-range", f"{len(bad)} of {n} grid sites are outside the travel x, y in "
-                     f"[{fmt(lim.x.min, LENGTH)}, {fmt(lim.x.max, LENGTH)}]", node.span,
+            xr = f"[{fmt(lim.x.min, LENGTH)}, {fmt(lim.x.max, LENGTH)}]"
+            yr = f"[{fmt(lim.y.min, LENGTH)}, {fmt(lim.y.max, LENGTH)}]"
+            travel = f"x, y in {xr}" if xr == yr else f"x in {xr}, y in {yr}"
+            self.err("E-range", f"{len(bad)} of {n} grid sites are outside the travel {travel}", node.span,
                      f"the grid spans x {fmt(min(p[0] for p in xy), LENGTH)} to {fmt(max(p[0] for p in xy), LENGTH)}, "
                      f"y {fmt(min(p[1] for p in xy), LENGTH)} to {fmt(max(p[1] for p in xy), LENGTH)}")
             return
