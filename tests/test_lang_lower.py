@@ -256,3 +256,19 @@ def test_grid_range_error_names_each_axis_travel_of_an_asymmetric_stage(tmp_path
     (d,) = ei.value.diagnostics
     assert d.code == "E-range"
     assert d.message == "18 of 81 grid sites are outside the travel x in [-30 mm, 30 mm], y in [-60 mm, 60 mm]"
+
+
+def test_site_indices_are_unique_across_site_statements(stage):
+    """Every exposure site of the program has its own index, in the order the sites are run:
+    run tells sites apart by a change of index, so a 'site' followed by a 'grid' (both 0) or a
+    one-site grid in a repeat (0, 0) used to be reported as one merged site."""
+    text = ("site x=1mm y=1mm dwell=10ms\n"
+            "grid cols=2 rows=1 pitch=5mm origin=(0mm,0mm) dwell=10ms\n"
+            "site x=3mm y=3mm\n"
+            "repeat 2 {\n  grid cols=1 rows=1 pitch=1mm origin=(-2mm,0mm) dwell=10ms\n}\n")
+    p = compile_(stage, text)
+    moves = [op for op in p.ops if isinstance(op, ir.Move)]
+    assert [m.origin.site for m in moves] == [0, 1, 2, 3, 4, 5]
+    assert [m.target[:2] for m in moves] == [(1e-3, 1e-3), (0.0, 0.0), (5e-3, 0.0), (3e-3, 3e-3),
+                                             (-2e-3, 0.0), (-2e-3, 0.0)]
+    assert all(d.origin.site == m.origin.site for m, d in zip(moves[:3], [op for op in p.ops if isinstance(op, ir.Dwell)]))

@@ -146,7 +146,9 @@ class _Lowerer:
         self._hinted: set[int] = set()
         self._suggested: set[str] = set()
         self.too_long = False
-        self.n_site_stmts = 0  # 'site' statements so far: each is its own exposure site
+        # exposure sites so far, of every site/grid/sites/wafer statement: each site gets its own
+        # index, so run never merges two sites that follow each other (a 'site' then a 'grid')
+        self.n_sites = 0
 
     # ---------------------------------------------------------------- diagnostics
     def err(self, code: str, message: str, span: Span | None, *notes: str) -> None:
@@ -609,10 +611,11 @@ class _Lowerer:
     def _expand_sites(self, xy: list[tuple[float, float]], dwell, settle) -> None:
         if not self.room_for(len(xy) * (2 if dwell else 1), f"'{self.stmt.name}' with {len(xy):,} sites"):
             return
-        for k, (x, y) in enumerate(xy):
+        for x, y in xy:
             target = list(self.pose)
             target[0], target[1] = x, y
-            org = self.origin(site=k)
+            org = self.origin(site=self.n_sites)
+            self.n_sites += 1
             self.emit(ir.Move(tuple(target), self.mlimits, org), self._move_time(target, None))
             if dwell:
                 self.emit(ir.Dwell(dwell, org, settle), dwell)
@@ -630,8 +633,8 @@ class _Lowerer:
             return
         target = list(self.pose)
         target[0], target[1] = x, y
-        org = self.origin(site=self.n_site_stmts)
-        self.n_site_stmts += 1
+        org = self.origin(site=self.n_sites)
+        self.n_sites += 1
         self.emit(ir.Move(tuple(target), self.mlimits, org), self._move_time(target, None))
         if dwell:
             self.emit(ir.Dwell(dwell, org, settle), dwell)
