@@ -272,3 +272,9 @@ def test_site_indices_are_unique_across_site_statements(stage):
     assert [m.target[:2] for m in moves] == [(1e-3, 1e-3), (0.0, 0.0), (5e-3, 0.0), (3e-3, 3e-3),
                                              (-2e-3, 0.0), (-2e-3, 0.0)]
     assert all(d.origin.site == m.origin.site for m, d in zip(moves[:3], [op for op in p.ops if isinstance(op, ir.Dwell)]))
+
+
+def test_one_value_tuple_message_is_singular(stage):
+    with pytest.raises(DiagnosticError) as ei:
+        compile_(stage, "circle center=(0mm) radius=1mm speed=1mm/s\n")
+    assert ei.value.diagnostics[0].message == "center must be a pair (a, b), got 1 value"

@@ -459,7 +459,7 @@ class _Lowerer:
             return None
         if isinstance(v, ast.Tuple):
             if len(v.items) != 2:
-                self.err("E-dim", f"{a.name} must be a pair (a, b), got {len(v.items)} values", v.span)
+                self.err("E-dim", f"{a.name} must be a pair (a, b), got {len(v.items)} value{'s' if len(v.items) != 1 else ''}", v.span)
                 return None
             out = [self.q(ast.Arg(a.name, i, i.span), dim, positive=positive) for i in v.items]
             return None if None in out else (out[0], out[1])
