@@ -243,7 +243,9 @@ def test_pattern_approach_is_reported_apart(stage):
     row = next(s for s in j["statements"] if s["text"].startswith("circle"))
     assert "approach" in row
     total = sum(s["duration_s"] + s.get("approach", {}).get("duration_s", 0.0) for s in j["statements"])
-    assert total == pytest.approx(j["duration_s"], abs=1e-9)
+    # rows count one 200 us period per sample; the program's duration ends at the last sample
+    assert total == pytest.approx(j["simulated_s"], abs=1e-9)
+    assert total == pytest.approx(j["duration_s"] + 2e-4, abs=1e-9)
     # the 5 mm approach at 0.5 m/s^2 lags tens of um; the circle itself far less
     assert row["approach"]["tracking"]["x"]["max_m"] > 10e-6
     assert row["tracking"]["y"]["rms_m"] < 0.1 * row["approach"]["tracking"]["x"]["rms_m"]
@@ -263,3 +265,29 @@ def test_feedforward_alignment_and_what_limits_it(stage):
     e_linear = np.abs(simulate(stage, sp.pos, ref_acc=aligned, linear=True, feedforward=True).true - sp.pos)[:, 1].max()
     assert e_aligned < 0.7 * e_plain
     assert e_linear < 10e-9 < e_aligned
+
+
+def test_a_statements_settle_window_times_its_own_sites(tmp_path, stage):
+    """site ... settle= sets that site's window; the others use --settle (QA: settle= was ignored)."""
+    p = write(tmp_path, "site x=5mm y=0mm dwell=800ms settle=5um\n"
+                        "site x=0mm y=0mm dwell=800ms settle=1nm\n"
+                        "site x=2mm y=0mm dwell=800ms\n")
+    r = CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "1"])
+    assert r.exit_code == 0, r.output
+    sites = json.loads(r.stdout)["sites"]
+    assert [s["window_m"] for s in sites] == pytest.approx([5e-6, 1e-9, 50e-9])
+    assert sites[1]["settle_s"] is None  # 1 nm is far inside the 10 nm noise: never
+    # the same site timed against 5 um by --settle settles at the same instant as with settle=5um
+    wide = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "1", "--settle", "5um"]).stdout)["sites"]
+    assert sites[0]["settle_s"] == wide[0]["settle_s"] < wide[2]["settle_s"] + 0.2
+    assert sites[2]["settle_s"] > wide[2]["settle_s"]  # 50 nm takes longer than 5 um
+    text = CliRunner().invoke(cli, ["run", str(p), "--seed", "1"]).stdout
+    assert "window nm" in text and "unless the program's settle=" in text
+
+
+def test_run_duration_is_the_programs_as_check_says(tmp_path):
+    p = write(tmp_path, "dwell 1s\n")
+    run = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json", "--ideal"]).stdout)
+    check = json.loads(CliRunner().invoke(cli, ["check", str(p), "--json"]).stdout)
+    assert run["duration_s"] == pytest.approx(check["duration_s"], abs=1e-12)
+    assert run["simulated_s"] == pytest.approx(run["duration_s"] + 2e-4)  # one period per sample

@@ -20,7 +20,7 @@ from maglevctl.cli.common import (LengthParam, echo_warnings, fail_with_diagnost
 @click.option("--ideal", is_flag=True, help="No sensor noise, no sensor or DAC quantisation.")
 @click.option("--feedforward", is_flag=True, help="Add acceleration feedforward m*a and J*alpha to the paper's feedback loop.")
 @click.option("--settle", "settle_m", type=LengthParam(positive=True), default="50nm", show_default=True,
-              help="Settle window for step-and-repeat sites (on x and y, about the setpoint).")
+              help="Settle window for step-and-repeat sites (on x and y, about the setpoint); a statement's own settle= takes precedence for its sites.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
               help="Draw XY path, tracking error, coil power and the standstill noise spectrum.")

@@ -77,7 +77,7 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
                 n = math.ceil(op.duration_s / cycle_s - 1e-9)
                 if total + n > limit_cycles:
                     raise too_large(program, op.origin, total + n, cycle_s, max_samples)
-                add(Hold(cur.copy(), n * cycle_s, op.origin), None)
+                add(Hold(cur.copy(), n * cycle_s, op.origin, op.settle_m), None)
                 continue
             if isinstance(op, ir.Move):
                 add(Line(plan_line(cur, op.target, op.limits, op.speed_mps, cycle_s), op.origin), op.limits)

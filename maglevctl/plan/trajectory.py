@@ -33,6 +33,7 @@ class Hold:
     pose: np.ndarray  # (6,)
     duration_s: float
     origin: ir.Origin
+    settle_m: float | None = None  # the dwell's settle= window for the run report (ir.Dwell)
     kind = "hold"
 
     @property

@@ -47,13 +47,14 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         statements.append({"line": None, "text": "(end of program hold)", "duration_s": s["n"] * T,
                            "tracking": _track(s), "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]}})
     sites = [{"index": s.index, "line": s.line, "x_m": s.x_m, "y_m": s.y_m, "move_s": s.move_s,
-              "settle_s": _num(s.settle_s), "dwell_s": s.dwell_s, "ma_m": _num(s.ma_m), "msd_m": _num(s.msd_m)}
+              "settle_s": _num(s.settle_s), "dwell_s": s.dwell_s, "ma_m": _num(s.ma_m), "msd_m": _num(s.msd_m),
+              "window_m": _num(s.window_m)}
              for s in r.sites]
     out = {
         "ok": not r.faults,
         "program": program,
         "stage": stage_source,
-        "duration_s": r.n_samples * T,
+        "duration_s": max(r.n_samples - 1, 0) * T,  # the program's, t of the last sample: as check and compile say
         "simulated_s": r.n_run * T,
         "samples": r.n_samples,
         "seed": r.seed,
@@ -86,7 +87,7 @@ def site_totals(r: RunResult) -> dict | None:
         "mean_settle_s": float(np.mean(settled)) if settled else None,
         "max_settle_s": float(np.max(settled)) if settled else None,
         "site_time_s": total_time,
-        "sites_per_hour": 3600.0 * len(r.sites) / (r.n_samples * r.period_s) if r.n_samples else None,
+        "sites_per_hour": 3600.0 * len(r.sites) / ((r.n_samples - 1) * r.period_s) if r.n_samples > 1 else None,
     }
 
 
@@ -160,6 +161,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     L.append(f"maglevctl run  {program or ''}")
     L.append(f"  stage {stage_source}; {mode}; {'acceleration feedforward' if r.feedforward else 'feedback only (paper loop)'}")
     L.append(f"  duration {j['duration_s']:.4f} s, {r.n_samples} samples at {1 / r.period_s:.0f} Hz"
+             f" (one control period each: the rows below add up to {r.n_samples * r.period_s:.4f} s)"
              + ("" if r.n_run == r.n_samples else f"; STOPPED after {r.n_run * r.period_s:.4f} s"))
     L.append(f"  tracking error = {j['error_definition']}")
     L.append("")
@@ -200,12 +202,16 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         L.append(table_row(line, text + it, row["duration_s"], row["tracking"], row["power"]["mean_W"]))
     if r.sites:
         L.append("")
-        L.append(f"Step and repeat (settle window +-{r.settle_window_m * 1e9:.0f} nm on x and y; MA, MSD: norms over x, y of the mean and std of the error over the dwell after settling)")
-        L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'MA nm':>7} {'MSD nm':>7}")
+        own = any(s.window_m != r.settle_window_m for s in r.sites)  # some statement gives settle=
+        win = (f"+-{r.settle_window_m * 1e9:.0f} nm unless the program's settle= gives another (column 'window')"
+               if own else f"+-{r.settle_window_m * 1e9:.0f} nm")
+        L.append(f"Step and repeat (settle window {win} on x and y; MA, MSD: norms over x, y of the mean and std of the error over the dwell after settling)")
+        L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'MA nm':>7} {'MSD nm':>7}"
+                 + (f" {'window nm':>9}" if own else ""))
         for s in r.sites:
             st = "never" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}"
             L.append(f"  {s.index:>4} {s.x_m * 1e3:9.3f} {s.y_m * 1e3:9.3f} {s.move_s * 1e3:8.1f} {st:>9}"
-                     f" {s.ma_m * 1e9:7.2f} {s.msd_m * 1e9:7.2f}")
+                     f" {s.ma_m * 1e9:7.2f} {s.msd_m * 1e9:7.2f}" + (f" {s.window_m * 1e9:9.0f}" if own else ""))
         tot = j["site_totals"]
         ms = "n/a" if tot["mean_settle_s"] is None else f"{tot['mean_settle_s'] * 1e3:.1f} ms"
         L.append(f"  {tot['sites']} sites: moves {tot['move_s']:.3f} s, dwells {tot['dwell_s']:.3f} s, "

@@ -101,7 +101,7 @@ def execute(
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
-    sites = SiteTracker(settle_m, T)
+    sites = SiteTracker(settle_m, T, getattr(sp, "site_settle_m", None))  # a program's settle= wins for its sites
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
     weight = stage.mass.weight_N

@@ -3,7 +3,8 @@
 A site is a run of consecutive samples with the same site index >= 0. Its move ends at the
 last sample with a moving setpoint; the rest is the dwell. The settle time counts from the
 end of the move until the planar error max(|e_x|, |e_y|) enters the +-window and stays
-there to the end of the dwell; None when it never does (the last dwell sample is outside).
+there to the end of the dwell (the window is the site's own ``settle=`` from the program
+where it gives one, else the run's default); None when it never does (the last dwell sample is outside).
 MA and MSD are the norms over (x, y) of the mean and the (population) standard deviation of
 the error over the exposure: the dwell after settling, or the whole dwell when the site
 never settles.
@@ -27,10 +28,11 @@ from numba import njit
 _SITE, _LINE, _N, _NDWELL, _LASTOUT, _REFX, _REFY = 0, 1, 2, 3, 4, 5, 6
 _W0X, _W0Y, _W1X, _W1Y, _W2X, _W2Y = 7, 8, 9, 10, 11, 12  # whole dwell: shift, sum, sum of squares
 _E0X, _E0Y, _E1X, _E1Y, _E2X, _E2Y, _EN = 13, 14, 15, 16, 17, 18, 19  # since the last outside sample
-_NST = 20
+_WIN = 20  # this site's window (m)
+_NST = 21
 # one finished site per row of out[...]
-_O_SITE, _O_LINE, _O_REFX, _O_REFY, _O_MOVE, _O_SETTLE, _O_NDWELL, _O_MA, _O_MSD = range(9)
-_NOUT = 9
+_O_SITE, _O_LINE, _O_REFX, _O_REFY, _O_MOVE, _O_SETTLE, _O_NDWELL, _O_MA, _O_MSD, _O_WIN = range(10)
+_NOUT = 10
 
 
 @njit(cache=True, nogil=True)
@@ -43,6 +45,7 @@ def _finish(st, T, out, j):
     out[j, _O_REFY] = st[_REFY]
     out[j, _O_MOVE] = (n - nd) * T
     out[j, _O_NDWELL] = nd
+    out[j, _O_WIN] = st[_WIN]
     if nd == 0:
         out[j, _O_SETTLE] = math.nan
         out[j, _O_MA] = math.nan
@@ -79,9 +82,10 @@ def _accumulate(st, b, ex, ey, first):
 
 
 @njit(cache=True, nogil=True)
-def _site_pass(site, line, ref, moving, err, window, T, st, out):
+def _site_pass(site, line, ref, moving, err, window, wins, T, st, out):
     """Advance the site state ``st`` (_NST,) over one chunk; finished sites go to out (rows);
-    returns how many. site, line (n,) int; ref, err (n, >= 2); moving (n,) bool."""
+    returns how many. site, line (n,) int; ref, err (n, >= 2); moving (n,) bool; wins (S,)
+    the window per site index (NaN: ``window``, the default)."""
     n_out = 0
     for k in range(site.shape[0]):
         s = site[k]
@@ -93,6 +97,7 @@ def _site_pass(site, line, ref, moving, err, window, T, st, out):
             st[_SITE] = s
             st[_LINE] = line[k]
             st[_LASTOUT] = -1.0
+            st[_WIN] = wins[s] if 0 <= s < wins.shape[0] and wins[s] == wins[s] else window
         if s < 0:
             continue
         st[_N] += 1.0
@@ -105,7 +110,7 @@ def _site_pass(site, line, ref, moving, err, window, T, st, out):
             continue
         ex, ey = err[k, 0], err[k, 1]
         _accumulate(st, _W0X, ex, ey, st[_NDWELL] == 0.0)
-        if max(abs(ex), abs(ey)) > window:
+        if max(abs(ex), abs(ey)) > st[_WIN]:
             st[_LASTOUT] = st[_NDWELL]
             st[_EN] = 0.0
         else:
@@ -126,15 +131,24 @@ class SiteResult:
     dwell_s: float
     ma_m: float
     msd_m: float
+    window_m: float = float("nan")  # the settle window the site was timed against
 
 
 class SiteTracker:
     """Sites of a stream fed chunk by chunk (see the module docstring); ``sites`` lists the
-    finished ones in time order, ``close()`` finishes the last. Holds no samples."""
+    finished ones in time order, ``close()`` finishes the last. Holds no samples.
 
-    def __init__(self, window_m: float, period_s: float):
+    window_m: the default settle window; windows: site index -> its own window (the
+    program's ``settle=``), which takes precedence for that site.
+    """
+
+    def __init__(self, window_m: float, period_s: float, windows: dict | None = None):
         self.window = float(window_m)
         self.T = float(period_s)
+        windows = windows or {}
+        self._wins = np.full(max(windows, default=-1) + 1, np.nan)
+        for k, w in windows.items():
+            self._wins[int(k)] = float(w)
         self.sites: list[SiteResult] = []
         self._st = np.zeros(_NST)
         self._st[_SITE] = -1.0
@@ -148,7 +162,7 @@ class SiteTracker:
         if len(self._out) < n + 1:
             self._out = np.empty((n + 1, _NOUT))
         k = _site_pass(np.asarray(site), np.asarray(line), ref, np.asarray(moving, dtype=np.bool_), err,
-                       self.window, self.T, self._st, self._out)
+                       self.window, self._wins, self.T, self._st, self._out)
         self._collect(k)
 
     def close(self) -> None:
@@ -166,4 +180,5 @@ class SiteTracker:
             settle = None if math.isnan(row[_O_SETTLE]) else float(row[_O_SETTLE])
             self.sites.append(SiteResult(int(row[_O_SITE]), float(row[_O_REFX]), float(row[_O_REFY]),
                                          int(row[_O_LINE]), float(row[_O_MOVE]), settle,
-                                         float(row[_O_NDWELL]) * self.T, float(row[_O_MA]), float(row[_O_MSD])))
+                                         float(row[_O_NDWELL]) * self.T, float(row[_O_MA]), float(row[_O_MSD]),
+                                         float(row[_O_WIN])))
