@@ -89,9 +89,19 @@ def load_stream(path: str | Path, stage):
         err.sources = {}  # type: ignore[attr-defined]
         raise err
 
+    import zipfile
+
+    # np.load reads anything that is not a zip as a pickle and then refuses it, which says
+    # "pickled data" about a text file: tell what the file is not instead
+    if not zipfile.is_zipfile(path):
+        fail("not an .npz archive of arrays (maglevctl compile -o FILE.npz writes one)")
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
+    except ValueError as exc:
+        if "allow_pickle" in str(exc):
+            fail("holds object arrays; a setpoint stream holds numeric arrays only")
+        fail(f"cannot read setpoint stream: {exc}")
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the same user error
         fail(f"cannot read setpoint stream: {exc}")
     missing = [k for k in ("t", "pos") if k not in data]

@@ -189,6 +189,18 @@ def test_bad_stream_is_an_error_not_a_traceback(tmp_path):
     assert r.exception is None or isinstance(r.exception, SystemExit)
 
 
+@pytest.mark.parametrize("kind, needle", [("text", "not an .npz archive of arrays"),
+                                           ("objects", "holds object arrays")])
+def test_a_file_that_is_no_stream_says_what_it_is_not(tmp_path, kind, needle):
+    p = tmp_path / "x.npz"
+    if kind == "text":
+        p.write_text("junk\n")  # np.load alone calls this "pickled (object) data"
+    else:
+        np.savez(p, t=np.arange(3) * 2e-4, pos=np.array([object()] * 3))
+    r = CliRunner().invoke(cli, ["run", str(p)])
+    assert r.exit_code == 1 and needle in r.stderr and "pickle" not in r.stderr, r.output
+
+
 def test_sites_report_and_outputs(tmp_path, stage):
     p = write(tmp_path, "grid cols=3 rows=2 pitch=2mm origin=(-2mm,-1mm) order=serpentine dwell=150ms\n")
     png, npz = tmp_path / "r.png", tmp_path / "r.npz"
