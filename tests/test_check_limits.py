@@ -40,7 +40,7 @@ def test_tilt_moves_sensor_out_of_range(stage):
     lim = limits(stage)
     _, rep = check(stage, [ir.Move((0, 0, 90e-6, 0.4e-3, 0, 0), lim, ir.Origin(0))])
     msgs = [d.message for d in rep.diagnostics]
-    assert msgs == ["vertical sensor C reading reaches 123.7 µm, above the limit 100 µm of [0 m, 100 µm]"]
+    assert msgs == ["vertical sensor C reading reaches 123.7 µm, above the limit 100 µm of [0, 100 µm]"]
 
 
 def test_fast_sine_names_value_and_limit(stage):

@@ -109,7 +109,7 @@ class _Collector:
 
 def _range_check(col: _Collector, seg, vals: np.ndarray, lo: float, hi: float, what: str, fmt, ordered: bool) -> None:
     tol = _tol(max(abs(lo), abs(hi)), hi - lo)
-    rng = f"[{fmt(lo)}, {fmt(hi)}]"
+    rng = f"[{fmt(lo) if lo else '0'}, {fmt(hi)}]"  # '[0, 100 µm]' as the statement checks write it, not '[0 m, ...
     if vals.max(initial=lo) > hi + tol:
         col.report(seg, vals > hi + tol, vals, what + " hi",
                    lambda v: f"{what} reaches {fmt(v)}, above the limit {fmt(hi)} of {rng}", True, ordered, True)
