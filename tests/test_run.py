@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from maglevctl.cli import cli
 from maglevctl.physics.hover import hover
 from maglevctl.pipeline import build
-from maglevctl.run import execute, to_json
+from maglevctl.run import execute, to_json, to_text
 from maglevctl.run.runner import aligned_feedforward
 
 PROGRAMS = Path(__file__).resolve().parent.parent / "programs"
@@ -303,3 +303,26 @@ def test_run_duration_is_the_programs_as_check_says(tmp_path):
     check = json.loads(CliRunner().invoke(cli, ["check", str(p), "--json"]).stdout)
     assert run["duration_s"] == pytest.approx(check["duration_s"], abs=1e-12)
     assert run["simulated_s"] == pytest.approx(run["duration_s"] + 2e-4)  # one period per sample
+
+
+def test_zoom_keeps_the_full_rate_error_vector_and_short_rests_give_no_spectrum(tmp_path, stage):
+    import warnings
+
+    from maglevctl.run.plots import plot_run
+    from maglevctl.run.report import standstill_noise
+
+    sp = build(PROGRAMS / "backforth.prog", stage).stream
+    r = execute(stage, sp, seed=0)
+    z = r.extra["zoom"]
+    d = z["true"][z["k"]] - z["ref"][z["k"]]
+    # the vector drawn is the sample of largest planar error, at full rate
+    assert float(np.hypot(*d)) == pytest.approx(z["emax"], rel=1e-12)
+    assert z["emax"] >= float(np.hypot(r.trace["err"][:, 0], r.trace["err"][:, 1]).max())
+    assert len(z["ref"]) > 100  # not the few decimated points of the trace
+    # its longest rest is a 50 ms dwell: its second half is settling, not noise
+    assert standstill_noise(r) is None and "Standstill noise" not in to_text(r)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plot_run(r, tmp_path / "bf.png")
+    assert not [w for w in caught if "limits" in str(w.message)], [str(w.message) for w in caught]
+    assert (tmp_path / "bf.png").stat().st_size > 50_000

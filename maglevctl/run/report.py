@@ -91,18 +91,33 @@ def site_totals(r: RunResult) -> dict | None:
     }
 
 
+MIN_STANDSTILL_TAIL_S = 0.1
+"""Shortest analysed rest (the second half of the longest one) for a noise figure: 10 Hz
+bins. A shorter rest, e.g. the 50 ms dwell of backforth.prog, is mostly the settling tail."""
+
+PEAK_FROM_HZ = 20.0
+"""The spectrum peak is sought above this: below it the slow settling tail (the pole near
+-10 rad/s) still shows through the quadratic detrend."""
+
+
+def has_standstill(r: RunResult) -> bool:
+    """True when the longest rest is long enough for the noise figures and spectrum."""
+    return bool(r.standstill) and len(r.standstill["err"]) // 2 * r.period_s >= MIN_STANDSTILL_TAIL_S
+
+
 def standstill_noise(r: RunResult) -> dict | None:
     """rms of the *measured* error over the longest stretch at rest (what the paper's Fig. 10
     shows): its second half, with a quadratic trend (the settling tail) removed."""
-    if not r.standstill or len(r.standstill["err"]) < 128:
+    if not has_standstill(r):
         return None
     e = detrend(standstill_tail(r))
     rms = np.sqrt(np.mean(e * e, axis=0))
     f, P = spectrum(e[:, 0], r.period_s)
+    hi = f >= PEAK_FROM_HZ
     t0 = r.standstill["t0_s"] + (len(r.standstill["err"]) - len(e)) * r.period_s
     return {"t0_s": t0, "duration_s": len(e) * r.period_s, "line": r.standstill["line"],
             "measured_rms": {a: float(rms[i]) for i, a in enumerate(AXES)},
-            "x_peak_hz": float(f[1:][np.argmax(P[1:])]) if len(f) > 1 else None}
+            "x_peak_hz": float(f[hi][np.argmax(P[hi])]) if hi.any() else None}
 
 
 def standstill_tail(r: RunResult) -> np.ndarray:
@@ -223,7 +238,8 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         L.append(f"Standstill noise (measured error at rest, second half, quadratic trend removed, {ns['duration_s']:.3f} s"
                  f" from line {ns['line']}): "
                  f"x {ns['measured_rms']['x'] * 1e9:.2f} nm rms, y {ns['measured_rms']['y'] * 1e9:.2f} nm, "
-                 f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; x spectrum peak {ns['x_peak_hz']:.0f} Hz (paper: 10 nm rms, ~150 Hz)")
+                 f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; x spectrum peak {ns['x_peak_hz']:.0f} Hz above {PEAK_FROM_HZ:.0f} Hz"
+                 " (paper: 10 nm rms, ~150 Hz)")
     if r.faults:
         L.append("")
         L.append("FAULTS")

@@ -110,6 +110,7 @@ def execute(
              "peak_phase": 0.0, "sum_i2": np.zeros(9), "dac_sat": 0, "cur_sat": 0}
     faults: list[dict] = []
     best_still: dict | None = None
+    zoom: dict | None = None  # full-rate xy around the largest planar error, for the plot's inset
     run_still = None  # the still stretch open at the end of the last chunk
     done = 0
     bounds = chunk_bounds(N, chunk_samples)
@@ -166,6 +167,7 @@ def execute(
                     series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
                                control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
                 best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, c, T)
+                zoom = _track_zoom(zoom, a, err, c.pos, res.true[:n])
             done = a + n
             if progress:
                 progress(done, N)
@@ -218,7 +220,8 @@ def execute(
         by_approach={k: approach.summary(k) for k in approach.n},
         by_iteration=by_iter, sites=sites.sites, power=power, faults=faults,
         trace=trace.arrays() if trace.parts else {}, standstill=best_still, statements=sp.statements,
-        extra={"series": series.arrays()} if series is not None and series.parts else {},
+        extra={**({"series": series.arrays()} if series is not None and series.parts else {}),
+               **({"zoom": zoom} if zoom is not None else {})},
     )
 
 
@@ -314,6 +317,25 @@ def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> 
     n = len(acc)
     pad = np.vstack([acc, np.repeat(acc[-1:], delay + 1, axis=0)])
     return 0.5 * (pad[delay:delay + n] + pad[delay + 1:delay + 1 + n])
+
+
+ZOOM_HALF = 500
+"""Samples kept either side of the largest planar error (0.1 s at 5 kHz) for the plot's zoom."""
+
+
+def _track_zoom(best: dict | None, offset: int, err, ref, true) -> dict | None:
+    """Keep the full-rate setpoint and actual (x, y) around the largest planar error so far:
+    {"emax", "sample", "k" (its row), "ref", "true" ((m, 2) m)}. The decimated trace is too
+    sparse at speed (a point every few ms) to show the error vector itself."""
+    if not len(err):
+        return best
+    ep = np.hypot(err[:, 0], err[:, 1])
+    k = int(np.argmax(ep))
+    if best is not None and not ep[k] > best["emax"]:
+        return best
+    lo, hi = max(0, k - ZOOM_HALF), min(len(ep), k + ZOOM_HALF + 1)
+    return {"emax": float(ep[k]), "sample": offset + k, "k": k - lo,
+            "ref": np.array(ref[lo:hi, :2]), "true": np.array(true[lo:hi, :2])}
 
 
 def _track_standstill(best, run, offset, moving, meas_err, block, T, flush=False):
