@@ -5,9 +5,9 @@
 trajectory block by block when the stream is long (plan.sample.LazySetpoints), and feeds
 each chunk to the streaming accumulators.
 
-Two stages overlap on two cores. A worker thread runs the loop (kernel.run releases the
-GIL) on chunk k while this thread reduces chunk k - 1 and prepares chunk k + 1: its
-setpoints, feedforward and measurement-noise block (noise.draw_block, also GIL-free). The
+Two stages overlap on two cores (run/overlap.py). A worker thread runs the loop (kernel.run
+releases the GIL) on chunk k while this thread reduces chunk k - 1 and prepares chunk k + 1:
+its setpoints, feedforward and measurement-noise block (noise.draw_block, also GIL-free). The
 results do not depend on the overlap (``threads=False`` runs the same steps one after
 another; tests/test_run.py compares the two). On one core it is the same work, serially.
 
@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import math
 import os
-import queue
-import threading
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -32,6 +30,7 @@ import numpy as np
 
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats
+from maglevctl.run.overlap import Chunk, LoopThread, Serial, chunk_bounds
 from maglevctl.stage.description import AXES, MOTORS, Stage
 
 DEFAULT_SETTLE_M = 50e-9
@@ -116,7 +115,7 @@ def execute(
     bounds = chunk_bounds(N, chunk_samples)
     noise_bufs = [np.empty((min(N, chunk_samples), 6)) for _ in range(2)]  # block k in k % 2
 
-    def prepare(k: int) -> _Chunk:
+    def prepare(k: int) -> Chunk:
         """Chunk k's setpoints, feedforward and noise block, checked (this thread, while the
         loop runs earlier chunks)."""
         a, b = bounds[k]
@@ -126,10 +125,10 @@ def execute(
         # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not in the worker
         noise = sim.draw_noise(b - a, noise_bufs[k % 2][: b - a])
         # ref_vel is unused by the loop; reducer.reduce checks it
-        return _Chunk(a, b, look, c, sim.inputs(np.ascontiguousarray(c.pos, dtype=float), None, ff, noise=noise))
+        return Chunk(a, b, look, c, sim.inputs(np.ascontiguousarray(c.pos, dtype=float), None, ff, noise=noise))
 
     use_threads = (os.cpu_count() or 1) > 1 if threads is None else bool(threads)
-    worker = _LoopThread(sim) if use_threads and len(bounds) > 1 else _Serial(sim)
+    worker = LoopThread(sim) if use_threads and len(bounds) > 1 else Serial(sim)
     # two chunks in flight: chunk k + 2 is prepared (into k's noise block) and sent once the
     # loop is done with k and k is reduced (the loop then writes k + 2 into k's record buffers)
     prepared = {}
@@ -223,83 +222,6 @@ def execute(
         extra={**({"series": series.arrays()} if series is not None and series.parts else {}),
                **({"zoom": zoom} if zoom is not None else {})},
     )
-
-
-def chunk_bounds(n: int, chunk: int, edge: int | None = None) -> list[tuple[int, int]]:
-    """[start, stop) chunks over n samples: at most ``chunk`` long, with a short first and
-    last one of ``edge`` (default chunk // 10) samples. Only the first chunk's preparation and
-    the last one's reduction do not overlap the loop, so they are kept short."""
-    chunk = max(1, int(chunk))
-    edge = max(1, min(chunk, chunk // 10 if edge is None else int(edge)))
-    cuts = [0, min(n, edge)]
-    while cuts[-1] + chunk < n - edge:
-        cuts.append(cuts[-1] + chunk)
-    cuts += [max(cuts[-1], n - edge), n]
-    cuts = sorted(set(cuts))
-    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
-
-
-@dataclass
-class _Chunk:
-    """Samples [a, b) ready to run: ``look`` runs ``delay`` + 1 samples past b (for the
-    feedforward), ``sp`` is [a, b); ``inputs`` the loop's checked (ref, acc, noise) arrays
-    (Simulator.inputs)."""
-
-    a: int
-    b: int
-    look: Setpoints
-    sp: Setpoints
-    inputs: tuple
-
-
-class _Serial:
-    """Runs each chunk when its result is asked for, in this thread."""
-
-    def __init__(self, sim):
-        self.sim = sim
-        self._todo: list[_Chunk] = []
-
-    def send(self, c: _Chunk) -> None:
-        self._todo.append(c)
-
-    def receive(self):
-        return self.sim.advance(self._todo.pop(0).inputs)
-
-    def close(self) -> None:
-        self._todo.clear()
-
-
-class _LoopThread:
-    """One worker thread that advances the simulator over the chunks sent, in order, as soon
-    as each arrives, so the loop goes from one chunk to the next without waiting for this
-    thread (the kernel holds no GIL while it runs)."""
-
-    def __init__(self, sim):
-        self.sim = sim
-        self._todo: queue.SimpleQueue = queue.SimpleQueue()
-        self._done: queue.SimpleQueue = queue.SimpleQueue()
-        self._thread = threading.Thread(target=self._work, name="maglevctl-loop", daemon=True)
-        self._thread.start()
-
-    def _work(self) -> None:
-        while (c := self._todo.get()) is not None:
-            try:
-                self._done.put(self.sim.advance(c.inputs))
-            except BaseException as exc:  # handed to receive(); after a fault: SimulatorHalted
-                self._done.put(exc)
-
-    def send(self, c: _Chunk) -> None:
-        self._todo.put(c)
-
-    def receive(self):
-        r = self._done.get()
-        if isinstance(r, BaseException):
-            raise r
-        return r
-
-    def close(self) -> None:
-        self._todo.put(None)
-        self._thread.join()
 
 
 def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> np.ndarray:
