@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from maglevctl.arrays import carve
 from maglevctl.stage.description import AXES
 
 _PW_BLOCK = 128  # numpy's PW_BLOCKSIZE (umath loops_utils pairwise_sum)
@@ -168,8 +169,10 @@ class ChunkReducer:
     def _buffers(self, n: int) -> tuple:
         if n > self._cap:
             self._cap = n
-            self._bufs = (np.empty((n, 6)), np.empty((n, 6)), np.empty(n, bool), np.empty(n, np.int64),
-                          np.empty(n, np.int64), np.empty((n, 6)), np.empty((n, 6)), np.empty(n), np.empty(n))
+            # the float buffers cut from one block: huge pages from 4 MiB on (maglevctl.arrays)
+            err, meas_err, s2, mx, sp, mp = carve((n,) * 6, ((6,), (6,), (6,), (6,), (), ()))
+            self._bufs = (err, meas_err, np.empty(n, bool), np.empty(n, np.int64), np.empty(n, np.int64),
+                          s2, mx, sp, mp)
         return tuple(b[:n] for b in self._bufs)
 
     def reduce(self, true, meas, ref, vel, stmt, iteration, approach, power) -> ChunkReduction:

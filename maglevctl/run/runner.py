@@ -113,7 +113,8 @@ def execute(
     run_still = None  # the still stretch open at the end of the last chunk
     done = 0
     bounds = chunk_bounds(N, chunk_samples)
-    noise_bufs = [np.empty((min(N, chunk_samples), 6)) for _ in range(2)]  # block k in k % 2
+    # block k in k % 2; one allocation, so at 50,000 samples (4.8 MB) it gets huge pages (maglevctl.arrays)
+    noise_bufs = list(np.empty((2, min(N, chunk_samples), 6)))
 
     def prepare(k: int) -> Chunk:
         """Chunk k's setpoints, feedforward and noise block, checked (this thread, while the

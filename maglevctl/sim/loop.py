@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from maglevctl.arrays import carve
 from maglevctl.sim import kernel as K
 from maglevctl.sim.noise import draw_block
 from maglevctl.sim.params import Mode, initial_state, pack
@@ -195,13 +196,13 @@ class Simulator:
         # with record="pose" t, control, phase currents and motor power get no rows
         rows = (n_rec,) * 7 if self.record == "all" else (0, n_rec, n_rec, 0, 0, n_rec, 0)
         if not self.reuse_buffers:
-            return tuple(np.empty((r, *sh)) for r, sh in zip(rows, shapes))
+            return carve(rows, shapes)
         i = self._next_buf
         self._next_buf = (i + 1) % self.reuse_buffers
         if i == len(self._bufs):
             self._bufs.append(None)
         if self._bufs[i] is None or len(self._bufs[i][1]) < n_rec:
-            self._bufs[i] = tuple(np.empty((r, *sh)) for r, sh in zip(rows, shapes))
+            self._bufs[i] = carve(rows, shapes)
         return tuple(b[:r] for r, b in zip(rows, self._bufs[i]))
 
     def _fault(self, fault: np.ndarray) -> Fault:
