@@ -218,3 +218,17 @@ def test_summary_table_columns_line_up(tmp_path):
     assert len({len(ln) for ln in table}) == 1, "\n".join(table)
     col = table[0].index("|vel|") + len("|vel|")  # right-aligned numbers end under their title
     assert all(ln[col - 1] != " " and ln[col] == " " for ln in table[1:]), "\n".join(table)
+
+
+def test_check_shows_the_tightest_limits_a_program_sets(tmp_path):
+    """The table's limit columns are the stage's; `limits` statements go lower and say so."""
+    p = write(tmp_path, "limits speed=5mm/s accel=0.2m/s^2\nmove x=10mm\n")
+    r = CliRunner().invoke(cli, ["check", p])
+    assert r.exit_code == 0, r.output
+    assert "tightest limits in force from `limits` statements: planar speed 5 mm/s" in r.stdout
+    assert "x acc 0.2 m/s^2" in r.stdout
+    js = json.loads(CliRunner().invoke(cli, ["check", p, "--json"]).stdout)
+    assert js["program_limits"]["planar_speed_mps"] == pytest.approx(5e-3)
+    assert js["program_limits"]["x"]["acc"] == pytest.approx(0.2)
+    plain = json.loads(CliRunner().invoke(cli, ["check", write(tmp_path, "move x=1mm\n", "q.prog"), "--json"]).stdout)
+    assert plain["program_limits"] == {}

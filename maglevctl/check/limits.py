@@ -279,4 +279,20 @@ def check_trajectory(traj: Trajectory, stage, setpoints=None) -> CheckReport:
         duration_s=traj.duration_s, samples=len(sp), diagnostics=tuple(col.diagnostics()), peaks=peaks,
         planar_speed_mps=float(max(b["planar"] for b in blocks)),
         phase_current_A=float(max(b["current"] for b in blocks)), stage=stage,
+        tightened=_tightened(L, stage),
     )
+
+
+def _tightened(L: _Limits, stage) -> dict:
+    """The tightest limit in force anywhere in the program, where a ``limits`` statement puts
+    it below the stage's: {"planar_speed_mps": v, "x": {"vel": v, ...}, ...} (SI)."""
+    lims = stage.limits
+    out: dict = {}
+    if L.planar.min() < lims.planar_speed_mps:
+        out["planar_speed_mps"] = float(L.planar.min())
+    for i, a in enumerate(AXES):
+        tight = {f: float(L.per[f][:, i].min()) for f in ("vel", "acc", "jerk")
+                 if L.per[f][:, i].min() < getattr(lims.axis(a), f)}
+        if tight:
+            out[a] = tight
+    return out

@@ -5,15 +5,17 @@ JSON (issue 3), SI units::
     {"ok": bool, "duration_s": float, "samples": int,
      "diagnostics": [{"severity", "file", "line", "column", "code", "message"}, ...],
      "limits": {"planar_speed_mps": .., "x": {"min", "max", "vel", "acc", "jerk"}, ...},
+     "program_limits": {"planar_speed_mps": .., "x": {"vel", "acc", "jerk"}, ...},
      "peaks":  {"planar_speed_mps": .., "x": {"min", "max", "vel", "acc", "jerk"}, ...,
                 "phase_current_A": ..}}
 
-``limits`` are the stage's; a program's ``limits`` statements only tighten them.
+``limits`` are the stage's; a program's ``limits`` statements only tighten them, and
+``program_limits`` gives the tightest value in force of each one they tighten ({} if none).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 from maglevctl.diagnostics import Diagnostic
 from maglevctl.stage.description import AXES
@@ -37,6 +39,7 @@ class CheckReport:
     planar_speed_mps: float
     phase_current_A: float
     stage: object  # the Stage checked against
+    tightened: dict = field(default_factory=dict)  # tightest limits in force below the stage's (limits statements)
 
     @property
     def ok(self) -> bool:
@@ -56,6 +59,7 @@ class CheckReport:
             "samples": self.samples,
             "diagnostics": [diagnostic_json(d) for d in self.diagnostics],
             "limits": self.limits_json(),
+            "program_limits": self.tightened,
             "peaks": peaks,
         }
 
@@ -80,11 +84,24 @@ class CheckReport:
         lines.append("       (vel in mm/s or mrad/s, acc in m/s^2 or rad/s^2, jerk in m/s^3 or rad/s^3)")
         lines.append(f"planar speed {self.planar_speed_mps * 1e3:.5g} mm/s (limit {lims.planar_speed_mps * 1e3:.5g} mm/s)")
         lines.append(f"peak phase current {self.phase_current_A:.4g} A (limit {self.stage.coils.max_current_A:.4g} A)")
+        if self.tightened:  # the columns above are the stage's; the program's limits statements go lower
+            lines.append("tightest limits in force from `limits` statements: " + _tight_text(self.tightened))
         n = sum(d.severity == "error" for d in self.diagnostics)
         w = sum(d.severity == "warning" for d in self.diagnostics)
         warned = f" ({w} warning{'s' if w != 1 else ''})" if w else ""
         lines.append(("ok" if self.ok else f"{n} limit violation{'s' if n != 1 else ''}") + warned)
         return "\n".join(lines)
+
+
+def _tight_text(t: dict) -> str:
+    units = {"vel": ("mm/s", "mrad/s"), "acc": ("m/s^2", "rad/s^2"), "jerk": ("m/s^3", "rad/s^3")}
+    parts = [f"planar speed {t['planar_speed_mps'] * 1e3:.5g} mm/s"] if "planar_speed_mps" in t else []
+    for a in AXES:
+        for f, v in t.get(a, {}).items():
+            lin = a in ("x", "y", "z")
+            k = 1e3 if f == "vel" else 1.0
+            parts.append(f"{a} {f} {v * k:.4g} {units[f][0 if lin else 1]}")
+    return ", ".join(parts)
 
 
 def stage_limits_json(stage) -> dict:

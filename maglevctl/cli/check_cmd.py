@@ -45,7 +45,8 @@ def check(program, as_json, stage_path):
 
             click.echo(json.dumps({"ok": False, "duration_s": None, "samples": 0,
                                    "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
-                                   "limits": stage_limits_json(stage), "peaks": None}, indent=2))
+                                   "limits": stage_limits_json(stage), "program_limits": None,
+                                   "peaks": None}, indent=2))
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check
