@@ -54,7 +54,11 @@ def build(path: str | Path, stage) -> Build:
     from maglevctl.plan import plan
     from maglevctl.plan.sample import LazySetpoints
 
-    program = load_program(path, stage)
+    try:
+        program = load_program(path, stage)
+    except DiagnosticError as err:
+        _check_prefix(err, stage)
+        raise
     try:
         traj = plan(program, stage)
         stream = LazySetpoints(traj, stage)
@@ -71,6 +75,29 @@ def build(path: str | Path, stage) -> Build:
 
 
 STREAM_KEYS = ("t", "pos", "vel", "acc", "jerk", "line")
+
+
+def _check_prefix(err: DiagnosticError, stage) -> None:
+    """Add to ``err`` the limit violations of the part of the program before its first error.
+
+    That prefix starts where the program does and reaches exactly the poses it would, so its
+    trajectory check is as valid as for a program without errors: one pass shows the
+    statement errors and the limit violations before them. Beyond the first error nothing
+    is checked (the poses there depend on the broken statement).
+    """
+    prefix = getattr(err, "prefix", None)
+    if prefix is None or not prefix.ops:
+        return
+    from maglevctl.check import check_trajectory
+    from maglevctl.plan import plan
+
+    try:
+        traj = plan(prefix, stage)
+        report = check_trajectory(traj, stage)
+    except DiagnosticError:
+        return  # the prefix does not plan (too large, say): the statement errors stand alone
+    # the prefix ends before the first error, so its violations come first in line order too
+    err.diagnostics = [d for d in report.diagnostics if d.severity == "error"] + list(err.diagnostics)
 
 
 def load_stream(path: str | Path, stage):

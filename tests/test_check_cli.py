@@ -232,3 +232,21 @@ def test_check_shows_the_tightest_limits_a_program_sets(tmp_path):
     assert js["program_limits"]["x"]["acc"] == pytest.approx(0.2)
     plain = json.loads(CliRunner().invoke(cli, ["check", write(tmp_path, "move x=1mm\n", "q.prog"), "--json"]).stdout)
     assert plain["program_limits"] == {}
+
+
+@pytest.mark.parametrize("bad", ["move x=bogus", "move x=("], ids=["semantic", "syntax"])
+def test_limit_violations_before_the_first_error_come_in_the_same_pass(tmp_path, bad):
+    """A tilt that lifts sensor C out of range (E-limit, seen only by the trajectory check)
+    before a broken statement: both are reported at once, the violation first."""
+    p = write(tmp_path, f"move z=90um\nmove theta=0.4mrad\n{bad}\n")
+    r = CliRunner().invoke(cli, ["check", p, "--json"])
+    assert r.exit_code == 1
+    got = [(d["line"], d["code"]) for d in json.loads(r.stdout)["diagnostics"]]
+    assert got[0] == (2, "E-limit") and got[1][0] == 3 and len(got) == 2
+
+
+def test_nothing_after_the_first_error_is_limit_checked(tmp_path):
+    # the poses after a broken statement are unknown: no E-limit is guessed there
+    p = write(tmp_path, "move x=bogus\nmove z=90um\nmove theta=0.4mrad\n")
+    r = CliRunner().invoke(cli, ["check", p, "--json"])
+    assert [d["code"] for d in json.loads(r.stdout)["diagnostics"]] == ["E-undefined"]

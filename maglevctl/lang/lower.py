@@ -93,6 +93,8 @@ def lower_partial(program: ast.Program, stage, *, base_dir: Path | None = None,
                   prior: list[Diagnostic] = ()) -> ir.MotionProgram:
     """Like :func:`lower`, raising also the ``prior`` (syntax) diagnostics, merged in line order."""
     low = _Lowerer(program, stage, base_dir)
+    low.syntax_line = min((d.span.line for d in prior if d.severity == "error" and d.span
+                           and d.span.file == program.file), default=1 << 62)
     was_enabled = gc.isenabled()
     gc.disable()  # the lowering allocates many small frozen objects and no cycles
     try:
@@ -108,6 +110,10 @@ def lower_partial(program: ast.Program, stage, *, base_dir: Path | None = None,
     if any(d.severity == "error" for d in diags):
         err = DiagnosticError(diags)
         err.sources = low.sources  # type: ignore[attr-defined]
+        cut = len(low.ops) if low.cut is None else low.cut
+        # what runs before the first error, for the trajectory check (pipeline.build)
+        err.prefix = ir.MotionProgram(tuple(low.ops[:cut]), tuple(stage.home.pose),  # type: ignore[attr-defined]
+                                      tuple(low.statements), low.sources, ())
         raise err
     if not low.ops:
         # nothing to plan: the stream would be the home pose alone (1 sample), which is almost
@@ -149,6 +155,10 @@ class _Lowerer:
         # exposure sites so far, of every site/grid/sites/wafer statement: each site gets its own
         # index, so run never merges two sites that follow each other (a 'site' then a 'grid')
         self.n_sites = 0
+        # ops emitted before the first error (or before the walk reaches the first line with a
+        # syntax error): that prefix still plans from the right poses, so its limits are checked
+        self.cut: int | None = None
+        self.syntax_line = 1 << 62
 
     # ---------------------------------------------------------------- diagnostics
     def err(self, code: str, message: str, span: Span | None, *notes: str) -> None:
@@ -161,6 +171,8 @@ class _Lowerer:
             notes = notes + (f"in iteration {it + 1} of the 'repeat' at line {line}",)
         anchor = self.stmt.span.line if self.stmt is not None else (span.line if span else 0)
         self.diags.append((anchor, Diagnostic("error", code, message, span, tuple(notes))))
+        if self.cut is None:
+            self.cut = len(self.ops)
 
     @property
     def has_errors(self) -> bool:
@@ -169,6 +181,8 @@ class _Lowerer:
     # ---------------------------------------------------------------- structure
     def block(self, body) -> None:
         for node in body:
+            if self.cut is None and node.span.file == self.prog.file and node.span.line >= self.syntax_line:
+                self.cut = len(self.ops)
             self.work += 1
             if self.work > MAX_WORK:
                 self.err("E-too-large", f"the program executes more than {MAX_WORK:,} statements and ops",
