@@ -16,6 +16,10 @@ import numpy as np
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
 
 
+PREFIX_CHECK_MAX_OPS = 5_000
+"""Longest part before a program's first error that is still limit-checked: the errors of a
+long program come back at once (planning 40,000 short moves takes about 12 s here)."""
+
 IN_MEMORY_SAMPLES = 2_000_000
 """Streams up to this many samples (400 s, ~400 MB) are sampled once and kept; longer ones are
 sampled block by block (plan.sample.LazySetpoints) by the check and by run."""
@@ -86,7 +90,7 @@ def _check_prefix(err: DiagnosticError, stage) -> None:
     is checked (the poses there depend on the broken statement).
     """
     prefix = getattr(err, "prefix", None)
-    if prefix is None or not prefix.ops:
+    if prefix is None or not prefix.ops or len(prefix.ops) > PREFIX_CHECK_MAX_OPS:
         return
     from maglevctl.check import check_trajectory
     from maglevctl.plan import plan

@@ -97,10 +97,11 @@ def lower_partial(program: ast.Program, stage, *, base_dir: Path | None = None,
                            and d.span.file == program.file), default=1 << 62)
     was_enabled = gc.isenabled()
     gc.disable()  # the lowering allocates many small frozen objects and no cycles
+    aborted = False
     try:
         low.block(program.body)
     except _Abort:
-        pass
+        aborted = True
     finally:
         if was_enabled:
             gc.enable()
@@ -111,9 +112,10 @@ def lower_partial(program: ast.Program, stage, *, base_dir: Path | None = None,
         err = DiagnosticError(diags)
         err.sources = low.sources  # type: ignore[attr-defined]
         cut = len(low.ops) if low.cut is None else low.cut
-        # what runs before the first error, for the trajectory check (pipeline.build)
-        err.prefix = ir.MotionProgram(tuple(low.ops[:cut]), tuple(stage.home.pose),  # type: ignore[attr-defined]
-                                      tuple(low.statements), low.sources, ())
+        # what runs before the first error, for the trajectory check (pipeline.build); not
+        # after an abort on the work cap, when the prefix is the 200,000 ops that hit it
+        err.prefix = None if aborted else ir.MotionProgram(  # type: ignore[attr-defined]
+            tuple(low.ops[:cut]), tuple(stage.home.pose), tuple(low.statements), low.sources, ())
         raise err
     if not low.ops:
         # nothing to plan: the stream would be the home pose alone (1 sample), which is almost
