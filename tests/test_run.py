@@ -326,3 +326,23 @@ def test_zoom_keeps_the_full_rate_error_vector_and_short_rests_give_no_spectrum(
         plot_run(r, tmp_path / "bf.png")
     assert not [w for w in caught if "limits" in str(w.message)], [str(w.message) for w in caught]
     assert (tmp_path / "bf.png").stat().st_size > 50_000
+
+
+def test_progress_bar_appears_only_after_a_second(monkeypatch, capsys):
+    from maglevctl.cli import run_cmd
+
+    now = [100.0]
+    monkeypatch.setattr(run_cmd.time, "perf_counter", lambda: now[0])
+    show = run_cmd._progress_bar(1000)
+    now[0] += 0.5
+    show(500, 1000)
+    assert capsys.readouterr().err == ""  # under a second: nothing drawn
+    now[0] += 0.7
+    show(800, 1000)
+    err = capsys.readouterr().err
+    assert "80.0 %" in err and "1.2 s" in err
+    show(1000, 1000, finished=True)
+    assert capsys.readouterr().err.endswith("100.0 %    1.2 s\n")
+    quick = run_cmd._progress_bar(10)
+    quick(10, 10, finished=True)  # a run done within the second leaves no trace, not even a newline
+    assert capsys.readouterr().err == ""

@@ -80,8 +80,8 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     except DiagnosticError as err:
         fail_with_diagnostics(err, getattr(err, "sources", None))
 
-    # about a second of simulation and up: a progress bar on an interactive terminal
-    progress = _progress_bar(len(sp)) if sys.stderr.isatty() and len(sp) > 1_000_000 else None
+    # on an interactive terminal, a progress bar once the run has taken a second
+    progress = _progress_bar(len(sp)) if sys.stderr.isatty() else None
     t_load = time.perf_counter()
     # one sample first: it loads the compiled loop and reductions (numba's cache, or a compile
     # on the first run after an install), so the speed printed below is the simulation's own
@@ -137,13 +137,22 @@ def _np_default(o):
     raise TypeError(type(o))
 
 
+PROGRESS_AFTER_S = 1.0
+"""The progress bar appears once a run has taken this long (short runs print no bar at all)."""
+
+
 def _progress_bar(total: int):
     start = time.perf_counter()
+    shown = False
 
     def show(done: int, n: int, finished: bool = False):
+        nonlocal shown
+        el = time.perf_counter() - start
+        if not shown and el < PROGRESS_AFTER_S:
+            return  # nothing drawn yet: a run done within a second leaves no trace
+        shown = True
         frac = done / max(n, 1)
         bar = "#" * int(30 * frac)
-        el = time.perf_counter() - start
         sys.stderr.write(f"\r  [{bar:<30}] {100 * frac:5.1f} %  {el:5.1f} s")
         if finished:
             sys.stderr.write("\n")
