@@ -123,10 +123,11 @@ def execute(
         look = sp.chunk(a, b + delay + 1)  # the feedforward looks `delay` + 1 samples ahead
         ff = aligned_feedforward(look.acc, delay, end=N - a)[: b - a] if feedforward else None
         c = look.chunk(0, b - a)
-        # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not in the worker
         noise = sim.draw_noise(b - a, noise_bufs[k % 2][: b - a])
-        # ref_vel is unused by the loop; reducer.reduce checks it
-        return Chunk(a, b, look, c, sim.inputs(np.ascontiguousarray(c.pos, dtype=float), None, ff, noise=noise))
+        # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not
+        # in the worker. ref_vel is unused by the loop; reducer.reduce checks it
+        pos = np.ascontiguousarray(c.pos, dtype=float)
+        return Chunk(a, b, look, c, sim.inputs(pos, None, ff, noise=noise))
 
     use_threads = (os.cpu_count() or 1) > 1 if threads is None else bool(threads)
     worker = LoopThread(sim) if use_threads and len(bounds) > 1 else Serial(sim)
