@@ -239,7 +239,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     ki, wi, fi = ziggurat_tables()
     Tm, Tinv = allocation_matrix(stage), allocation_inverse(stage)
     check_allocation_blocks(Tm, Tinv)
-    return KernelParams(
+    params = KernelParams(
         sc=sc, fl=fl, bq=np.ascontiguousarray(biquads(stage)), Tm=Tm, Tinv=Tinv, Mm=mass_matrix(stage), mxy=motor_positions(stage),
         latx=np.array([m.lateral_axis == "x" for m in stage.motors]),
         Sl=lateral_sensor_matrix(stage), Sl_inv=np.linalg.inv(lateral_sensor_matrix(stage)),
@@ -248,6 +248,21 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
         Pcl=np.ascontiguousarray(clarke_matrix(co.transform)), Ad=Ad, Bd=Bd,
         gn=nm.sigma.copy(), ki=ki, wi=wi, fi=fi,
         home=np.array(stage.home.pose, dtype=float))
+    _check_shapes(params)
+    return params
+
+
+KERNEL_SHAPES = {"bq": (6, 5), "Tm": (6, 6), "Tinv": (6, 6), "Mm": (6, 6), "mxy": (3, 2), "Sl": (3, 3),
+                 "Sl_inv": (3, 3), "Sv": (3, 3), "Sv_inv": (3, 3), "Cinv": (3, 2), "Pcl": (2, 3),
+                 "Ad": (12, 12), "Bd": (12, 6)}
+"""The shapes kernel.run indexes its flat views of these by (it hard-codes the row widths)."""
+
+
+def _check_shapes(p: KernelParams) -> None:
+    for name, shape in KERNEL_SHAPES.items():
+        a = getattr(p, name)
+        if a.shape != shape or not a.flags.c_contiguous:
+            raise ValueError(f"kernel parameter {name} must be C-contiguous {shape}, got {a.shape}")
 
 
 @dataclass
