@@ -22,5 +22,19 @@ def test_chunks_tile_the_stream(n, chunk):
 
 
 def test_wafer_sized_stream():
-    assert chunk_bounds(503_817, 50_000)[:2] == [(0, 5_000), (5_000, 55_000)]
-    assert chunk_bounds(503_817, 50_000)[-1] == (498_817, 503_817)
+    sizes = [hi - lo for lo, hi in chunk_bounds(503_817, 50_000)]
+    # 4 ramp pieces each side and 8 full ones, scaled by 503,817 / 550,000
+    assert sizes[:4] == [4_580, 9_160, 18_321, 36_641] and sizes[-4:] == [36_641, 18_321, 9_160, 4_580]
+    assert len(sizes) == 16 and set(sizes[4:-4]) <= {45_801, 45_802}
+
+
+def test_short_stream_is_one_chunk():
+    assert chunk_bounds(3_000, 50_000) == [(0, 3_000)]
+    assert [hi - lo for lo, hi in chunk_bounds(6_000, 50_000)] == [3_000, 3_000]
+
+
+@given(st.integers(1, 2_000_000), st.integers(100, 60_000))
+def test_neighbours_within_a_factor_of_two(n, chunk):
+    """The loop never waits for the next chunk's preparation (up to the rounding of the tiling)."""
+    sizes = [hi - lo for lo, hi in chunk_bounds(n, chunk)]
+    assert all(b <= 2 * a + 2 and a <= 2 * b + 2 for a, b in zip(sizes, sizes[1:])), sizes

@@ -16,17 +16,39 @@ from maglevctl.plan.sample import Setpoints
 
 
 def chunk_bounds(n: int, chunk: int, edge: int | None = None) -> list[tuple[int, int]]:
-    """[start, stop) chunks over n samples: at most ``chunk`` long, with a short first and
-    last one of ``edge`` (default chunk // 10) samples. Only the first chunk's preparation and
-    the last one's reduction do not overlap the loop, so they are kept short."""
+    """[start, stop) chunks over n samples, at most ``chunk`` long, growing from at most
+    ``edge`` (default chunk // 10) by doubling at the start and shrinking the same way at the end.
+
+    Only the first chunk's preparation and the last one's reduction cannot overlap the loop,
+    so those are short. While the loop runs chunk i, the main thread reduces chunk i-1 and
+    prepares chunk i+1, each about a quarter of the loop's time per sample; so neighbours are
+    kept within a factor of two and the loop never waits (a 5,000-sample chunk followed by a
+    50,000-sample one left it idle).
+
+    The sizes follow the profile min(chunk, edge*2**i, edge*2**(m-1-i)) for the fewest m pieces
+    that hold n, scaled down to sum to n (uniform scaling keeps the ratios, up to rounding).
+    """
+    if n <= 0:
+        return []
     chunk = max(1, int(chunk))
     edge = max(1, min(chunk, chunk // 10 if edge is None else int(edge)))
-    cuts = [0, min(n, edge)]
-    while cuts[-1] + chunk < n - edge:
-        cuts.append(cuts[-1] + chunk)
-    cuts += [max(cuts[-1], n - edge), n]
-    cuts = sorted(set(cuts))
-    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+
+    ramp = []  # edge, 2 edge, 4 edge, ... below chunk
+    while (edge << len(ramp)) < chunk:
+        ramp.append(edge << len(ramp))
+    if n <= 2 * sum(ramp):  # all ramp: the fewest pieces whose profile holds n
+        m = 1
+        while sum(min(chunk, edge << min(i, m - 1 - i)) for i in range(m)) < n:
+            m += 1
+        prof = [min(chunk, edge << min(i, m - 1 - i)) for i in range(m)]
+    else:
+        prof = ramp + [chunk] * -(-(n - 2 * sum(ramp)) // chunk) + ramp[::-1]
+    total = sum(prof)
+    cuts, acc = [0], 0
+    for size in prof:
+        acc += size
+        cuts.append((n * acc + total // 2) // total)  # cumulative rounding: exact tiling
+    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
 
 @dataclass

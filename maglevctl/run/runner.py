@@ -1,7 +1,8 @@
 """Execute a setpoint stream on the simulated closed loop, chunk by chunk, and reduce it.
 
 ``execute`` drives :class:`maglevctl.sim.Simulator` with chunks of ``chunk_samples`` samples
-(default 50,000 = 10 s of stage time; the first and last are 5,000), sampled from the
+(default 50,000 = 10 s of stage time; growing from at most 5,000 by doubling at the start
+and shrinking the same way at the end, run/overlap.chunk_bounds), sampled from the
 trajectory block by block when the stream is long (plan.sample.LazySetpoints), and feeds
 each chunk to the streaming accumulators.
 
@@ -150,11 +151,15 @@ def execute(
             if n:
                 c = c.chunk(0, n)
                 p = res.power[:n]
-                r = reducer.reduce(res.true[:n], res.measured[:n], c.pos, c.vel, c.stmt, c.iteration, c.approach, p)
+                # the setpoints as C arrays (the loop's own copy, and one of vel): a stream's columns
+                # are F or strided by chunk, and each layout is another compiled version to load
+                ref = cur.inputs[0][:n]
+                r = reducer.reduce(res.true[:n], res.measured[:n], ref, np.ascontiguousarray(c.vel), c.stmt,
+                                   c.iteration, c.approach, p)
                 err, meas_err, moving = r.err, r.meas_err, r.moving
                 for j, key in enumerate(r.keys.tolist()):
                     stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
-                sites.add(c.site, c.line, c.pos, moving, err)
+                sites.add(c.site, c.line, ref, moving, err)
                 summ = res.summary  # the kernel's own reductions over every sample of the chunk
                 acc_p["sum"] += summ.power_mean_W * summ.n
                 acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
