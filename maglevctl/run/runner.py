@@ -39,6 +39,11 @@ DEFAULT_SETTLE_M = 50e-9
 
 SPECTRUM_MAX = 1 << 15
 
+RECORD_HUGE_SAMPLES = 40_331
+"""Periods whose pose records (measured, true: 6 each, power: 1; float64) fill 4 MiB, the
+size numpy marks for transparent huge pages (maglevctl.arrays): the record sets are at
+least this long, so their first touch is a few 2 MiB faults."""
+
 
 @dataclass
 class RunResult:
@@ -93,9 +98,12 @@ def execute(
     N = len(sp)
     delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
+    bounds = chunk_bounds(N, chunk_samples)
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
                     # two buffer sets: chunk k is reduced (what is kept, copied) while k + 1 runs
                     reuse_buffers=2,
+                    # sized for the longest chunk to come, and at least 4 MiB so it gets huge pages
+                    buffer_samples=max(RECORD_HUGE_SAMPLES, max((b - a for a, b in bounds), default=0)),
                     record="all" if save_every else "pose",  # the rest comes from the kernel's summary
                     error_summary=False)  # the reducer takes the error per statement from the records
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
@@ -113,7 +121,6 @@ def execute(
     zoom: dict | None = None  # full-rate xy around the largest planar error, for the plot's inset
     run_still = None  # the still stretch open at the end of the last chunk
     done = 0
-    bounds = chunk_bounds(N, chunk_samples)
     # block k in k % 2; one allocation, so at 50,000 samples (4.8 MB) it gets huge pages (maglevctl.arrays)
     noise_bufs = list(np.empty((2, min(N, chunk_samples), 6)))
 

@@ -48,6 +48,8 @@ class Simulator:
     reuse_buffers: k > 0 records into k sets of arrays used in turn, so a result's arrays are
     overwritten k calls later (True = 1: for streaming callers that reduce each chunk at once;
     2 lets a caller reduce one chunk while the next one runs). 0 / False: fresh arrays.
+    buffer_samples: with reuse_buffers, size each set for at least this many periods at once
+    (a caller whose stretches grow would otherwise get a fresh, page-faulting set for each).
     record: "all" (default) or "pose": measured, true and power only; t, control,
     phase_currents and motor_power then have no rows (the summary still covers them).
     error_summary: False leaves the summary's error fields None (the loop then skips them;
@@ -61,7 +63,7 @@ class Simulator:
     def __init__(self, stage: Stage, *, ideal: bool = False, linear: bool = False,
                  seed: int | None = None, feedforward: bool = False, initial_pose=None,
                  decimate: int = 1, substeps: int = 1, reuse_buffers: int = 0,
-                 record: str = "all", error_summary: bool = True):
+                 record: str = "all", error_summary: bool = True, buffer_samples: int = 0):
         if int(decimate) != decimate or decimate < 1:
             raise ValueError(f"decimate must be a positive integer, got {decimate!r}")
         if int(substeps) != substeps or substeps < 1:
@@ -82,6 +84,9 @@ class Simulator:
         if int(reuse_buffers) != reuse_buffers or reuse_buffers < 0:
             raise ValueError(f"reuse_buffers must be a count >= 0, got {reuse_buffers!r}")
         self.reuse_buffers = int(reuse_buffers)
+        if int(buffer_samples) != buffer_samples or buffer_samples < 0:
+            raise ValueError(f"buffer_samples must be a count >= 0, got {buffer_samples!r}")
+        self.buffer_samples = int(buffer_samples)
         self._noise_on = bool(self.params.fl[K.F_NOISE])
         self._noise_drawn = 0  # periods of noise drawn so far (>= self.step)
         if record not in ("all", "pose"):
@@ -202,7 +207,9 @@ class Simulator:
         if i == len(self._bufs):
             self._bufs.append(None)
         if self._bufs[i] is None or len(self._bufs[i][1]) < n_rec:
-            self._bufs[i] = carve(rows, shapes)
+            # sized once for the longest stretch to come (buffer_samples), not regrown per stretch
+            size = max(n_rec, -(-self.buffer_samples // self.decimate))
+            self._bufs[i] = carve(tuple(size if r else 0 for r in rows), shapes)
         return tuple(b[:r] for r, b in zip(rows, self._bufs[i]))
 
     def _fault(self, fault: np.ndarray) -> Fault:
