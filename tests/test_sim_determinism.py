@@ -109,3 +109,22 @@ def test_error_summary_off_changes_nothing_else(stage):
     _same(on, off)
     assert off.summary.err_rms is None and off.summary.true_err_max is None
     assert on.summary.err_rms is not None and off.summary.power_mean_W == on.summary.power_mean_W
+
+
+def test_buffer_samples_sizes_the_sets_once(stage):
+    """Growing stretches (the runner's ramp of chunks) write into the sets sized up front; the
+    records are the same as into fresh arrays."""
+    ref = _ref(stage, 700)
+    whole = simulate(stage, ref, seed=3)
+    sim = Simulator(stage, seed=3, reuse_buffers=2, buffer_samples=400)
+    parts, firsts = [], {}
+    for k, (lo, hi) in enumerate([(0, 100), (100, 300), (300, 700)]):
+        r = sim.run(ref[lo:hi])
+        parts.append(r.true.copy())
+        base = r.true.base if r.true.base is not None else r.true
+        if k % 2 in firsts:
+            assert np.shares_memory(firsts[k % 2], r.true)  # 100 then 400 rows: no new set
+        firsts.setdefault(k % 2, base)
+    assert np.array_equal(np.concatenate(parts), whole.true)
+    with pytest.raises(ValueError, match="buffer_samples"):
+        Simulator(stage, buffer_samples=-1)
