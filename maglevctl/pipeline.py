@@ -108,7 +108,8 @@ def load_stream(path: str | Path, stage):
     """Setpoints from an ``.npz`` written by ``maglevctl compile`` (or by hand, same keys).
 
     Checks shapes, finiteness and the 5 kHz sample clock; raises DiagnosticError otherwise.
-    Per-sample ``stmt``, ``iteration`` and ``site`` are used when present.
+    Per-sample ``stmt``, ``iteration`` and ``site`` are used when present, and so are the
+    program's settle windows (``site_settle_index``, ``site_settle_m``).
     """
     from maglevctl import ir
     from maglevctl.plan.sample import Setpoints
@@ -171,5 +172,11 @@ def load_stream(path: str | Path, stage):
         statements = tuple(ir.Statement(Span(name, int(line[np.argmax(extra["stmt"] == i)]), 1), f"(stream, statement {i})")
                            for i in range(k))
     approach = np.asarray(data["approach"], dtype=bool) if "approach" in data else None
+    settle = None
+    if "site_settle_index" in data and "site_settle_m" in data:  # the program's settle= per site
+        idx, win = np.asarray(data["site_settle_index"]).ravel(), np.asarray(data["site_settle_m"], dtype=float).ravel()
+        if idx.shape != win.shape or not np.all(np.isfinite(win)) or np.any(win <= 0):
+            fail("site_settle_index and site_settle_m must pair site indices with positive windows")
+        settle = {int(i): float(w) for i, w in zip(idx, win)}
     return Setpoints(t, arrs["pos"], arrs["vel"], arrs["acc"], arrs["jerk"], extra["stmt"], line,
-                     extra["iteration"], extra["site"], statements, T, approach)
+                     extra["iteration"], extra["site"], statements, T, approach, settle)

@@ -232,14 +232,15 @@ def test_text_report_names_lines(tmp_path):
 
 
 def test_compiled_stream_runs_like_the_program(tmp_path):
-    p = write(tmp_path, "move x=2mm\ndwell 100ms\nsite x=0mm y=1mm dwell=100ms\n")
+    p = write(tmp_path, "move x=2mm\ndwell 100ms\nsite x=0mm y=1mm dwell=100ms settle=20nm\n")
     npz = tmp_path / "p.npz"
     r = CliRunner().invoke(cli, ["compile", str(p), "-o", str(npz)])
     assert r.exit_code == 0, r.output
     a = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "2"]).stdout)
     b = json.loads(CliRunner().invoke(cli, ["run", str(npz), "--json", "--seed", "2"]).stdout)
-    assert [s["text"] for s in b["statements"]] == ["move x=2mm", "dwell 100ms", "site x=0mm y=1mm dwell=100ms"]
+    assert [s["text"] for s in b["statements"]] == ["move x=2mm", "dwell 100ms", "site x=0mm y=1mm dwell=100ms settle=20nm"]
     assert b["tracking"] == a["tracking"] and b["power"] == a["power"] and b["sites"] == a["sites"]
+    assert a["sites"][0]["window_m"] == pytest.approx(20e-9)  # the site's own settle= travels in the .npz
 
 
 @pytest.mark.parametrize("prog", sorted(p.name for p in PROGRAMS.glob("*.prog")))
@@ -346,3 +347,13 @@ def test_progress_bar_appears_only_after_a_second(monkeypatch, capsys):
     quick = run_cmd._progress_bar(10)
     quick(10, 10, finished=True)  # a run done within the second leaves no trace, not even a newline
     assert capsys.readouterr().err == ""
+
+
+def test_stream_with_unpaired_settle_windows_is_refused(tmp_path, stage):
+    T = stage.sample_period_s
+    n = 100
+    pos = np.tile(np.array(stage.home.pose), (n, 1))
+    p = tmp_path / "s.npz"
+    np.savez(p, t=np.arange(n) * T, pos=pos, site_settle_index=np.array([0, 1]), site_settle_m=np.array([20e-9]))
+    r = CliRunner().invoke(cli, ["run", str(p)])
+    assert r.exit_code == 1 and "site_settle_index and site_settle_m must pair" in r.output
