@@ -146,8 +146,13 @@ def _mark_lines(ax, t, line, label: bool = False):
     change = np.flatnonzero(np.diff(line) != 0) + 1
     if len(change) > 60:  # too many to read: mark only the first of each run of distinct lines
         change = change[:: max(1, len(change) // 60)]
+    gap = 0.03 * (t[-1] - t[0]) if len(t) > 1 else 0.0  # labels closer than this would overlap
+    last = -np.inf
     for k in change:
         ax.axvline(t[k], color="0.25", lw=0.8, ls=":", zorder=3)
-        if label and len(change) <= 15 and line[k] >= 0:
-            ax.text(t[k], 1.0, f" {int(line[k])}", transform=ax.get_xaxis_transform(), fontsize=7,
-                    va="top", ha="left", color="0.25")
+    if label and len(change) <= 15:
+        for k in ([0] if len(line) else []) + list(change):  # the first line has no change mark
+            if line[k] >= 0 and t[k] - last >= gap:
+                ax.text(t[k], 1.0, f" {int(line[k])}", transform=ax.get_xaxis_transform(), fontsize=7,
+                        va="top", ha="left", color="0.25")
+                last = t[k]
