@@ -357,3 +357,15 @@ def test_stream_with_unpaired_settle_windows_is_refused(tmp_path, stage):
     np.savez(p, t=np.arange(n) * T, pos=pos, site_settle_index=np.array([0, 1]), site_settle_m=np.array([20e-9]))
     r = CliRunner().invoke(cli, ["run", str(p)])
     assert r.exit_code == 1 and "site_settle_index and site_settle_m must pair" in r.output
+
+
+def test_durations_are_period_counts_over_the_rate(tmp_path):
+    """3500 periods print as 0.7 s (not 3500 * 0.0002 = 0.7000000000000001), and the site
+    totals are summed as counts."""
+    p = write(tmp_path, "site x=1mm y=0mm dwell=700ms\nsite x=2mm y=0mm dwell=700ms\ndwell 300ms\n")
+    j = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json", "--ideal"]).stdout)
+    assert [s["dwell_s"] for s in j["sites"]] == [0.7, 0.7]
+    assert j["site_totals"]["dwell_s"] == 1.4
+    assert j["statements"][-1]["duration_s"] == 0.3002  # with the last sample's period (rows add up to duration + T)
+    n_move = [round(s["move_s"] * 5000) for s in j["sites"]]
+    assert j["site_totals"]["move_s"] == sum(n_move) / 5000

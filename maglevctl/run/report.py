@@ -25,26 +25,32 @@ def _num(v):
     return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
 
 
+def _seconds(n, period_s: float) -> float:
+    """n periods in seconds, as n / rate: 3500 periods of 0.2 ms are 0.7 s, not the
+    0.7000000000000001 of 3500 * 0.0002."""
+    return n / (1.0 / period_s)
+
+
 def to_json(r: RunResult, program: str | None = None, stage_source: str | None = None) -> dict:
     T = r.period_s
     statements = []
     for stmt in sorted(k for k in set(r.by_statement) | set(r.by_approach) if k >= 0):
         st = r.statements[stmt]
         s = r.by_statement.get(stmt)
-        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": s["n"] * T if s else 0.0,
+        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": _seconds(s["n"], T) if s else 0.0,
                "tracking": _track(s) if s else {}, "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]} if s else {}}
         if stmt in r.by_approach:  # a pattern's automatic approach move, reported apart
             ap = r.by_approach[stmt]
-            row["approach"] = {"duration_s": ap["n"] * T, "tracking": _track(ap),
+            row["approach"] = {"duration_s": _seconds(ap["n"], T), "tracking": _track(ap),
                                "power": {"mean_W": ap["mean_W"], "peak_W": ap["peak_W"]}}
         iters = sorted(it for (k, it) in r.by_iteration if k == stmt and it >= 0)
         if iters:
-            row["iterations"] = [{"iteration": it, "duration_s": r.by_iteration[(stmt, it)]["n"] * T,
+            row["iterations"] = [{"iteration": it, "duration_s": _seconds(r.by_iteration[(stmt, it)]["n"], T),
                                   "tracking": _track(r.by_iteration[(stmt, it)])} for it in iters]
         statements.append(row)
     if -1 in r.by_statement:  # samples that belong to no statement (the final hold)
         s = r.by_statement[-1]
-        statements.append({"line": None, "text": "(end of program hold)", "duration_s": s["n"] * T,
+        statements.append({"line": None, "text": "(end of program hold)", "duration_s": _seconds(s["n"], T),
                            "tracking": _track(s), "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]}})
     sites = [{"index": s.index, "line": s.line, "x_m": s.x_m, "y_m": s.y_m, "move_s": s.move_s,
               "settle_s": _num(s.settle_s), "dwell_s": s.dwell_s, "ma_m": _num(s.ma_m), "msd_m": _num(s.msd_m),
@@ -54,8 +60,8 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         "ok": not r.faults,
         "program": program,
         "stage": stage_source,
-        "duration_s": max(r.n_samples - 1, 0) * T,  # the program's, t of the last sample: as check and compile say
-        "simulated_s": r.n_run * T,
+        "duration_s": _seconds(max(r.n_samples - 1, 0), T),  # the program's, t of the last sample: as check and compile say
+        "simulated_s": _seconds(r.n_run, T),
         "samples": r.n_samples,
         "seed": r.seed,
         "ideal": r.ideal,
@@ -77,16 +83,20 @@ def site_totals(r: RunResult) -> dict | None:
     if not r.sites:
         return None
     settled = [s.settle_s for s in r.sites if s.settle_s is not None]
-    total_time = sum(s.move_s + s.dwell_s for s in r.sites)
+    T = r.period_s
+
+    def total(f):  # summed as period counts (each site's figure is a whole number of periods)
+        return _seconds(sum(round(f(s) / T) for s in r.sites), T)
+
     return {
         "sites": len(r.sites),
-        "move_s": sum(s.move_s for s in r.sites),
-        "dwell_s": sum(s.dwell_s for s in r.sites),
+        "move_s": total(lambda s: s.move_s),
+        "dwell_s": total(lambda s: s.dwell_s),
         "settled": len(settled),
         "never_settled": len(r.sites) - len(settled),
         "mean_settle_s": float(np.mean(settled)) if settled else None,
         "max_settle_s": float(np.max(settled)) if settled else None,
-        "site_time_s": total_time,
+        "site_time_s": total(lambda s: s.move_s + s.dwell_s),
         "sites_per_hour": 3600.0 * len(r.sites) / ((r.n_samples - 1) * r.period_s) if r.n_samples > 1 else None,
     }
 

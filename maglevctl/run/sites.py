@@ -36,14 +36,15 @@ _NOUT = 10
 
 
 @njit(cache=True, nogil=True)
-def _finish(st, T, out, j):
-    """Write the open site of ``st`` to out[j]; settle is NaN for never."""
+def _finish(st, rate, out, j):
+    """Write the open site of ``st`` to out[j]; settle is NaN for never. Durations are sample
+    counts over ``rate`` (1/T, Hz): 3500 / 5000 is 0.7, where 3500 * 0.0002 is 0.7000000000000001."""
     n, nd, last = st[_N], st[_NDWELL], st[_LASTOUT]
     out[j, _O_SITE] = st[_SITE]
     out[j, _O_LINE] = st[_LINE]
     out[j, _O_REFX] = st[_REFX]
     out[j, _O_REFY] = st[_REFY]
-    out[j, _O_MOVE] = (n - nd) * T
+    out[j, _O_MOVE] = (n - nd) / rate
     out[j, _O_NDWELL] = nd
     out[j, _O_WIN] = st[_WIN]
     if nd == 0:
@@ -52,7 +53,7 @@ def _finish(st, T, out, j):
         out[j, _O_MSD] = math.nan
         return
     if last < 0 or last < nd - 1:  # settled (at once, or after the last outside sample)
-        out[j, _O_SETTLE] = (last + 1.0) * T
+        out[j, _O_SETTLE] = (last + 1.0) / rate
         m, x0, y0, s1x, s1y, s2x, s2y = (st[_EN], st[_E0X], st[_E0Y], st[_E1X], st[_E1Y],
                                          st[_E2X], st[_E2Y])
     else:  # never: the exposure is the whole dwell
@@ -82,7 +83,7 @@ def _accumulate(st, b, ex, ey, first):
 
 
 @njit(cache=True, nogil=True)
-def _site_pass(site, line, ref, moving, err, window, wins, T, st, out):
+def _site_pass(site, line, ref, moving, err, window, wins, rate, st, out):
     """Advance the site state ``st`` (_NST,) over one chunk; finished sites go to out (rows);
     returns how many. site, line (n,) int; ref, err (n, >= 2); moving (n,) bool; wins (S,)
     the window per site index (NaN: ``window``, the default)."""
@@ -91,7 +92,7 @@ def _site_pass(site, line, ref, moving, err, window, wins, T, st, out):
         s = site[k]
         if s != st[_SITE]:
             if st[_SITE] >= 0:
-                _finish(st, T, out, n_out)
+                _finish(st, rate, out, n_out)
                 n_out += 1
             st[:] = 0.0
             st[_SITE] = s
@@ -162,7 +163,7 @@ class SiteTracker:
         if len(self._out) < n + 1:
             self._out = np.empty((n + 1, _NOUT))
         k = _site_pass(np.asarray(site), np.asarray(line), ref, np.asarray(moving, dtype=np.bool_), err,
-                       self.window, self._wins, self.T, self._st, self._out)
+                       self.window, self._wins, 1.0 / self.T, self._st, self._out)
         self._collect(k)
 
     def close(self) -> None:
@@ -170,7 +171,7 @@ class SiteTracker:
         if self._st[_SITE] >= 0:
             if not len(self._out):
                 self._out = np.empty((1, _NOUT))
-            _finish(self._st, self.T, self._out, 0)
+            _finish(self._st, 1.0 / self.T, self._out, 0)
             self._collect(1)
         self._st[:] = 0.0
         self._st[_SITE] = -1.0
@@ -180,5 +181,5 @@ class SiteTracker:
             settle = None if math.isnan(row[_O_SETTLE]) else float(row[_O_SETTLE])
             self.sites.append(SiteResult(int(row[_O_SITE]), float(row[_O_REFX]), float(row[_O_REFY]),
                                          int(row[_O_LINE]), float(row[_O_MOVE]), settle,
-                                         float(row[_O_NDWELL]) * self.T, float(row[_O_MA]), float(row[_O_MSD]),
+                                         float(row[_O_NDWELL]) / (1.0 / self.T), float(row[_O_MA]), float(row[_O_MSD]),
                                          float(row[_O_WIN])))
