@@ -625,7 +625,7 @@ class _Lowerer:
         return dwell, settle, ok
 
     def _expand_sites(self, xy: list[tuple[float, float]], dwell, settle) -> None:
-        if not self.room_for(len(xy) * (2 if dwell else 1), f"'{self.stmt.name}' with {len(xy):,} sites"):
+        if not self.room_for(len(xy) * (2 if dwell else 1), f"'{self.stmt.name}' with {len(xy):,} site{'' if len(xy) == 1 else 's'}"):
             return
         for x, y in xy:
             target = list(self.pose)
@@ -647,13 +647,7 @@ class _Lowerer:
             return
         if not (self.in_travel(0, x, b.kw["x"].span, "site ") & self.in_travel(1, y, b.kw["y"].span, "site ")):
             return
-        target = list(self.pose)
-        target[0], target[1] = x, y
-        org = self.origin(site=self.n_sites)
-        self.n_sites += 1
-        self.emit(ir.Move(tuple(target), self.mlimits, org), self._move_time(target, None))
-        if dwell:
-            self.emit(ir.Dwell(dwell, org, settle), dwell)
+        self._expand_sites([(x, y)], dwell, settle)
 
     def c_grid(self, node: ast.Command) -> None:
         b = self.bind(node, {"cols", "rows", "pitch", "origin", "order", "dwell", "settle"})
