@@ -424,18 +424,26 @@ class _Lowerer:
             return None
         return v.value
 
-    def count(self, a: ast.Arg | None, label: str, minimum: int = 1, default: int | None = None) -> int | None:
-        if a is None:
-            return default
+    def _plain(self, a: ast.Arg, label: str, kind: str) -> ast.Quantity | None:
+        """The value of ``a`` when it is a finite plain (unitless) ``kind`` of number, else
+        None after reporting why."""
         v = self.resolve(a.value)
         if v is None:
             return None
         if not isinstance(v, ast.Quantity) or v.dim != DIMENSIONLESS:
             got = v.text if isinstance(v, ast.Quantity) else ("a tuple" if isinstance(v, ast.Tuple) else "a string")
-            self.err("E-dim", f"{label} must be a plain whole number without a unit, got {got}", v.span)
+            self.err("E-dim", f"{label} must be a plain {kind} without a unit, got {got}", v.span)
             return None
         if not math.isfinite(v.value):
-            self.err("E-nonfinite", f"{label} {v.text} is not a finite number", v.span)
+            self.err("E-nonfinite", f"{label}={v.text} is not a finite number", v.span)
+            return None
+        return v
+
+    def count(self, a: ast.Arg | None, label: str, minimum: int = 1, default: int | None = None) -> int | None:
+        if a is None:
+            return default
+        v = self._plain(a, label, "whole number")
+        if v is None:
             return None
         if v.value != math.floor(v.value):
             self.err("E-not-integer", f"{label} must be a whole number, got {v.text}", v.span)
@@ -450,15 +458,8 @@ class _Lowerer:
         """A plain positive real number (turns, cycles)."""
         if a is None:
             return default
-        v = self.resolve(a.value)
+        v = self._plain(a, label, "number")
         if v is None:
-            return None
-        if not isinstance(v, ast.Quantity) or v.dim != DIMENSIONLESS:
-            got = v.text if isinstance(v, ast.Quantity) else "a tuple or string"
-            self.err("E-dim", f"{label} must be a plain number without a unit, got {got}", v.span)
-            return None
-        if not math.isfinite(v.value):
-            self.err("E-nonfinite", f"{label}={v.text} is not a finite number", v.span)
             return None
         if not v.value > 0:
             self.err("E-nonpositive", f"{label}={v.text} must be positive", v.span)
