@@ -369,3 +369,21 @@ def test_durations_are_period_counts_over_the_rate(tmp_path):
     assert j["statements"][-1]["duration_s"] == 0.3002  # with the last sample's period (rows add up to duration + T)
     n_move = [round(s["move_s"] * 5000) for s in j["sites"]]
     assert j["site_totals"]["move_s"] == sum(n_move) / 5000
+
+
+def test_standstill_noise_after_a_long_move_is_the_noise_not_the_tail(tmp_path, stage):
+    """The 700 ms dwell after a 10 mm step still settles (a 150 nm rms tail in its second
+    half); with the trend removed its noise figure is that of a rest of seconds."""
+    from maglevctl.run.report import standstill_noise
+
+    def noise(text):
+        return standstill_noise(execute(stage, build(write(tmp_path, text), stage).stream, seed=5))
+
+    short = noise("limits accel=0.4m/s^2 jerk=15m/s^3\nmove x=10mm\ndwell 700ms\n")
+    rest = noise("dwell 5s\n")
+    assert short["trend_rms"]["x"] > 50e-9  # the tail is there, and removed
+    assert rest["trend_rms"]["x"] < 2e-9
+    for a in ("x", "y", "z"):
+        assert short["measured_rms"][a] == pytest.approx(rest["measured_rms"][a], rel=0.25), a
+    # the paper's 10 nm rms (Fig. 10): the model's sensor noise gives about 11-14 nm
+    assert 8e-9 < rest["measured_rms"]["x"] < 16e-9

@@ -107,7 +107,13 @@ bins. A shorter rest, e.g. the 50 ms dwell of backforth.prog, is mostly the sett
 
 PEAK_FROM_HZ = 20.0
 """The spectrum peak is sought above this: below it the slow settling tail (the pole near
--10 rad/s) still shows through the quadratic detrend."""
+-10 rad/s) still shows through the detrend."""
+
+DETREND_DEGREE = 3
+"""Polynomial removed from a rest before its noise figure. After a 10 mm step the second half
+of a 700 ms dwell still carries a 156 nm rms settling tail: a quadratic left 20 nm rms of it in
+x, a cubic leaves 12.0 nm, against 11.3-11.5 nm over a rest of seconds (where the degree moves
+the figure by under 0.01 nm). Measured on programs/wafer.prog and on 'dwell 5s'."""
 
 
 def has_standstill(r: RunResult) -> bool:
@@ -117,16 +123,21 @@ def has_standstill(r: RunResult) -> bool:
 
 def standstill_noise(r: RunResult) -> dict | None:
     """rms of the *measured* error over the longest stretch at rest (what the paper's Fig. 10
-    shows): its second half, with a quadratic trend (the settling tail) removed."""
+    shows): its second half, with a cubic trend (the settling tail) removed; ``trend_rms`` is
+    the rms of what was removed about its mean, so the tail's size stays visible."""
     if not has_standstill(r):
         return None
-    e = detrend(standstill_tail(r))
+    tail = standstill_tail(r)
+    e = detrend(tail)
     rms = np.sqrt(np.mean(e * e, axis=0))
+    trend = tail - e
+    trend_rms = np.sqrt(np.mean((trend - trend.mean(axis=0)) ** 2, axis=0))
     f, P = spectrum(e[:, 0], r.period_s)
     hi = f >= PEAK_FROM_HZ
     t0 = r.standstill["t0_s"] + (len(r.standstill["err"]) - len(e)) * r.period_s
     return {"t0_s": t0, "duration_s": len(e) * r.period_s, "line": r.standstill["line"],
             "measured_rms": {a: float(rms[i]) for i, a in enumerate(AXES)},
+            "trend_rms": {a: float(trend_rms[i]) for i, a in enumerate(AXES)},
             "x_peak_hz": float(f[hi][np.argmax(P[hi])]) if hi.any() else None}
 
 
@@ -136,11 +147,11 @@ def standstill_tail(r: RunResult) -> np.ndarray:
     return e[len(e) // 2:]
 
 
-def detrend(e: np.ndarray, degree: int = 2) -> np.ndarray:
+def detrend(e: np.ndarray, degree: int = DETREND_DEGREE) -> np.ndarray:
     """(n, k) with a least-squares polynomial of ``degree`` removed per column.
 
     A stretch at rest often still carries the slow settling tail of the move before it
-    (the loop's pole near -10 rad/s); removing a quadratic leaves the noise.
+    (the loop's pole near -10 rad/s); removing a cubic leaves the noise (DETREND_DEGREE).
     """
     t = np.linspace(-1.0, 1.0, len(e))
     V = np.vander(t, degree + 1)
@@ -245,8 +256,8 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     ns = j["standstill_noise"]
     if ns:
         L.append("")
-        L.append(f"Standstill noise (measured error at rest, second half, quadratic trend removed, {ns['duration_s']:.3f} s"
-                 f" from line {ns['line']}): "
+        L.append(f"Standstill noise (measured error at rest, second half, {ns['duration_s']:.3f} s from line {ns['line']};"
+                 f" cubic trend removed, x {ns['trend_rms']['x'] * 1e9:.1f} nm rms of settling tail): "
                  f"x {ns['measured_rms']['x'] * 1e9:.2f} nm rms, y {ns['measured_rms']['y'] * 1e9:.2f} nm, "
                  f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; x spectrum peak {ns['x_peak_hz']:.0f} Hz above {PEAK_FROM_HZ:.0f} Hz"
                  " (paper: 10 nm rms, ~150 Hz)")
