@@ -66,7 +66,7 @@ class CheckReport:
     def summary(self) -> str:
         """Text table: duration, samples and the peaks per axis beside their limits."""
         lims = self.stage.limits
-        lines = [f"duration {self.duration_s:.4f} s, {self.samples} samples at "
+        lines = [f"duration {self.duration_s:.4f} s, {self.samples} sample{'' if self.samples == 1 else 's'} at "
                  f"{1 / self.stage.sample_period_s:.0f} Hz"]
         # every row is the same width: units are padded to 4 ("mm", "um", "mrad")
         lines.append(f"{'axis':<6} {'min':>9} {'':<4} {'max':>9} {'':<4} {'range':>22} {'':<4} {'|vel|':>11} "

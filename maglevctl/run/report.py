@@ -196,7 +196,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     mode = "ideal (no noise, no quantisation)" if r.ideal else f"noise on, seed {r.seed}"
     L.append(f"maglevctl run  {program or ''}")
     L.append(f"  stage {stage_source}; {mode}; {'acceleration feedforward' if r.feedforward else 'feedback only (paper loop)'}")
-    L.append(f"  duration {j['duration_s']:.4f} s, {r.n_samples} samples at {1 / r.period_s:.0f} Hz"
+    L.append(f"  duration {j['duration_s']:.4f} s, {r.n_samples} sample{'' if r.n_samples == 1 else 's'} at {1 / r.period_s:.0f} Hz"
              f" (one control period each: the rows below add up to {r.n_samples * r.period_s:.4f} s)"
              + ("" if r.n_run == r.n_samples else f"; STOPPED after {r.n_run * r.period_s:.4f} s"))
     L.append(f"  tracking error = {j['error_definition']}")
