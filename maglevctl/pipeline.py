@@ -139,44 +139,89 @@ def load_stream(path: str | Path, stage):
     missing = [k for k in ("t", "pos") if k not in data]
     if missing:
         fail(f"missing array(s) {', '.join(missing)} (need t, pos; vel, acc, line optional)")
-    t = np.asarray(data["t"], dtype=float)
+
+    def real(k, a):
+        a = np.asarray(a)
+        if a.dtype.kind not in "biuf":  # strings, objects, complex: not a setpoint
+            fail(f"{k} must hold real numbers, got {a.dtype} values")
+        a = a.astype(float)
+        if not np.all(np.isfinite(a)):
+            fail(f"{k} holds NaN or infinite values")
+        return a
+
+    t = real("t", data["t"])
     n = t.shape[0] if t.ndim == 1 else -1
     if n < 1:
         fail(f"t must be a non-empty 1-D array, got shape {data['t'].shape}")
     arrs = {}
     for k in ("pos", "vel", "acc", "jerk"):
-        a = np.asarray(data.get(k, np.zeros((n, 6))), dtype=float)
+        a = real(k, data[k]) if k in data else np.zeros((n, 6))
         if a.shape != (n, 6):
             fail(f"{k} must have shape ({n}, 6), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            fail(f"{k} holds NaN or infinite values")
         arrs[k] = a
     T = stage.sample_period_s
-    if n > 1 and np.max(np.abs(np.diff(t) - T)) > 1e-9:
-        fail(f"samples are not on the {1 / T:.0f} Hz clock (t steps of {T} s)")
-    line = np.asarray(data.get("line", np.full(n, -1)), dtype=np.int32)
-    extra = {k: np.asarray(data[k], dtype=np.int32) if k in data else np.full(n, -1, np.int32)
-             for k in ("stmt", "iteration", "site")}
+    if n > 1:
+        dt = np.diff(t)
+        off = np.flatnonzero(np.abs(dt - T) > 1e-9)
+        if off.size:
+            i = int(off[0])
+            fail(f"samples are not on the {1 / T:.0f} Hz clock: t must step by {T} s, "
+                 f"but steps by {dt[i]:.9g} s after sample {i}")
+
+    def column(k, lo, hi, dtype=np.int32):
+        """A per-sample whole-number column in [lo, hi]; absent: all -1."""
+        if k not in data:
+            return np.full(n, -1, dtype)
+        a = np.asarray(data[k])
+        if a.shape != (n,):
+            fail(f"{k} must have one value per sample, shape ({n},), got {a.shape}")
+        if a.dtype.kind not in "biuf" or (a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a)))):
+            fail(f"{k} must hold whole numbers, got {a.dtype} values")
+        if n and (a.min() < lo or a.max() > hi):
+            fail(f"{k} must lie in [{lo}, {hi}], got values from {a.min():.0f} to {a.max():.0f}")
+        return a.astype(dtype)
+
+    # the bounds keep every index usable: -1 is "none"; a run key packs statement and
+    # iteration (run.runner, iterations below 2^20); a stream cannot hold more sites or
+    # statements than it has samples
+    line = column("line", -1, 2**31 - 1)
+    extra = {"stmt": column("stmt", -1, n - 1), "iteration": column("iteration", -1, 2**20 - 2),
+             "site": column("site", -1, n - 1)}
     if "statement_text" in data and "stmt" in data:  # written by `maglevctl compile`
         files, lines_, texts = data["statement_file"], data["statement_line"], data["statement_text"]
+        if not (len(files) == len(lines_) == len(texts)):
+            fail("statement_file, statement_line and statement_text must be of one length")
         statements = tuple(ir.Statement(Span(str(f), int(ln), 1), str(tx)) for f, ln, tx in zip(files, lines_, texts))
         if extra["stmt"].max(initial=-1) >= len(statements):
             fail("stmt indexes past the statement table")
     elif "stmt" not in data:  # one pseudo-statement per source line
-        lines = sorted(set(line.tolist()) - {-1})
-        index = {ln: i for i, ln in enumerate(lines)}
-        extra["stmt"] = np.array([index.get(int(v), -1) for v in line], dtype=np.int32) if lines else extra["stmt"]
+        lines = sorted(set(np.unique(line).tolist()) - {-1})
+        if lines:
+            lut = np.searchsorted(np.array(lines), line)
+            extra["stmt"] = np.where(line >= 0, lut, -1).astype(np.int32)
         statements = tuple(ir.Statement(Span(name, ln, 1), f"(stream, line {ln})") for ln in lines)
     else:
         k = int(extra["stmt"].max()) + 1
-        statements = tuple(ir.Statement(Span(name, int(line[np.argmax(extra["stmt"] == i)]), 1), f"(stream, statement {i})")
-                           for i in range(k))
-    approach = np.asarray(data["approach"], dtype=bool) if "approach" in data else None
+        first = {}
+        for i, st in enumerate(extra["stmt"].tolist()):
+            first.setdefault(st, i)
+        statements = tuple(ir.Statement(Span(name, int(line[first[i]]) if i in first else -1, 1),
+                                        f"(stream, statement {i})") for i in range(k))
+    approach = None
+    if "approach" in data:
+        ap = np.asarray(data["approach"])
+        if ap.shape != (n,) or ap.dtype.kind not in "biu" or (ap.dtype.kind != "b" and not np.isin(ap, (0, 1)).all()):
+            fail(f"approach must be one flag per sample, shape ({n},), of booleans, got {ap.dtype} {ap.shape}")
+        approach = ap.astype(bool)
     settle = None
     if "site_settle_index" in data and "site_settle_m" in data:  # the program's settle= per site
-        idx, win = np.asarray(data["site_settle_index"]).ravel(), np.asarray(data["site_settle_m"], dtype=float).ravel()
-        if idx.shape != win.shape or not np.all(np.isfinite(win)) or np.any(win <= 0):
+        idx, win = np.asarray(data["site_settle_index"]).ravel(), np.asarray(data["site_settle_m"]).ravel()
+        if (idx.shape != win.shape or idx.dtype.kind not in "iu" or win.dtype.kind not in "iuf"
+                or not np.all(np.isfinite(win)) or np.any(win <= 0)):
             fail("site_settle_index and site_settle_m must pair site indices with positive windows")
+        top = int(extra["site"].max(initial=-1))
+        if idx.size and (idx.min() < 0 or idx.max() > top):
+            fail(f"site_settle_index must name sites of the stream (0 to {top}), got {idx.min()} to {idx.max()}")
         settle = {int(i): float(w) for i, w in zip(idx, win)}
     return Setpoints(t, arrs["pos"], arrs["vel"], arrs["acc"], arrs["jerk"], extra["stmt"], line,
                      extra["iteration"], extra["site"], statements, T, approach, settle)

@@ -387,3 +387,38 @@ def test_standstill_noise_after_a_long_move_is_the_noise_not_the_tail(tmp_path, 
         assert short["measured_rms"][a] == pytest.approx(rest["measured_rms"][a], rel=0.25), a
     # the paper's 10 nm rms (Fig. 10): the model's sensor noise gives about 11-14 nm
     assert 8e-9 < rest["measured_rms"]["x"] < 16e-9
+
+
+def _bad_stream(tmp_path, stage, **over):
+    T = stage.sample_period_s
+    n = 200
+    arrays = {"t": np.arange(n) * T, "pos": np.tile(np.array(stage.home.pose), (n, 1)),
+              "line": np.ones(n, np.int32), "stmt": np.zeros(n, np.int32), "site": np.full(n, -1, np.int32)}
+    arrays.update(over)
+    p = tmp_path / "bad.npz"
+    np.savez(p, **arrays)
+    return p
+
+
+@pytest.mark.parametrize("over, message", [
+    (dict(line=np.arange(10)), "line must have one value per sample"),
+    (dict(stmt=np.full(200, 2**31 - 1)), "stmt must lie in [-1, 199]"),
+    (dict(stmt=np.full(200, -7)), "stmt must lie in [-1, 199]"),
+    (dict(iteration=np.full(200, 2**20 - 1)), "iteration must lie in [-1, 1048574]"),
+    (dict(site=np.full(200, 2**30)), "site must lie in [-1, 199]"),
+    (dict(site=np.array(["a"] * 200)), "site must hold whole numbers"),
+    (dict(approach=np.zeros(3, bool)), "approach must be one flag per sample"),
+    (dict(t=np.where(np.arange(200) == 10, np.nan, np.arange(200) * 2e-4)), "t holds NaN or infinite values"),
+    (dict(t=np.array(["x"] * 200)), "t must hold real numbers"),
+    (dict(pos=np.tile(np.array([0, 0, 5e-5, 0, 0, 0], complex), (200, 1))), "pos must hold real numbers"),
+    (dict(t=np.arange(200) * 1.0), "t must step by 0.0002 s, but steps by 1 s after sample 0"),
+    (dict(site=np.zeros(200, np.int32), site_settle_index=np.array([2**31 - 1]), site_settle_m=np.array([1e-8])),
+     "site_settle_index must name sites of the stream (0 to 0)"),
+])
+def test_malformed_stream_columns_are_refused(tmp_path, stage, over, message):
+    """Every per-sample column of a hand-made stream is checked: no traceback, no run on
+    garbage, no huge allocation from one bad index."""
+    r = CliRunner().invoke(cli, ["run", str(_bad_stream(tmp_path, stage, **over))])
+    assert r.exit_code == 1, r.output
+    assert message in r.output, r.output
+    assert isinstance(r.exception, SystemExit)  # a clean exit, not an exception
