@@ -41,6 +41,13 @@ def check_writable(target: str | os.PathLike) -> str | None:
         return f"cannot write '{target}': folder '{parent}' is not writable"
     if Path(target).is_dir():
         return f"cannot write '{target}': it is a folder"
+    # os.access says yes to root and on read-only mounts (/proc, /sys): create a file to know
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{Path(target).name}.", dir=parent)
+    except OSError as exc:
+        return f"cannot write '{target}': {exc.strerror or exc}"
+    os.close(fd)
+    os.unlink(probe)
     return None
 
 

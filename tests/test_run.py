@@ -422,3 +422,34 @@ def test_malformed_stream_columns_are_refused(tmp_path, stage, over, message):
     assert r.exit_code == 1, r.output
     assert message in r.output, r.output
     assert isinstance(r.exception, SystemExit)  # a clean exit, not an exception
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--plot", "x"], "'x' must end in .png or .svg or .pdf"),
+    (["--plot", ""], "the path is empty"),
+    (["--save", "s.txt"], "'s.txt' must end in .npz"),
+    (["--save-every", "3"], "only applies with --save"),
+])
+def test_output_options_are_checked_before_the_run(tmp_path, args, message):
+    p = write(tmp_path, "move x=1mm\n")
+    r = CliRunner().invoke(cli, ["run", str(p), *args])
+    assert r.exit_code == 2 and message in r.output, r.output
+    assert "Tracking error" not in r.output
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
+def test_unwritable_output_folder_is_a_usage_error_even_for_root(tmp_path):
+    """os.access says yes to root on /proc; a probe file says no."""
+    p = write(tmp_path, "move x=1mm\n")
+    for cmd in (["run", str(p), "--save", "/proc/maglevctl.npz"], ["compile", str(p), "-o", "/proc/maglevctl.npz"]):
+        r = CliRunner().invoke(cli, cmd)
+        assert r.exit_code == 2 and "cannot write '/proc/maglevctl.npz'" in r.output, (cmd, r.output)
+
+
+def test_plot_formats_and_upper_case_stream_suffix(tmp_path):
+    p = write(tmp_path, "move x=1mm\ndwell 50ms\n")
+    npz = tmp_path / "P.NPZ"
+    assert CliRunner().invoke(cli, ["compile", str(p), "-o", str(npz)]).exit_code == 0
+    r = CliRunner().invoke(cli, ["run", str(npz), "--plot", str(tmp_path / "r.svg")])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "r.svg").read_text(encoding="utf-8").lstrip().startswith("<?xml")

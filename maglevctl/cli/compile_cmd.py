@@ -41,6 +41,11 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
         raise click.UsageError(f"output must end in .npz or .csv, got '{output}'")
     if not Path(output).resolve().parent.is_dir():
         raise click.UsageError(f"output folder does not exist: '{Path(output).parent}'")
+    from maglevctl.io import check_writable
+
+    problem = check_writable(output)
+    if problem:
+        raise click.UsageError(problem)
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
     try:

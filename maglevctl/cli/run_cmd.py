@@ -6,10 +6,15 @@ import json
 import sys
 import time
 
+from pathlib import Path
+
 import click
 
 from maglevctl.cli.common import (LengthParam, echo_warnings, fail_with_diagnostics, load_stage_or_exit,
                                   readable_file_or_exit, stage_option)
+
+
+PLOT_FORMATS = (".png", ".svg", ".pdf")
 
 
 @click.command("run")
@@ -23,11 +28,11 @@ from maglevctl.cli.common import (LengthParam, echo_warnings, fail_with_diagnost
               help="Settle window for step-and-repeat sites (on x and y, about the setpoint); a statement's own settle= takes precedence for its sites.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
-              help="Draw XY path, tracking error, coil power and the standstill noise spectrum.")
+              help="Draw XY path, tracking error, coil power and the standstill noise spectrum (.png, .svg or .pdf).")
 @click.option("--save", "save_path", type=click.Path(dir_okay=False), default=None, metavar="RESULT.npz",
               help="Write the time series (setpoint, measured, true, control, phase currents, power).")
-@click.option("--save-every", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Keep every N-th sample in --save.")
+@click.option("--save-every", type=click.IntRange(min=1), default=None,
+              help="Keep every N-th sample in --save (default 1: all).")
 def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_path, save_path, save_every):
     """Run PROGRAM on the simulated stage and report tracking error and coil power.
 
@@ -57,18 +62,28 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
 
     from maglevctl.io import check_writable
 
-    for opt, path in (("--plot", plot_path), ("--save", save_path)):
-        problem = path and check_writable(path)
+    for opt, path, kinds in (("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",))):
+        if path is None:
+            continue
+        if not path.strip():
+            raise click.BadParameter("the path is empty", param_hint=opt)
+        if Path(path).suffix.lower() not in kinds:
+            raise click.BadParameter(f"'{path}' must end in {' or '.join(kinds)}", param_hint=opt)
+        problem = check_writable(path)
         if problem:
             raise click.BadParameter(problem, param_hint=opt)
     if source.lower().endswith(".csv"):
         raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
                                  param_hint="PROGRAM|STREAM.npz")
-    readable_file_or_exit(source, "stream" if source.endswith(".npz") else "program")
+    if save_every is not None and save_path is None:
+        raise click.BadParameter("only applies with --save", param_hint="--save-every")
+    save_every = save_every or 1
+    is_stream = source.lower().endswith(".npz")
+    readable_file_or_exit(source, "stream" if is_stream else "program")
     stage = load_stage_or_exit(stage_path)
     warnings = []
     try:
-        if source.endswith(".npz"):
+        if is_stream:
             sp = load_stream(source, stage)
         else:
             b = build(source, stage)
@@ -107,7 +122,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
         from maglevctl.run.plots import plot_run
 
         with atomic_path(plot_path) as tmp:
-            plot_run(result, tmp, title=f"{source}: {'ideal' if ideal else f'seed {result.seed}'}"
+            plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:], title=f"{source}: {'ideal' if ideal else f'seed {result.seed}'}"
                      f"{', feedforward' if feedforward else ''}")
     if as_json:
         out = to_json(result, source, stage.source)

@@ -8,8 +8,10 @@ from maglevctl.run.report import MIN_STANDSTILL_TAIL_S, detrend, has_standstill,
 from maglevctl.run.runner import RunResult
 
 
-def plot_run(r: RunResult, path, title: str = "") -> None:
-    """Write a 2x2 figure (PNG) to ``path``. Uses the decimated trace and the standstill segment."""
+def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
+    """Write a 2x2 figure to ``path`` in ``fmt`` (png, svg or pdf: given, since an atomic
+    write's temporary name has no telling suffix). Uses the decimated trace and the
+    standstill segment."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -77,7 +79,7 @@ def plot_run(r: RunResult, path, title: str = "") -> None:
                f"\nis too short for a noise spectrum (its second half must last {MIN_STANDSTILL_TAIL_S * 1e3:.0f} ms)")
         ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
         ax.set_axis_off()
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=130, format=fmt)
     plt.close(fig)
 
 
