@@ -453,3 +453,12 @@ def test_plot_formats_and_upper_case_stream_suffix(tmp_path):
     r = CliRunner().invoke(cli, ["run", str(npz), "--plot", str(tmp_path / "r.svg")])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "r.svg").read_text(encoding="utf-8").lstrip().startswith("<?xml")
+
+
+def test_plot_of_a_run_that_faults_at_once(tmp_path, stage):
+    """A stream that starts outside the travel runs no sample: the plot says so and names the fault."""
+    p = _bad_stream(tmp_path, stage, pos=np.tile(np.array([0.07, 0, 5e-5, 0, 0, 0]), (200, 1)))
+    png = tmp_path / "f.png"
+    r = CliRunner().invoke(cli, ["run", str(p), "--plot", str(png)])
+    assert r.exit_code == 1 and "travel fault" in r.output, r.output
+    assert png.stat().st_size > 5_000

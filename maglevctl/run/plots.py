@@ -19,9 +19,23 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
     from mpl_toolkits.axes_grid1.inset_locator import inset_axes
 
     tr = r.trace
+    title = title or "maglevctl run"
+    if r.faults:  # a run that stopped must not look like a finished one
+        f = r.faults[0]
+        title += (f"\nSTOPPED by a {f['what']} fault ({f['axis'] or 'motor ' + str(f['motor'])}) "
+                  f"at t = {f['t_s']:.4f} s, line {f['line']}")
+    if not tr or not len(tr["t"]):  # it stopped before the first sample was kept
+        fig, ax = plt.subplots(figsize=(8, 3), constrained_layout=True)
+        fig.suptitle(title, fontsize=12, color="C3" if r.faults else "k")
+        ax.text(0.5, 0.5, "no samples were run, so there is nothing to draw", ha="center", va="center",
+                transform=ax.transAxes)
+        ax.set_axis_off()
+        fig.savefig(path, dpi=130, format=fmt)
+        plt.close(fig)
+        return
     t = tr["t"]
     fig, axs = plt.subplots(2, 2, figsize=(13, 9), constrained_layout=True)
-    fig.suptitle(title or "maglevctl run", fontsize=13)
+    fig.suptitle(title, fontsize=13, color="C3" if r.faults else "k")
 
     ax = axs[0, 0]
     extent = float(np.ptp(tr["ref"][:, :2], axis=0).max()) if len(t) else 0.0
@@ -40,20 +54,22 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
     ax = axs[0, 1]
     for i, a in enumerate(("x", "y", "z")):
         ax.plot(t, tr["err"][:, i] * 1e9, lw=0.7, label=a, color=f"C{i}")
-    _mark_lines(ax, t, tr["line"], label=True)
+    numbered = _mark_lines(ax, t, tr["line"], label=True)
+    _mark_fault(ax, r)
     ax.set_xlabel("t (s)")
     ax.set_yscale("symlog", linthresh=20.0)  # nm: linear inside +-20 nm, the noise band
     top = 1.5 * float(np.abs(tr["err"][:, :3]).max()) * 1e9 if len(t) else 1.0
     ax.set_ylim(-max(top, 30.0), max(top, 30.0))
     ax.set_ylabel("actual - setpoint (nm, symlog)")
-    ax.set_title("Tracking error (dotted: where the program line changes, numbered)")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title("Tracking error (dotted: where the program line changes" + (", numbered)" if numbered else ")"))
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))  # beside the axes: the data fill them
     ax.grid(alpha=0.3)
 
     ax = axs[1, 0]
     ax.plot(t, tr["power"], lw=0.8, color="C2")
     ax.axhline(r.power["mean_W"], color="k", ls="--", lw=0.8, label=f"mean {r.power['mean_W']:.2f} W")
     _mark_lines(ax, t, tr["line"])
+    _mark_fault(ax, r)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("coil power (W)")
     ax.set_title(f"Coil power ({r.power['w_per_n']:.3f} W/N)")
@@ -142,19 +158,29 @@ def _xy_scale(extent: float) -> float:
     return 1e3 if extent >= 1e-3 else (1e6 if extent >= 1e-6 else 1e9)
 
 
+def _mark_fault(ax, r: RunResult) -> None:
+    """A red vertical where the first fault stopped the run."""
+    if r.faults:
+        ax.axvline(r.faults[0]["t_s"], color="C3", lw=1.2, zorder=4)
+
+
 def _mark_lines(ax, t, line, label: bool = False):
     """Dotted verticals where the program line changes; with ``label``, the line number at the
-    top when there are few enough changes to read."""
+    top when there are few enough changes to read. Returns whether numbers were drawn."""
     change = np.flatnonzero(np.diff(line) != 0) + 1
     if len(change) > 60:  # too many to read: mark only the first of each run of distinct lines
         change = change[:: max(1, len(change) // 60)]
     gap = 0.03 * (t[-1] - t[0]) if len(t) > 1 else 0.0  # labels closer than this would overlap
-    last = -np.inf
     for k in change:
         ax.axvline(t[k], color="0.25", lw=0.8, ls=":", zorder=3)
-    if label and len(change) <= 15:
-        for k in ([0] if len(line) else []) + list(change):  # the first line has no change mark
-            if line[k] >= 0 and t[k] - last >= gap:
-                ax.text(t[k], 1.0, f" {int(line[k])}", transform=ax.get_xaxis_transform(), fontsize=7,
-                        va="top", ha="left", color="0.25")
-                last = t[k]
+    if not (label and len(change) <= 15):
+        return False
+    last, row = -np.inf, 0
+    for k in ([0] if len(line) else []) + list(change):  # the first line has no change mark
+        if line[k] < 0:
+            continue
+        row = (row + 1) % 3 if t[k] - last < gap else 0  # close labels step down, not vanish
+        ax.text(t[k], 1.0 - 0.05 * row, f" {int(line[k])}", transform=ax.get_xaxis_transform(), fontsize=7,
+                va="top", ha="left", color="0.25")
+        last = t[k]
+    return True
