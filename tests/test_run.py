@@ -462,3 +462,21 @@ def test_plot_of_a_run_that_faults_at_once(tmp_path, stage):
     r = CliRunner().invoke(cli, ["run", str(p), "--plot", str(png)])
     assert r.exit_code == 1 and "travel fault" in r.output, r.output
     assert png.stat().st_size > 5_000
+
+
+def test_vertical_range_fault_names_the_sensor_not_z(tmp_path, stage):
+    """Tilting about x at constant z drives one vertical sensor out of its range while z stays
+    at 50 um: the text names that sensor's reading."""
+    n = 20_000
+    pos = np.tile(np.array(stage.home.pose), (n, 1))
+    pos[:, 3] = np.linspace(0.0, 1.5e-3, n)
+    p = _bad_stream(tmp_path, stage, t=np.arange(n) * stage.sample_period_s, pos=pos, line=np.full(n, 4, np.int32),
+                    stmt=np.zeros(n, np.int32), site=np.full(n, -1, np.int32))
+    r = CliRunner().invoke(cli, ["run", str(p)])
+    assert r.exit_code == 1, r.output
+    assert "vertical_range fault, the vertical sensor at motor" in r.output and "reads 100.0" in r.output
+
+
+def test_settle_option_must_be_finite(tmp_path):
+    r = CliRunner().invoke(cli, ["run", str(write(tmp_path, "move x=1mm\n")), "--settle", "1e999m"])
+    assert r.exit_code == 2 and "1e999m is not a finite length" in r.output

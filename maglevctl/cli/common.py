@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import sys
 
@@ -43,6 +44,8 @@ class LengthParam(click.ParamType):
             v = parse_quantity(t, LENGTH)
         except UnitError as exc:
             self.fail(str(exc), param, ctx)
+        if not math.isfinite(v):
+            self.fail(f"{text.strip()} is not a finite length", param, ctx)
         if self.positive and not v > 0:
             self.fail(f"must be positive, got {text}", param, ctx)
         return v

@@ -266,6 +266,8 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         L.append("FAULTS")
         for f in r.faults:
             where = f.get("axis") or (f"motor {f['motor']}" if f.get("motor") else "")
+            if f["what"] == "vertical_range" and f.get("motor"):  # a sensor's reading, not the z of the platen
+                where = f"the vertical sensor at motor {f['motor']} reads"
             past = ""
             if f["what"] in ("travel", "vertical_range"):
                 over = abs(f["value"] - f["limit"])
