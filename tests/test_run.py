@@ -480,3 +480,18 @@ def test_vertical_range_fault_names_the_sensor_not_z(tmp_path, stage):
 def test_settle_option_must_be_finite(tmp_path):
     r = CliRunner().invoke(cli, ["run", str(write(tmp_path, "move x=1mm\n")), "--settle", "1e999m"])
     assert r.exit_code == 2 and "1e999m is not a finite length" in r.output
+
+
+def test_sites_without_a_dwell_have_no_settle_or_exposure_figures(tmp_path):
+    """Only the program's last sample rests at the last site: that is no dwell, so no MA from
+    one sample (it read 33 um), and 'no dwell' rather than 'never'."""
+    p = write(tmp_path, "grid cols=3 rows=1 pitch=1mm origin=(1mm,0mm)\nsite x=0mm y=0mm\n")
+    j = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json"]).stdout)
+    assert len(j["sites"]) == 4
+    for s in j["sites"]:
+        assert s["dwell_s"] == 0 and s["settle_s"] is None and s["ma_m"] is None and s["msd_m"] is None, s
+    tot = j["site_totals"]
+    assert (tot["no_dwell"], tot["never_settled"], tot["settled"]) == (4, 0, 0)
+    assert tot["move_s"] == pytest.approx(j["duration_s"] + 2e-4, abs=1e-12)  # every sample is a move sample
+    r = CliRunner().invoke(cli, ["run", str(p)])
+    assert "no dwell 4" in r.output and "nan" not in r.output

@@ -93,7 +93,8 @@ def site_totals(r: RunResult) -> dict | None:
         "move_s": total(lambda s: s.move_s),
         "dwell_s": total(lambda s: s.dwell_s),
         "settled": len(settled),
-        "never_settled": len(r.sites) - len(settled),
+        "never_settled": sum(1 for s in r.sites if s.settle_s is None and s.dwell_s > 0),
+        "no_dwell": sum(1 for s in r.sites if s.dwell_s == 0),
         "mean_settle_s": float(np.mean(settled)) if settled else None,
         "max_settle_s": float(np.max(settled)) if settled else None,
         "site_time_s": total(lambda s: s.move_s + s.dwell_s),
@@ -245,13 +246,16 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'MA nm':>7} {'MSD nm':>7}"
                  + (f" {'window nm':>9}" if own else ""))
         for s in r.sites:
-            st = "never" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}"
+            st = "no dwell" if s.dwell_s == 0 else ("never" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}")
+            ma = "-" if math.isnan(s.ma_m) else f"{s.ma_m * 1e9:.2f}"
+            msd = "-" if math.isnan(s.msd_m) else f"{s.msd_m * 1e9:.2f}"
             L.append(f"  {s.index:>4} {s.x_m * 1e3:9.3f} {s.y_m * 1e3:9.3f} {s.move_s * 1e3:8.1f} {st:>9}"
-                     f" {s.ma_m * 1e9:7.2f} {s.msd_m * 1e9:7.2f}" + (f" {s.window_m * 1e9:9.0f}" if own else ""))
+                     f" {ma:>7} {msd:>7}" + (f" {s.window_m * 1e9:9.0f}" if own else ""))
         tot = j["site_totals"]
         ms = "n/a" if tot["mean_settle_s"] is None else f"{tot['mean_settle_s'] * 1e3:.1f} ms"
         L.append(f"  {tot['sites']} sites: moves {tot['move_s']:.3f} s, dwells {tot['dwell_s']:.3f} s, "
-                 f"settled {tot['settled']} (mean {ms}), never {tot['never_settled']}; "
+                 f"settled {tot['settled']} (mean {ms}), never {tot['never_settled']}"
+                 + (f", no dwell {tot['no_dwell']}" if tot["no_dwell"] else "") + "; "
                  f"throughput {tot['sites_per_hour']:.0f} sites/h")
     ns = j["standstill_noise"]
     if ns:

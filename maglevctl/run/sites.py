@@ -121,6 +121,11 @@ def _site_pass(site, line, ref, moving, err, window, wins, rate, st, out):
     return n_out
 
 
+MIN_DWELL_SAMPLES = 2
+"""A site whose setpoint rests for fewer samples has no dwell (no settle time, MA or MSD):
+a site without ``dwell=`` at the end of a program rests only on the program's last sample."""
+
+
 @dataclass
 class SiteResult:
     index: int
@@ -177,9 +182,11 @@ class SiteTracker:
         self._st[_SITE] = -1.0
 
     def _collect(self, k: int) -> None:
+        rate = 1.0 / self.T
         for row in self._out[:k]:
             settle = None if math.isnan(row[_O_SETTLE]) else float(row[_O_SETTLE])
+            move, nd, ma, msd = float(row[_O_MOVE]), float(row[_O_NDWELL]), float(row[_O_MA]), float(row[_O_MSD])
+            if nd < MIN_DWELL_SAMPLES:  # no dwell: the program's last sample at rest is not one
+                move, nd, settle, ma, msd = (round(move * rate) + nd) / rate, 0.0, None, math.nan, math.nan
             self.sites.append(SiteResult(int(row[_O_SITE]), float(row[_O_REFX]), float(row[_O_REFY]),
-                                         int(row[_O_LINE]), float(row[_O_MOVE]), settle,
-                                         float(row[_O_NDWELL]) / (1.0 / self.T), float(row[_O_MA]), float(row[_O_MSD]),
-                                         float(row[_O_WIN])))
+                                         int(row[_O_LINE]), move, settle, nd / rate, ma, msd, float(row[_O_WIN])))
