@@ -495,3 +495,21 @@ def test_sites_without_a_dwell_have_no_settle_or_exposure_figures(tmp_path):
     assert tot["move_s"] == pytest.approx(j["duration_s"] + 2e-4, abs=1e-12)  # every sample is a move sample
     r = CliRunner().invoke(cli, ["run", str(p)])
     assert "no dwell 4" in r.output and "nan" not in r.output
+
+
+def test_json_run_of_a_refused_program_prints_its_diagnostics(tmp_path):
+    p = write(tmp_path, "move x=10mm\nmove x=70mm\n")
+    r = CliRunner().invoke(cli, ["run", str(p), "--json"])
+    assert r.exit_code == 1
+    j = json.loads(r.stdout)
+    assert j["ok"] is False and j["ran"] is False
+    assert [(d["line"], d["code"]) for d in j["diagnostics"]] == [(2, "E-range")]
+
+
+def test_ideal_rest_has_no_spectrum_peak(stage):
+    from maglevctl.run.report import standstill_noise
+
+    r = execute(stage, build(PROGRAMS / "step_50nm.prog", stage).stream, ideal=True)
+    ns = standstill_noise(r)
+    assert ns["measured_rms"]["x"] < 1e-12 and ns["x_peak_hz"] is None
+    assert "no spectrum peak (no noise)" in to_text(r)

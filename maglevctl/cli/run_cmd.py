@@ -82,18 +82,27 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     readable_file_or_exit(source, "stream" if is_stream else "program")
     stage = load_stage_or_exit(stage_path)
     warnings = []
+
+    def refuse(err: DiagnosticError, sources) -> None:
+        if as_json:  # machines get the diagnostics on stdout too, as check --json gives them
+            from maglevctl.check.report import diagnostic_json
+
+            click.echo(json.dumps({"ok": False, "program": source, "ran": False,
+                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
+        fail_with_diagnostics(err, sources)
+
     try:
         if is_stream:
             sp = load_stream(source, stage)
         else:
             b = build(source, stage)
             if not b.check.ok:
-                fail_with_diagnostics(DiagnosticError(b.check.diagnostics), b.sources)
+                refuse(DiagnosticError(b.check.diagnostics), b.sources)
             echo_warnings(b.check.diagnostics, b.sources)
             warnings = [d for d in b.check.diagnostics if d.severity == "warning"]
             sp = b.stream
     except DiagnosticError as err:
-        fail_with_diagnostics(err, getattr(err, "sources", None))
+        refuse(err, getattr(err, "sources", None))
 
     # on an interactive terminal, a progress bar once the run has taken a second
     progress = _progress_bar(len(sp)) if sys.stderr.isatty() else None

@@ -110,6 +110,10 @@ PEAK_FROM_HZ = 20.0
 """The spectrum peak is sought above this: below it the slow settling tail (the pole near
 -10 rad/s) still shows through the detrend."""
 
+NOISE_FLOOR_M = 1e-12
+"""Below this rms (1 pm, far under the 0.6 nm sensor resolution) a rest has no noise to
+find a spectrum peak in: --ideal leaves about 1e-15 m of rounding."""
+
 DETREND_DEGREE = 3
 """Polynomial removed from a rest before its noise figure. After a 10 mm step the second half
 of a 700 ms dwell still carries a 156 nm rms settling tail: a quadratic left 20 nm rms of it in
@@ -139,7 +143,8 @@ def standstill_noise(r: RunResult) -> dict | None:
     return {"t0_s": t0, "duration_s": len(e) * r.period_s, "line": r.standstill["line"],
             "measured_rms": {a: float(rms[i]) for i, a in enumerate(AXES)},
             "trend_rms": {a: float(trend_rms[i]) for i, a in enumerate(AXES)},
-            "x_peak_hz": float(f[hi][np.argmax(P[hi])]) if hi.any() else None}
+            # with --ideal the rest is still to 1e-15 m: its "peak" would be rounding noise
+            "x_peak_hz": float(f[hi][np.argmax(P[hi])]) if hi.any() and rms[0] > NOISE_FLOOR_M else None}
 
 
 def standstill_tail(r: RunResult) -> np.ndarray:
@@ -263,8 +268,10 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         L.append(f"Standstill noise (measured error at rest, second half, {ns['duration_s']:.3f} s from line {ns['line']};"
                  f" cubic trend removed, x {ns['trend_rms']['x'] * 1e9:.1f} nm rms of settling tail): "
                  f"x {ns['measured_rms']['x'] * 1e9:.2f} nm rms, y {ns['measured_rms']['y'] * 1e9:.2f} nm, "
-                 f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; x spectrum peak {ns['x_peak_hz']:.0f} Hz above {PEAK_FROM_HZ:.0f} Hz"
-                 " (paper: 10 nm rms, ~150 Hz)")
+                 f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; "
+                 + (f"x spectrum peak {ns['x_peak_hz']:.0f} Hz above {PEAK_FROM_HZ:.0f} Hz" if ns["x_peak_hz"] is not None
+                    else "no spectrum peak (no noise)")
+                 + " (paper: 10 nm rms, ~150 Hz)")
     if r.faults:
         L.append("")
         L.append("FAULTS")
