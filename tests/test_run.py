@@ -513,3 +513,14 @@ def test_ideal_rest_has_no_spectrum_peak(stage):
     ns = standstill_noise(r)
     assert ns["measured_rms"]["x"] < 1e-12 and ns["x_peak_hz"] is None
     assert "no spectrum peak (no noise)" in to_text(r)
+
+
+def test_stream_without_lines_says_so_in_faults(tmp_path, stage):
+    T = stage.sample_period_s
+    n = int(4.0 / T)
+    pos = np.tile(np.array(stage.home.pose), (n, 1))
+    pos[:, 0] = np.minimum(np.arange(n) * T * 0.02, 0.07)
+    p = tmp_path / "noline.npz"
+    np.savez(p, t=np.arange(n) * T, pos=pos)
+    r = CliRunner().invoke(cli, ["run", str(p)])
+    assert r.exit_code == 1 and "no source line: travel fault" in r.output and "line -1" not in r.output, r.output

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from maglevctl.run.report import MIN_STANDSTILL_TAIL_S, detrend, has_standstill, spectrum, standstill_tail
+from maglevctl.run.report import (MIN_STANDSTILL_TAIL_S, detrend, has_standstill, spectrum, standstill_tail,
+                                  where_line)
 from maglevctl.run.runner import RunResult
 
 
@@ -23,7 +24,7 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
     if r.faults:  # a run that stopped must not look like a finished one
         f = r.faults[0]
         title += (f"\nSTOPPED by a {f['what']} fault ({f['axis'] or 'motor ' + str(f['motor'])}) "
-                  f"at t = {f['t_s']:.4f} s, line {f['line']}")
+                  f"at t = {f['t_s']:.4f} s, {where_line(f['line'], 'line')}")
     if not tr or not len(tr["t"]):  # it stopped before the first sample was kept
         fig, ax = plt.subplots(figsize=(8, 3), constrained_layout=True)
         fig.suptitle(title, fontsize=12, color="C3" if r.faults else "k")
@@ -85,13 +86,13 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
         ax.set_xlim(0, 0.5 / r.period_s / 2)
         ax.set_xlabel("frequency (Hz)")
         ax.set_ylabel("amplitude spectrum, Hann window (nm)")
-        ax.set_title(f"Measured error at rest, {len(e) * r.period_s:.2f} s from line {r.standstill['line']},"
+        ax.set_title(f"Measured error at rest, {len(e) * r.period_s:.2f} s {where_line(r.standstill['line'])},"
                      " second half, trend removed (cf. Fig. 10b)", fontsize=10)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, which="both")
     else:
         why = ("no stretch at rest in this program" if not r.standstill else
-               f"the longest rest, {len(r.standstill['err']) * r.period_s * 1e3:.0f} ms from line {r.standstill['line']},"
+               f"the longest rest, {len(r.standstill['err']) * r.period_s * 1e3:.0f} ms {where_line(r.standstill['line'])},"
                f"\nis too short for a noise spectrum (its second half must last {MIN_STANDSTILL_TAIL_S * 1e3:.0f} ms)")
         ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
         ax.set_axis_off()

@@ -185,6 +185,11 @@ def _urad(v: float) -> str:
     return f"{v * 1e6:8.3f}"
 
 
+def where_line(line: int | None, word: str = "from line") -> str:
+    """'from line 4' (or 'line 4'), or 'no source line' for a stream that carries none (-1)."""
+    return f"{word} {line}" if line is not None and line >= 0 else "no source line"
+
+
 def _fault_value(f: dict, key: str) -> str:
     v = f[key]
     if f["what"] == "overcurrent":
@@ -265,7 +270,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     ns = j["standstill_noise"]
     if ns:
         L.append("")
-        L.append(f"Standstill noise (measured error at rest, second half, {ns['duration_s']:.3f} s from line {ns['line']};"
+        L.append(f"Standstill noise (measured error at rest, second half, {ns['duration_s']:.3f} s {where_line(ns['line'])};"
                  f" cubic trend removed, x {ns['trend_rms']['x'] * 1e9:.1f} nm rms of settling tail): "
                  f"x {ns['measured_rms']['x'] * 1e9:.2f} nm rms, y {ns['measured_rms']['y'] * 1e9:.2f} nm, "
                  f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; "
@@ -284,6 +289,6 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
                 over = abs(f["value"] - f["limit"])
                 linear = f.get("axis") in (None, "x", "y", "z")
                 past = f", {fmt_length(over) if linear else f'{over:.3g} rad'} past it"
-            L.append(f"  t = {f['t_s']:.4f} s  line {f['line']}: {f['what']} fault, {where}"
+            L.append(f"  t = {f['t_s']:.4f} s  {where_line(f['line'], 'line')}: {f['what']} fault, {where}"
                      f" {_fault_value(f, 'value')} against the limit {_fault_value(f, 'limit')}{past}")
     return "\n".join(L) + "\n"
