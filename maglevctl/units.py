@@ -85,7 +85,7 @@ BASE_UNITS: dict[str, tuple[float, Dim]] = {
     "kHz": (1e3, FREQUENCY),
 }
 
-_UNIT_RE = re.compile(r"^([A-Za-zµμ]+)(?:\^(-?\d+))?$")
+_UNIT_RE = re.compile(r"^([A-Za-zµμ]+)(?:\^(-?[0-9]+))?$")
 
 
 class UnitError(ValueError):
@@ -119,7 +119,7 @@ def _suggest(name: str) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-_QTY_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-zµμ][A-Za-zµμ0-9^/\-]*)?\s*$")
+_QTY_RE = re.compile(r"^\s*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)\s*([A-Za-zµμ][A-Za-zµμ0-9^/\-]*)?\s*$")
 
 
 def parse_quantity(text: str, want: Dim | None = None) -> float:

@@ -250,3 +250,30 @@ def test_nothing_after_the_first_error_is_limit_checked(tmp_path):
     p = write(tmp_path, "move x=bogus\nmove z=90um\nmove theta=0.4mrad\n")
     r = CliRunner().invoke(cli, ["check", p, "--json"])
     assert [d["code"] for d in json.loads(r.stdout)["diagnostics"]] == ["E-undefined"]
+
+
+@pytest.mark.parametrize("depth", [9, 500, 4_980])
+def test_deeply_nested_tuples_are_an_error_not_a_crash(tmp_path, depth):
+    p = write(tmp_path, "circle center=" + "(" * depth + "0mm" + ")" * depth + "\n")
+    r = CliRunner().invoke(cli, ["check", str(p)])
+    assert r.exit_code == 1 and "E-nesting" in r.output and "tuples nest deeper than 8 levels" in r.output
+    assert isinstance(r.exception, SystemExit)
+
+
+@pytest.mark.parametrize("digit", ["\uff11", "\u0663", "\u0967"])  # fullwidth 1, Arabic-Indic 3, Devanagari 1
+def test_only_ascii_digits_are_numbers(tmp_path, digit):
+    r = CliRunner().invoke(cli, ["check", str(write(tmp_path, f"move x={digit}mm\n"))])
+    assert r.exit_code == 1 and "E-syntax" in r.output and "unexpected character" in r.output
+
+
+def test_check_json_keeps_the_notes(tmp_path):
+    p = write(tmp_path, "repeat 5 {\n  move rel x=20mm\n}\n")
+    j = json.loads(CliRunner().invoke(cli, ["check", str(p), "--json"]).stdout)
+    assert any("in iteration 4 of the 'repeat' at line 1" in n for d in j["diagnostics"] for n in d["notes"])
+
+
+def test_non_utf8_byte_is_located(tmp_path):
+    p = tmp_path / "lat.prog"
+    p.write_bytes(b"move x=1mm\nmove y=2mm z\xe9\n")
+    r = CliRunner().invoke(cli, ["check", str(p)])
+    assert r.exit_code == 1 and f"{p}:2:13: error[E-file]" in r.output and "not UTF-8 text (byte 23)" in r.output

@@ -117,4 +117,4 @@ def stage_limits_json(stage) -> dict:
 def diagnostic_json(d: Diagnostic) -> dict:
     s = d.span
     return {"severity": d.severity, "file": s.file if s else None, "line": s.line if s else None,
-            "column": s.col if s else None, "code": d.code, "message": d.message}
+            "column": s.col if s else None, "code": d.code, "message": d.message, "notes": list(d.notes)}

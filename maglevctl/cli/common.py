@@ -10,7 +10,7 @@ import click
 
 from maglevctl.diagnostics import DiagnosticError, render_all
 
-_BARE_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+_BARE_NUMBER = re.compile(r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?")
 _TRAILING_UNIT = re.compile(r"[A-Za-zµμ]+$")
 
 

@@ -42,13 +42,15 @@ def load_program(path, stage):
             raise IsADirectoryError(21, "is a directory")
         text = path.read_text(encoding="utf-8").removeprefix("\ufeff")  # a BOM from Windows editors
     except UnicodeDecodeError as exc:
-        _fail(name, f"cannot read program '{name}': not UTF-8 text (byte {exc.start})")
+        head = exc.object[:exc.start]  # the bytes before the bad one: its line and column
+        line, col = head.count(b"\n") + 1, exc.start - (head.rfind(b"\n") + 1) + 1
+        _fail(name, f"cannot read program '{name}': not UTF-8 text (byte {exc.start})", line, col)
     except OSError as exc:
         _fail(name, f"cannot read program '{name}': {exc.strerror or exc}")
     return compile_text(text, name, stage, base_dir=path.parent)
 
 
-def _fail(name: str, message: str):
-    err = DiagnosticError([Diagnostic("error", "E-file", message, Span(name, 1, 1))])
+def _fail(name: str, message: str, line: int = 1, col: int = 1):
+    err = DiagnosticError([Diagnostic("error", "E-file", message, Span(name, line, col))])
     err.sources = {}  # type: ignore[attr-defined]
     raise err

@@ -27,10 +27,13 @@ from maglevctl.units import DIMENSIONLESS, UnitError, parse_unit
 MAX_DEPTH = 8
 """Deepest allowed nesting of ``repeat`` blocks."""
 
+MAX_TUPLE_DEPTH = 8
+"""Deepest allowed nesting of parentheses in a value (the language needs one level)."""
+
 MAX_LINE_CHARS = 10_000
 """A longer line is refused rather than parsed (it is not a hand-written program)."""
 
-_NUM_RE = re.compile(r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)(.*)$")
+_NUM_RE = re.compile(r"^([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)(.*)$")
 _LET_RE = re.compile(r"^\s*let\s+([A-Za-z_][A-Za-z0-9_]*)")
 
 _FRIENDLY = {
@@ -298,7 +301,7 @@ class _Builder:
         value = self.value(t.children[0])
         return ast.Arg(None, value, value.span)
 
-    def value(self, t) -> ast.Value:
+    def value(self, t, depth: int = 0) -> ast.Value:
         kind, ch = t.data, t.children
         if kind == "quantity":
             return self.quantity(ch[0])
@@ -308,7 +311,13 @@ class _Builder:
             return ast.Ref(str(ch[1]), self.span(ch[0], ch[1]), negate=True)
         if kind == "string":
             return ast.Str(str(ch[0])[1:-1], self.span(ch[0]))
-        items = tuple(self.value(c) for c in ch if hasattr(c, "data"))
+        if depth >= MAX_TUPLE_DEPTH:  # refused before the recursion below can exhaust the stack
+            if self.ok:
+                self.diags.append(Diagnostic("error", "E-nesting", f"tuples nest deeper than {MAX_TUPLE_DEPTH} levels",
+                                             self.span(ch[0], ch[-1])))
+            self.ok = False
+            return ast.Tuple((), self.span(ch[0], ch[-1]))
+        items = tuple(self.value(c, depth + 1) for c in ch if hasattr(c, "data"))
         return ast.Tuple(items, self.span(ch[0], ch[-1]))
 
     def quantity(self, tok) -> ast.Quantity:
