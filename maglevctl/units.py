@@ -134,12 +134,22 @@ def parse_quantity(text: str, want: Dim | None = None) -> float:
     return value * factor
 
 
-def fmt_length(v_m: float) -> str:
-    """Human length with a fitting unit: 2e-8 -> '20 nm'."""
+def fmt_length(v_m: float, digits: int | None = None) -> str:
+    """Human length with a fitting unit: 2e-8 -> '20 nm' (4 significant digits by default)."""
     a = abs(v_m)
     if a == 0:
         return "0 m"
     for unit, f in (("m", 1.0), ("mm", 1e-3), ("µm", 1e-6), ("nm", 1e-9)):
         if a >= f:
-            return f"{v_m / f:.4g} {unit}"
-    return f"{v_m / 1e-9:.3g} nm"
+            return f"{v_m / f:.{digits or 4}g} {unit}"
+    return f"{v_m / 1e-9:.{digits or 3}g} nm"
+
+
+def apart(fmt, value: float, limit: float) -> str:
+    """``fmt(value)``, with more significant digits where the default would read the same as
+    ``fmt(limit)``: '60.001 mm' past a 60 mm limit, not '60 mm'. ``fmt`` takes ``digits``."""
+    for digits in (None, *range(5, 13)):
+        text = fmt(value, digits=digits)
+        if text != fmt(limit, digits=digits):
+            return text
+    return text

@@ -277,3 +277,23 @@ def test_non_utf8_byte_is_located(tmp_path):
     p.write_bytes(b"move x=1mm\nmove y=2mm z\xe9\n")
     r = CliRunner().invoke(cli, ["check", str(p)])
     assert r.exit_code == 1 and f"{p}:2:13: error[E-file]" in r.output and "not UTF-8 text (byte 23)" in r.output
+
+
+def test_a_value_just_past_its_limit_reads_past_it(tmp_path):
+    """Messages add digits until the value no longer reads as the limit (60.001 mm, not 60 mm)."""
+    p = write(tmp_path, "move x=60.001mm\nmove z=100.00001um\nmove x=1mm speed=24.801mm/s\n"
+                        "circle center=(55.001mm,0mm) radius=5mm speed=5mm/s\nlimits z.acc=0.2000001m/s^2\n")
+    out = CliRunner().invoke(cli, ["check", str(p)]).output
+    for text in ("x = 60.001 mm is outside the travel [-60 mm, 60 mm]",
+                 "z = 100.00001 µm is outside the vertical range [0, 100 µm]",
+                 "speed 24.801 mm/s exceeds the planar speed limit 24.8 mm/s",
+                 "the circle reaches x = 60.001 mm", "z.acc=200.0001 mm/s^2 would loosen"):
+        assert text in out, (text, out)
+
+
+def test_apart_adds_only_the_digits_needed():
+    from maglevctl.units import apart, fmt_length
+
+    assert apart(fmt_length, 0.070, 0.060) == "70 mm"
+    assert apart(fmt_length, 0.060001, 0.060) == "60.001 mm"
+    assert apart(fmt_length, -0.0600000001, -0.060) == "-60.0000001 mm"

@@ -33,7 +33,7 @@ from maglevctl.check.report import AxisPeaks, CheckReport
 from maglevctl.diagnostics import Diagnostic
 from maglevctl.plan.trajectory import Trajectory
 from maglevctl.stage.description import AXES
-from maglevctl.units import fmt_length
+from maglevctl.units import apart, fmt_length
 
 REL_TOL = 1e-9
 
@@ -41,14 +41,15 @@ PHASES = tuple(f"{m}_{p}" for m in "ABC" for p in "abc")
 _LINEAR = (0, 1, 2)
 
 
-def _fmt_value(axis: int, v: float, order: int) -> str:
+def _fmt_value(axis: int, v: float, order: int, digits: int | None = None) -> str:
     """Human text for a value of an axis quantity: order 0 pos, 1 vel, 2 acc, 3 jerk."""
+    g = digits or 6
     if order == 0:
-        return fmt_length(v) if axis in _LINEAR else f"{v * 1e3:.6g} mrad"
+        return fmt_length(v, digits) if axis in _LINEAR else f"{v * 1e3:.{g}g} mrad"
     unit = ("m" if axis in _LINEAR else "rad") + ("/s", "/s^2", "/s^3")[order - 1]
     if order == 1 and axis in _LINEAR:
-        return f"{v * 1e3:.6g} mm/s"
-    return f"{v:.6g} {unit}"
+        return f"{v * 1e3:.{g}g} mm/s"
+    return f"{v:.{g}g} {unit}"
 
 
 def _tol(limit: float, width: float = 0.0) -> float:
@@ -112,10 +113,10 @@ def _range_check(col: _Collector, seg, vals: np.ndarray, lo: float, hi: float, w
     rng = f"[{fmt(lo) if lo else '0'}, {fmt(hi)}]"  # '[0, 100 µm]' as the statement checks write it, not '[0 m, ...
     if vals.max(initial=lo) > hi + tol:
         col.report(seg, vals > hi + tol, vals, what + " hi",
-                   lambda v: f"{what} reaches {fmt(v)}, above the limit {fmt(hi)} of {rng}", True, ordered, True)
+                   lambda v: f"{what} reaches {apart(fmt, v, hi)}, above the limit {fmt(hi)} of {rng}", True, ordered, True)
     if vals.min(initial=hi) < lo - tol:
         col.report(seg, vals < lo - tol, vals, what + " lo",
-                   lambda v: f"{what} reaches {fmt(v)}, below the limit {fmt(lo)} of {rng}", False, ordered, True)
+                   lambda v: f"{what} reaches {apart(fmt, v, lo)}, below the limit {fmt(lo) if lo else '0'} of {rng}", False, ordered, True)
 
 
 CURRENT_CHUNK = 8192
@@ -198,7 +199,7 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
 
     for i, name in enumerate(AXES):
         what = {"x": "x travel", "y": "y travel", "z": "z height"}.get(name, f"{name} angle")
-        _range_check(col, seg, pos[:, i], L.lo[i], L.hi[i], what, lambda v, i=i: _fmt_value(i, v, 0), ordered)
+        _range_check(col, seg, pos[:, i], L.lo[i], L.hi[i], what, lambda v, digits=None, i=i: _fmt_value(i, v, 0, digits), ordered)
     readings = vertical_readings(stage, pos)
     vlo, vhi = stage.sensors.vertical_range_m
     for k in range(readings.shape[1]):
@@ -221,9 +222,10 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
             lim_i = L.per[f][seg, i]
             bad = a > lim_i * (1 + REL_TOL)
             if np.any(bad):
-                lt = _fmt_value(i, float(np.min(lim_i[bad])), order_)
-                col.report(seg, bad, a, f"{f}{i}", lambda v, i=i, o=order_, w=word, lt=lt:
-                           f"{AXES[i]} {w} {_fmt_value(i, v, o)} exceeds the limit {lt}")
+                lv = float(np.min(lim_i[bad]))
+                lt = _fmt_value(i, lv, order_)
+                col.report(seg, bad, a, f"{f}{i}", lambda v, i=i, o=order_, w=word, lt=lt, lv=lv:
+                           f"{AXES[i]} {w} {apart(lambda x, digits: _fmt_value(i, x, o, digits), v, lv)} exceeds the limit {lt}")
 
     imax = stage.coils.max_current_A
     cur_peak, cur_phase = _peak_phase_current(stage, acc, pos)

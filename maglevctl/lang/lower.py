@@ -25,7 +25,7 @@ from maglevctl.lang import ast
 from maglevctl.lang.sitefile import SiteRow, read_sites
 from maglevctl.stage.description import AXES
 from maglevctl.units import (ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, DIMENSIONLESS, FREQUENCY,
-                             JERK, LENGTH, SPEED, TIME, Dim, UnitError, parse_unit)
+                             JERK, LENGTH, SPEED, TIME, Dim, UnitError, apart, parse_unit)
 
 MAX_OPS = 200_000
 MAX_WORK = 500_000
@@ -45,26 +45,27 @@ _UNITS = {LENGTH: "m", ANGLE: "rad", TIME: "s", SPEED: "m/s", ACCEL: "m/s^2", JE
           ANG_SPEED: "rad/s", ANG_ACCEL: "rad/s^2", ANG_JERK: "rad/s^3"}
 
 
-def fmt(v: float, dim: Dim, scale: float | None = None) -> str:
+def fmt(v: float, dim: Dim, scale: float | None = None, digits: int | None = None) -> str:
     """A value in SI with a readable prefix: fmt(0.05, SPEED) -> '50 mm/s'.
 
     ``scale`` (SI) chooses the prefix instead of ``v``, so that two values compared in one
     message share their unit: fmt(0.5, ACCEL, scale=98.7) -> '0.5 m/s^2', not '500 mm/s^2'.
     """
+    g = digits or 4
     if dim == FREQUENCY:
-        return f"{v:.4g} Hz"
+        return f"{v:.{g}g} Hz"
     if dim == DIMENSIONLESS:
-        return f"{v:.6g}"
+        return f"{v:.{digits or 6}g}"
     unit = _UNITS.get(dim, dim.si_unit())
     a = abs(v) if scale is None else abs(scale)
     if v == 0:
         return "0"
     if not math.isfinite(v) or a >= 1:
-        return f"{v:.4g} {unit}"
+        return f"{v:.{g}g} {unit}"
     for pre, f in (("m", 1e-3), ("µ", 1e-6), ("n", 1e-9)):
         if a >= f or pre == "n":
-            return f"{v / f:.4g} {pre}{unit}"
-    return f"{v:.4g} {unit}"  # pragma: no cover
+            return f"{v / f:.{g}g} {pre}{unit}"
+    return f"{v:.{g}g} {unit}"  # pragma: no cover
 
 
 class _Abort(Exception):
@@ -231,7 +232,8 @@ class _Lowerer:
             problem = (f"repeat {_n(n)} would execute {_n(work0 + max(1, k_work) * n)} statements and ops; "
                        f"the cap is {MAX_WORK:,}",)
         elif self.duration + k_dur * rest > MAX_DURATION_S:
-            problem = (f"repeat {_n(n)} would take at least {fmt(dur0 + k_dur * n, TIME)}; "
+            shown = apart(lambda x, digits: fmt(x, TIME, digits=digits), dur0 + k_dur * n, MAX_DURATION_S)
+            problem = (f"repeat {_n(n)} would take at least {shown}; "
                        f"programs are capped at {MAX_DURATION_S:g} s",)
         if problem:  # not expanded; lowering goes on so later statements are still checked
             self.err("E-too-large", problem[0], node.span, *problem[1:])
@@ -273,7 +275,8 @@ class _Lowerer:
         if self.duration + duration_lb > MAX_DURATION_S:
             if not self.too_long:  # report once, at the statement that crosses the cap
                 self.too_long = True
-                self.err("E-too-large", f"the program would take at least {fmt(self.duration + duration_lb, TIME)}; "
+                shown = apart(lambda x, digits: fmt(x, TIME, digits=digits), self.duration + duration_lb, MAX_DURATION_S)
+                self.err("E-too-large", f"the program would take at least {shown}; "
                          f"programs are capped at {MAX_DURATION_S:g} s ({MAX_DURATION_S * 5000:,.0f} samples at 5 kHz)",
                          self.stmt.span)
             return
@@ -509,10 +512,11 @@ class _Lowerer:
         d = AXIS_DIM[AXES[i]]
         rng = "the vertical range" if i == 2 else ("the travel" if i < 2 else f"the {AXES[i]} range")
         lo_hi = f"{rng} [{fmt(lim.min, d)}, {fmt(lim.max, d)}]"
+        shown = apart(lambda v, digits: fmt(v, d, digits=digits), value, lim.max if value > lim.max else lim.min)
         if what:
-            self.err("E-range", f"{what}{AXES[i]} = {fmt(value, d)}, outside {lo_hi}", span)
+            self.err("E-range", f"{what}{AXES[i]} = {shown}, outside {lo_hi}", span)
         else:
-            self.err("E-range", f"{AXES[i]} = {fmt(value, d)} is outside {lo_hi}", span)
+            self.err("E-range", f"{AXES[i]} = {shown} is outside {lo_hi}", span)
         return False
 
     def rate(self, code: str, value: float, limit: float, dim: Dim, what: str, limit_name: str, span: Span,
@@ -521,7 +525,8 @@ class _Lowerer:
             return True
         # both in the unit of the larger, so the two numbers compare at a glance
         big = max(abs(value), abs(limit))
-        self.err(code, f"{what} {fmt(value, dim, big)} exceeds {limit_name} {fmt(limit, dim, big)}", span, *notes)
+        shown = apart(lambda v, digits: fmt(v, dim, big, digits), value, limit)
+        self.err(code, f"{what} {shown} exceeds {limit_name} {fmt(limit, dim, big)}", span, *notes)
         return False
 
     # ---------------------------------------------------------------- statements
@@ -568,7 +573,8 @@ class _Lowerer:
     def _loosens(self, a: ast.Arg, v: float, cur: float, dim: Dim, what: str) -> bool:
         if v <= cur * (1 + _REL):
             return False
-        self.err("E-loosen", f"{a.name}={fmt(v, dim)} would loosen {what} in force ({fmt(cur, dim)}); "
+        shown = apart(lambda x, digits: fmt(x, dim, digits=digits), v, cur)
+        self.err("E-loosen", f"{a.name}={shown} would loosen {what} in force ({fmt(cur, dim)}); "
                  "limits can only be tightened", a.span)
         return True
 
