@@ -122,3 +122,17 @@ def test_field_forms():
 def test_help_has_example():
     r = run("--help")
     assert r.exit_code == 0 and "Example" in r.output and "--stage" in r.output
+
+
+def test_prog_output_always_passes_check(tmp_path):
+    """--dwell 0 visits without dwelling; a program past the 4000 s cap is refused, not written."""
+    out = tmp_path / "g.prog"
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "100mm", "--field", "10mm", "--dwell", "0ms", "--format", "prog", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "dwell=" not in out.read_text() and CliRunner().invoke(cli, ["check", str(out)]).exit_code == 0
+    out.unlink()
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "100mm", "--field", "10mm", "--dwell", "1e4s", "--format", "prog", "-o", str(out)])
+    assert r.exit_code == 1 and "would not pass check" in r.output and "no program written" in r.output
+    assert not out.exists()
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "100mm", "--field", "10mm", "--dwell", "1.23456789ms", "--format", "prog", "-o", str(out)])
+    assert r.exit_code == 0 and "dwell=1.23456789ms" in out.read_text()

@@ -168,6 +168,21 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
         text = formats.to_json(layout)
     elif fmt == "prog":
         text = formats.to_prog(layout, dwell_s=dwell)
+        # what is written must pass `check`: the language's caps (ops, 4000 s) apply to it too
+        from maglevctl.diagnostics import DiagnosticError
+        from maglevctl.lang import compile_text
+
+        try:
+            compile_text(text, output or "<grid>", stage)
+            errors = []
+        except DiagnosticError as err:
+            errors = [d for d in err.diagnostics if d.severity == "error"]
+        if errors:
+            click.echo(report, err=True)
+            more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+            click.echo(f"error: the program would not pass check: {errors[0].message}{more}; no program written",
+                       err=True)
+            sys.exit(1)
     else:
         from maglevctl.grid.g85 import to_g85
 

@@ -104,9 +104,9 @@ def to_prog(layout: WaferLayout, dwell_s: float = DEFAULT_DWELL_S) -> str:
         f" grid offset {layout.offset_m[0] * 1e3:.6g}, {layout.offset_m[1] * 1e3:.6g} mm ({layout.offset_mode})",
         f"# {layout.count} complete fields, order {layout.order}, move time {layout.move_time_s:.4f} s",
     ]
-    dwell = f"{dwell_s * 1e3:g}ms"
+    dwell = f" dwell={dwell_s * 1e3:.12g}ms" if dwell_s > 0 else ""  # 0: visit without a dwell
     for i, s in enumerate(layout.sites):
-        lines.append(f"site x={s.x_m * 1e3:.6f}mm y={s.y_m * 1e3:.6f}mm dwell={dwell}   # {i}: col {s.col} row {s.row}")
+        lines.append(f"site x={s.x_m * 1e3:.6f}mm y={s.y_m * 1e3:.6f}mm{dwell}   # {i}: col {s.col} row {s.row}")
     return "\n".join(lines) + "\n"
 
 
