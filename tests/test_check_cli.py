@@ -297,3 +297,14 @@ def test_apart_adds_only_the_digits_needed():
     assert apart(fmt_length, 0.070, 0.060) == "70 mm"
     assert apart(fmt_length, 0.060001, 0.060) == "60.001 mm"
     assert apart(fmt_length, -0.0600000001, -0.060) == "-60.0000001 mm"
+
+
+def test_limit_violation_in_a_repeat_names_its_first_iteration(tmp_path):
+    """Sensor C sits 84.3 mm from the tilt axis: theta 0.1, 0.2, 0.3 mrad from z = 90 um read
+    98.4, 106.9 and 115.3 um, so the range is first left in iteration 2 (1-based, as the
+    statement checks count) and the worst reading is 115.3 um."""
+    p = write(tmp_path, "move z=90um\nrepeat 3 {\n  move rel theta=0.1mrad\n}\n")
+    r = CliRunner().invoke(cli, ["check", str(p)])
+    assert r.exit_code == 1
+    assert "vertical sensor C reading reaches 115.3 µm" in r.output
+    assert "first in iteration 2 of its innermost 'repeat'" in r.output

@@ -68,7 +68,9 @@ class _Collector:
     def __init__(self, traj: Trajectory):
         self.traj = traj
         self.worst: dict[tuple[int, str], tuple[float, object, bool]] = {}
+        self.first_iteration: dict[tuple[int, str], int] = {}  # of its innermost repeat, 0-based
         self._stmt = np.array([s.origin.stmt for s in traj.segments] or [-1], dtype=np.int64)
+        self._iter = np.array([s.origin.iteration for s in traj.segments] or [-1], dtype=np.int64)
 
     def _keep(self, st: int, key: str, v: float, make_msg, high: bool) -> None:
         old = self.worst.get((st, key))
@@ -92,19 +94,27 @@ class _Collector:
         if entries:
             start = bad & ~np.concatenate([[False], bad[:-1]])
             run_first = np.flatnonzero(start)
-            stmts = self._stmt[seg[run_first]][np.cumsum(start)[where] - 1]
+            owner = seg[run_first][np.cumsum(start)[where] - 1]
         else:
-            stmts = self._stmt[seg[where]]
+            owner = seg[where]
+        stmts, iters = self._stmt[owner], self._iter[owner]
         vals = value[where]
         for st in np.unique(stmts):
-            v = vals[stmts == st]
+            mine = stmts == st
+            v = vals[mine]
             self._keep(int(st), key, float(v.max() if high else v.min()), make_msg, high)
+            it = int(iters[mine].min())
+            if it >= 0:
+                k = (int(st), key)
+                self.first_iteration[k] = min(it, self.first_iteration.get(k, it))
 
     def diagnostics(self) -> list[Diagnostic]:
         out = []
-        for (st, _), (v, make_msg, _) in sorted(self.worst.items(), key=lambda kv: kv[0][0]):
+        for (st, key), (v, make_msg, _) in sorted(self.worst.items(), key=lambda kv: kv[0][0]):
             span = self.traj.statements[st].span if 0 <= st < len(self.traj.statements) else None
-            out.append(Diagnostic("error", "E-limit", make_msg(v), span))
+            it = self.first_iteration.get((st, key))
+            notes = () if it is None else (f"first in iteration {it + 1} of its innermost 'repeat'; the value is the worst of all",)
+            out.append(Diagnostic("error", "E-limit", make_msg(v), span, notes))
         return out
 
 
