@@ -107,7 +107,13 @@ def lower_partial(program: ast.Program, stage, *, base_dir: Path | None = None,
         if was_enabled:
             gc.enable()
     items = [(d.span.line if d.span else 0, d) for d in prior] + low.diags
-    items.sort(key=lambda it: it[0])  # stable: keeps the order within a line
+    # by line, then column within it (a syntax error and a semantic one can share a line)
+    def place(it):
+        sp = it[1].span
+        same = sp is not None and sp.file == program.file and sp.line == it[0]
+        return it[0], sp.col if same else 0  # a CSV row's error keeps its place after its statement
+
+    items.sort(key=place)
     diags = [d for _, d in items]
     if any(d.severity == "error" for d in diags):
         err = DiagnosticError(diags)
