@@ -1,0 +1,133 @@
+"""Read a setpoint stream written by ``maglevctl compile`` (the inverse of plan/export.py),
+or made by hand with the same keys, checking every array before anything runs on it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
+
+
+def load_stream(path: str | Path, stage):
+    """Setpoints from an ``.npz`` written by ``maglevctl compile`` (or by hand, same keys).
+
+    Checks shapes, finiteness and the 5 kHz sample clock; raises DiagnosticError otherwise.
+    Per-sample ``stmt``, ``iteration`` and ``site`` are used when present, and so are the
+    program's settle windows (``site_settle_index``, ``site_settle_m``).
+    """
+    from maglevctl import ir
+    from maglevctl.plan.sample import Setpoints
+
+    name = str(path)
+
+    def fail(msg):
+        err = DiagnosticError([Diagnostic("error", "E-stream", f"{name}: {msg}", None)])
+        err.sources = {}  # type: ignore[attr-defined]
+        raise err
+
+    import zipfile
+
+    # np.load reads anything that is not a zip as a pickle and then refuses it, which says
+    # "pickled data" about a text file: tell what the file is not instead
+    if not zipfile.is_zipfile(path):
+        fail("not an .npz archive of arrays (maglevctl compile -o FILE.npz writes one)")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except ValueError as exc:
+        if "allow_pickle" in str(exc):
+            fail("holds object arrays; a setpoint stream holds numeric arrays only")
+        fail(f"cannot read setpoint stream: {exc}")
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same user error
+        fail(f"cannot read setpoint stream: {exc}")
+    missing = [k for k in ("t", "pos") if k not in data]
+    if missing:
+        fail(f"missing array(s) {', '.join(missing)} (need t, pos; vel, acc, line optional)")
+
+    def real(k, a):
+        a = np.asarray(a)
+        if a.dtype.kind not in "biuf":  # strings, objects, complex: not a setpoint
+            fail(f"{k} must hold real numbers, got {a.dtype} values")
+        a = a.astype(float)
+        if not np.all(np.isfinite(a)):
+            fail(f"{k} holds NaN or infinite values")
+        return a
+
+    t = real("t", data["t"])
+    n = t.shape[0] if t.ndim == 1 else -1
+    if n < 1:
+        fail(f"t must be a non-empty 1-D array, got shape {data['t'].shape}")
+    arrs = {}
+    for k in ("pos", "vel", "acc", "jerk"):
+        a = real(k, data[k]) if k in data else np.zeros((n, 6))
+        if a.shape != (n, 6):
+            fail(f"{k} must have shape ({n}, 6), got {a.shape}")
+        arrs[k] = a
+    T = stage.sample_period_s
+    if n > 1:
+        dt = np.diff(t)
+        off = np.flatnonzero(np.abs(dt - T) > 1e-9)
+        if off.size:
+            i = int(off[0])
+            fail(f"samples are not on the {1 / T:.0f} Hz clock: t must step by {T} s, "
+                 f"but steps by {dt[i]:.9g} s after sample {i}")
+
+    def column(k, lo, hi, dtype=np.int32):
+        """A per-sample whole-number column in [lo, hi]; absent: all -1."""
+        if k not in data:
+            return np.full(n, -1, dtype)
+        a = np.asarray(data[k])
+        if a.shape != (n,):
+            fail(f"{k} must have one value per sample, shape ({n},), got {a.shape}")
+        if a.dtype.kind not in "biuf" or (a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a)))):
+            fail(f"{k} must hold whole numbers, got {a.dtype} values")
+        if n and (a.min() < lo or a.max() > hi):
+            fail(f"{k} must lie in [{lo}, {hi}], got values from {a.min():.0f} to {a.max():.0f}")
+        return a.astype(dtype)
+
+    # the bounds keep every index usable: -1 is "none"; a run key packs statement and
+    # iteration (run.runner, iterations below 2^20); a stream cannot hold more sites or
+    # statements than it has samples
+    line = column("line", -1, 2**31 - 1)
+    extra = {"stmt": column("stmt", -1, n - 1), "iteration": column("iteration", -1, 2**20 - 2),
+             "site": column("site", -1, n - 1)}
+    if "statement_text" in data and "stmt" in data:  # written by `maglevctl compile`
+        files, lines_, texts = data["statement_file"], data["statement_line"], data["statement_text"]
+        if not (len(files) == len(lines_) == len(texts)):
+            fail("statement_file, statement_line and statement_text must be of one length")
+        statements = tuple(ir.Statement(Span(str(f), int(ln), 1), str(tx)) for f, ln, tx in zip(files, lines_, texts))
+        if extra["stmt"].max(initial=-1) >= len(statements):
+            fail("stmt indexes past the statement table")
+    elif "stmt" not in data:  # one pseudo-statement per source line
+        lines = sorted(set(np.unique(line).tolist()) - {-1})
+        if lines:
+            lut = np.searchsorted(np.array(lines), line)
+            extra["stmt"] = np.where(line >= 0, lut, -1).astype(np.int32)
+        statements = tuple(ir.Statement(Span(name, ln, 1), f"(stream, line {ln})") for ln in lines)
+    else:
+        k = int(extra["stmt"].max()) + 1
+        first = {}
+        for i, st in enumerate(extra["stmt"].tolist()):
+            first.setdefault(st, i)
+        statements = tuple(ir.Statement(Span(name, int(line[first[i]]) if i in first else -1, 1),
+                                        f"(stream, statement {i})") for i in range(k))
+    approach = None
+    if "approach" in data:
+        ap = np.asarray(data["approach"])
+        if ap.shape != (n,) or ap.dtype.kind not in "biu" or (ap.dtype.kind != "b" and not np.isin(ap, (0, 1)).all()):
+            fail(f"approach must be one flag per sample, shape ({n},), of booleans, got {ap.dtype} {ap.shape}")
+        approach = ap.astype(bool)
+    settle = None
+    if "site_settle_index" in data and "site_settle_m" in data:  # the program's settle= per site
+        idx, win = np.asarray(data["site_settle_index"]).ravel(), np.asarray(data["site_settle_m"]).ravel()
+        if (idx.shape != win.shape or idx.dtype.kind not in "iu" or win.dtype.kind not in "iuf"
+                or not np.all(np.isfinite(win)) or np.any(win <= 0)):
+            fail("site_settle_index and site_settle_m must pair site indices with positive windows")
+        top = int(extra["site"].max(initial=-1))
+        if idx.size and (idx.min() < 0 or idx.max() > top):
+            fail(f"site_settle_index must name sites of the stream (0 to {top}), got {idx.min()} to {idx.max()}")
+        settle = {int(i): float(w) for i, w in zip(idx, win)}
+    return Setpoints(t, arrs["pos"], arrs["vel"], arrs["acc"], arrs["jerk"], extra["stmt"], line,
+                     extra["iteration"], extra["site"], statements, T, approach, settle)
