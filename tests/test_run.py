@@ -524,3 +524,12 @@ def test_stream_without_lines_says_so_in_faults(tmp_path, stage):
     np.savez(p, t=np.arange(n) * T, pos=pos)
     r = CliRunner().invoke(cli, ["run", str(p)])
     assert r.exit_code == 1 and "no source line: travel fault" in r.output and "line -1" not in r.output, r.output
+
+
+def test_a_run_stopped_before_its_first_sample_has_no_power_figures(tmp_path, stage):
+    p = _bad_stream(tmp_path, stage, pos=np.tile(np.array([0.07, 0, 5e-5, 0, 0, 0]), (200, 1)))
+    r = CliRunner().invoke(cli, ["run", str(p), "--json"])
+    power = json.loads(r.stdout)["power"]
+    assert r.exit_code == 1 and power["mean_W"] is None and power["w_per_n"] is None
+    assert power["per_motor"]["A"]["mean_W"] is None and power["max_phase_A"] == 1.26
+    assert "none: the run stopped before its first sample" in CliRunner().invoke(cli, ["run", str(p)]).output

@@ -25,6 +25,15 @@ def _num(v):
     return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
 
 
+_MEASURED_POWER = ("mean_W", "peak_W", "energy_J", "w_per_n", "peak_phase_A", "rms_phase_A")
+
+
+def _no_power(p: dict) -> dict:
+    """The power block of a run that stopped before its first sample: null figures (not 0 W),
+    the limits kept."""
+    return {**p, **dict.fromkeys(_MEASURED_POWER), "per_motor": {m: dict.fromkeys(v) for m, v in p["per_motor"].items()}}
+
+
 def _seconds(n, period_s: float) -> float:
     """n periods in seconds, as n / rate: 3500 periods of 0.2 ms are 0.7 s, not the
     0.7000000000000001 of 3500 * 0.0002."""
@@ -68,7 +77,7 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         "feedforward": r.feedforward,
         "error_definition": "actual (true) pose minus setpoint",
         "tracking": _track(r.overall) if r.overall else {},
-        "power": r.power,
+        "power": r.power if r.n_run else _no_power(r.power),
         "statements": statements,
         "sites": sites,
         "site_totals": site_totals(r),
@@ -201,6 +210,16 @@ def _fault_value(f: dict, key: str) -> str:
     return f"{v:.6g}"
 
 
+def _power_lines(p: dict) -> list[str]:
+    return [f"  mean {p['mean_W']:.2f} W, peak {p['peak_W']:.2f} W, energy {p['energy_J']:.2f} J, "
+            f"{p['w_per_n']:.4f} W/N of levitated weight",
+            "  per motor  " + ", ".join(f"{m}: mean {v['mean_W']:.2f} W peak {v['peak_W']:.2f} W"
+                                        for m, v in p["per_motor"].items()),
+            f"  phase current: peak {p['peak_phase_A']:.3f} A (limit {p['max_phase_A']:.2f} A), "
+            f"rms {p['rms_phase_A']:.3f} A in the most loaded phase (nominal {p['nominal_phase_A']:.2f} A); "
+            f"DAC saturations {p['dac_saturations']}, current saturations {p['current_saturations']}"]
+
+
 def to_text(r: RunResult, program: str | None = None, stage_source: str | None = None) -> str:
     j = to_json(r, program, stage_source)
     L = []
@@ -219,15 +238,12 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         L.append("  max            " + "".join(_nm(r.overall["max"][i]) + " " for i in range(3))
                  + "".join(_urad(r.overall["max"][i]) + "   " for i in range(3, 6)))
         L.append("")
-    p = r.power
+    p = j["power"]
     L.append("Coil power")
-    L.append(f"  mean {p['mean_W']:.2f} W, peak {p['peak_W']:.2f} W, energy {p['energy_J']:.2f} J, "
-             f"{p['w_per_n']:.4f} W/N of levitated weight")
-    L.append("  per motor  " + ", ".join(f"{m}: mean {v['mean_W']:.2f} W peak {v['peak_W']:.2f} W"
-                                         for m, v in p["per_motor"].items()))
-    L.append(f"  phase current: peak {p['peak_phase_A']:.3f} A (limit {p['max_phase_A']:.2f} A), "
-             f"rms {p['rms_phase_A']:.3f} A in the most loaded phase (nominal {p['nominal_phase_A']:.2f} A); "
-             f"DAC saturations {p['dac_saturations']}, current saturations {p['current_saturations']}")
+    if p["mean_W"] is None:
+        L.append("  none: the run stopped before its first sample")
+    else:
+        L.extend(_power_lines(p))
     L.append("")
     L.append("Per statement (repeat iterations summarised: max over all iterations, rms over all;"
              " a pattern's approach move on its own row)")
