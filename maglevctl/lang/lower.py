@@ -68,6 +68,11 @@ def fmt(v: float, dim: Dim, scale: float | None = None, digits: int | None = Non
     return f"{v:.{g}g} {unit}"  # pragma: no cover
 
 
+def fmt_apart(v: float, limit: float, dim: Dim, scale: float | None = None) -> str:
+    """``fmt(v, dim, scale)`` with the digits that keep it from reading as ``limit``."""
+    return apart(lambda x, digits: fmt(x, dim, scale, digits), v, limit)
+
+
 class _Abort(Exception):
     """A cap was hit: stop lowering (the diagnostic is already recorded)."""
 
@@ -238,8 +243,7 @@ class _Lowerer:
             problem = (f"repeat {_n(n)} would execute {_n(work0 + max(1, k_work) * n)} statements and ops; "
                        f"the cap is {MAX_WORK:,}",)
         elif self.duration + k_dur * rest > MAX_DURATION_S:
-            shown = apart(lambda x, digits: fmt(x, TIME, digits=digits), dur0 + k_dur * n, MAX_DURATION_S)
-            problem = (f"repeat {_n(n)} would take at least {shown}; "
+            problem = (f"repeat {_n(n)} would take at least {fmt_apart(dur0 + k_dur * n, MAX_DURATION_S, TIME)}; "
                        f"programs are capped at {MAX_DURATION_S:g} s",)
         if problem:  # not expanded; lowering goes on so later statements are still checked
             self.err("E-too-large", problem[0], node.span, *problem[1:])
@@ -281,7 +285,7 @@ class _Lowerer:
         if self.duration + duration_lb > MAX_DURATION_S:
             if not self.too_long:  # report once, at the statement that crosses the cap
                 self.too_long = True
-                shown = apart(lambda x, digits: fmt(x, TIME, digits=digits), self.duration + duration_lb, MAX_DURATION_S)
+                shown = fmt_apart(self.duration + duration_lb, MAX_DURATION_S, TIME)
                 self.err("E-too-large", f"the program would take at least {shown}; "
                          f"programs are capped at {MAX_DURATION_S:g} s ({MAX_DURATION_S * 5000:,.0f} samples at 5 kHz)",
                          self.stmt.span)
@@ -518,7 +522,7 @@ class _Lowerer:
         d = AXIS_DIM[AXES[i]]
         rng = "the vertical range" if i == 2 else ("the travel" if i < 2 else f"the {AXES[i]} range")
         lo_hi = f"{rng} [{fmt(lim.min, d)}, {fmt(lim.max, d)}]"
-        shown = apart(lambda v, digits: fmt(v, d, digits=digits), value, lim.max if value > lim.max else lim.min)
+        shown = fmt_apart(value, lim.max if value > lim.max else lim.min, d)
         if what:
             self.err("E-range", f"{what}{AXES[i]} = {shown}, outside {lo_hi}", span)
         else:
@@ -531,8 +535,8 @@ class _Lowerer:
             return True
         # both in the unit of the larger, so the two numbers compare at a glance
         big = max(abs(value), abs(limit))
-        shown = apart(lambda v, digits: fmt(v, dim, big, digits), value, limit)
-        self.err(code, f"{what} {shown} exceeds {limit_name} {fmt(limit, dim, big)}", span, *notes)
+        self.err(code, f"{what} {fmt_apart(value, limit, dim, big)} exceeds {limit_name} {fmt(limit, dim, big)}",
+                 span, *notes)
         return False
 
     # ---------------------------------------------------------------- statements
@@ -579,8 +583,7 @@ class _Lowerer:
     def _loosens(self, a: ast.Arg, v: float, cur: float, dim: Dim, what: str) -> bool:
         if v <= cur * (1 + _REL):
             return False
-        shown = apart(lambda x, digits: fmt(x, dim, digits=digits), v, cur)
-        self.err("E-loosen", f"{a.name}={shown} would loosen {what} in force ({fmt(cur, dim)}); "
+        self.err("E-loosen", f"{a.name}={fmt_apart(v, cur, dim)} would loosen {what} in force ({fmt(cur, dim)}); "
                  "limits can only be tightened", a.span)
         return True
 

@@ -74,10 +74,10 @@ def load_stream(path: str | Path, stage):
             fail(f"samples are not on the {1 / T:.0f} Hz clock: t must step by {T} s, "
                  f"but steps by {dt[i]:.9g} s after sample {i}")
 
-    def column(k, lo, hi, dtype=np.int32):
-        """A per-sample whole-number column in [lo, hi]; absent: all -1."""
+    def column(k, lo, hi):
+        """A per-sample whole-number column in [lo, hi] (int32); absent: all -1."""
         if k not in data:
-            return np.full(n, -1, dtype)
+            return np.full(n, -1, np.int32)
         a = np.asarray(data[k])
         if a.shape != (n,):
             fail(f"{k} must have one value per sample, shape ({n},), got {a.shape}")
@@ -85,7 +85,7 @@ def load_stream(path: str | Path, stage):
             fail(f"{k} must hold whole numbers, got {a.dtype} values")
         if n and (a.min() < lo or a.max() > hi):
             fail(f"{k} must lie in [{lo}, {hi}], got values from {a.min():.0f} to {a.max():.0f}")
-        return a.astype(dtype)
+        return a.astype(np.int32)
 
     # the bounds keep every index usable: -1 is "none"; a run key packs statement and
     # iteration (run.runner, iterations below 2^20); a stream cannot hold more sites or

@@ -124,10 +124,11 @@ NOISE_FLOOR_M = 1e-12
 find a spectrum peak in: --ideal leaves about 1e-15 m of rounding."""
 
 DETREND_DEGREE = 3
-"""Polynomial removed from a rest before its noise figure. After a 10 mm step the second half
-of a 700 ms dwell still carries a 156 nm rms settling tail: a quadratic left 20 nm rms of it in
-x, a cubic leaves 12.0 nm, against 11.3-11.5 nm over a rest of seconds (where the degree moves
-the figure by under 0.01 nm). Measured on programs/wafer.prog and on 'dwell 5s'."""
+"""Polynomial removed from a rest before its noise figure. In ``maglevctl run
+programs/wafer.prog`` the second half of a 700 ms dwell after a 10 mm step still carries a
+156 nm rms settling tail: a quadratic left x at 20.2 nm rms, a cubic gives 11.97 nm. Over
+rests of seconds the degree moves the figure by under 0.01 nm: 12.12 nm for
+programs/step_50nm.prog, 11.45 nm for a program of ``dwell 5s``."""
 
 
 def has_standstill(r: RunResult) -> bool:
