@@ -26,9 +26,10 @@ def main(path: str = str(ROOT / "programs" / "wafer.prog")) -> int:
     print(f"  coil power mean {report['power']['mean_W']:.2f} W = {report['power']['w_per_n']:.3f} W/N")
     worst = max(report["statements"], key=lambda s: s["tracking"]["y"]["max_m"])
     print(f"  worst y error on line {worst['line']}: {worst['text']!r}, {worst['tracking']['y']['max_m'] * 1e9:.1f} nm")
-    if report["sites"]:
-        tot = report["site_totals"]
-        print(f"  {tot['sites']} sites, {tot['sites_per_hour']:.0f} sites/h, settled {tot['settled']}")
+    ex = report["exposure"]
+    if ex and ex["sites"]:
+        print(f"  {report['verdict']}; {ex['sites_per_hour']:.0f} sites/h in spec, "
+              f"wafer time {ex['wafer_time_s']:.2f} s")
     return 0 if report["ok"] else 1
 
 

@@ -13,6 +13,7 @@ The planner (``maglevctl.plan``) turns a :class:`MotionProgram` into a piecewise
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal, Union
 
@@ -58,11 +59,89 @@ class Move:
 
 @dataclass(frozen=True, slots=True)
 class Dwell:
-    """Hold the current pose. ``settle_m`` is a requested settle window for run reports."""
+    """Hold the current pose for ``duration_s`` (a plain ``dwell``: not an exposure)."""
 
     duration_s: float
     origin: Origin
-    settle_m: float | None = None
+
+
+DEFAULT_WINDOW_M = 50e-9
+"""In-position window on x and y when a site gives no ``settle=``: five times the paper's
+10 nm rms position noise, so noise alone rarely leaves it (``run --settle`` changes it)."""
+
+DEFAULT_HOLD_S = 1e-3
+"""How long the measured error must stay inside the window before the shutter opens: five
+control periods at 5 kHz. One sample inside says little while the error still sweeps through
+the window; five consecutive ones (1 ms, a sixth of the 150 Hz noise period) keep a single
+noise dip from opening the shutter, and cost little against settle times of tens to hundreds
+of ms."""
+
+DEFAULT_TIMEOUT_S = 1.0
+"""The longest wait for in-position before a site is given up: about 1.6 times what the
+paper's feedback-only loop needs after a 10 mm move to enter +-50 nm (0.63 s, docs/model.md),
+so a program exposes on the paper's loop without feedforward; a site that has not settled by
+then has something wrong with it."""
+
+
+@dataclass(frozen=True, slots=True)
+class ExposureSpec:
+    """MA / MSD limits for an exposure (``spec`` statements), per axis group; None: no limit.
+
+    MA is the mean of the error over the exposure (|MA| is compared), MSD its standard
+    deviation. ``xy`` applies to x and y each (overlay), ``z`` to z and ``tilt`` to theta and
+    psi each (focus), ``rz`` to phi (rotation). Lengths in m, angles in rad.
+    """
+
+    ma_xy: float | None = None
+    msd_xy: float | None = None
+    ma_z: float | None = None
+    msd_z: float | None = None
+    ma_tilt: float | None = None
+    msd_tilt: float | None = None
+    ma_rz: float | None = None
+    msd_rz: float | None = None
+
+    GROUPS = {"xy": (0, 1), "z": (2,), "tilt": (3, 4), "rz": (5,)}
+
+    def per_axis(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """((6,) MA limits, (6,) MSD limits) in AXES order; inf where no limit is set."""
+        ma, msd = [math.inf] * 6, [math.inf] * 6
+        for g, axes in self.GROUPS.items():
+            a, s = getattr(self, f"ma_{g}"), getattr(self, f"msd_{g}")
+            for i in axes:
+                ma[i] = math.inf if a is None else a
+                msd[i] = math.inf if s is None else s
+        return tuple(ma), tuple(msd)
+
+    @property
+    def empty(self) -> bool:
+        return all(getattr(self, f) is None for f in self.__dataclass_fields__)
+
+
+@dataclass(frozen=True, slots=True)
+class Expose:
+    """The exposure at a site, after the site's move (issue 9's step-and-repeat semantics).
+
+    ``fixed`` False (``expose=``): wait until the stage is in position (the measured error
+    inside the window on x, y, and on z with ``window_z_m``, for ``hold_s``), at most
+    ``timeout_s``; then hold the pose with the shutter open for ``duration_s``. A site that
+    does not settle within the timeout is not exposed, and the program moves on.
+    ``fixed`` True (``dwell=``): hold the pose for exactly ``duration_s``; the shutter opens
+    when the stage is in position within it and closes at its end (never in position: not
+    exposed). ``window_xy_m`` None: the run's default window (DEFAULT_WINDOW_M). ``dose_Jm2``
+    is reported only; ``focus_m`` is the z offset the site's move applied (reported).
+    """
+
+    duration_s: float
+    fixed: bool
+    window_xy_m: float | None
+    window_z_m: float | None
+    hold_s: float
+    timeout_s: float
+    spec: ExposureSpec
+    origin: Origin
+    dose_Jm2: float | None = None
+    focus_m: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,7 +191,7 @@ class Sine:
     origin: Origin
 
 
-Op = Union[Move, Dwell, Circle, Star, Sine]
+Op = Union[Move, Dwell, Expose, Circle, Star, Sine]
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,7 +206,7 @@ class MotionProgram:
         return self.statements[origin.stmt]
 
 
-OpKind = Literal["move", "dwell", "circle", "star", "sine"]
+OpKind = Literal["move", "dwell", "expose", "circle", "star", "sine"]
 
 
 def start_pose(op: Op, current: Pose) -> Pose:
@@ -135,12 +214,10 @@ def start_pose(op: Op, current: Pose) -> Pose:
 
     A pattern keeps every axis it does not drive at its current value.
     """
-    import math
-
     p = list(current)
     if isinstance(op, Move):
         return tuple(current)  # type: ignore[return-value]
-    if isinstance(op, Dwell) or isinstance(op, Sine):
+    if isinstance(op, (Dwell, Expose, Sine)):
         return tuple(current)  # type: ignore[return-value]
     if isinstance(op, Circle):
         p[0] = op.center[0] + op.radius_m * math.cos(op.start_rad)
@@ -153,11 +230,9 @@ def start_pose(op: Op, current: Pose) -> Pose:
 
 def end_pose(op: Op, current: Pose) -> Pose:
     """Where ``op`` leaves the stage when it starts from ``current`` (approach included)."""
-    import math
-
     if isinstance(op, Move):
         return op.target
-    if isinstance(op, Dwell) or isinstance(op, Star):
+    if isinstance(op, (Dwell, Expose, Star)):
         return start_pose(op, current)
     p = list(start_pose(op, current))
     if isinstance(op, Circle):

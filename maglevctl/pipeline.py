@@ -2,6 +2,7 @@
 
     source text --lang.parse--> AST --lang.lower--> ir.MotionProgram --plan.plan--> Trajectory
       --plan.sample--> Setpoints (5 kHz) --check.check_trajectory--> CheckReport
+      --check.predict--> the sites' predicted settling and the program's predicted length
 
 Used by the ``check``, ``compile`` and ``run`` commands and by library users.
 """
@@ -44,12 +45,16 @@ class Build:
         return self.stream
 
 
-def build(path: str | Path, stage) -> Build:
+def build(path: str | Path, stage, *, predict: bool = False, feedforward: bool = False,
+          settle_m: float | None = None) -> Build:
     """Compile and check the program at ``path``.
 
     Raises DiagnosticError (with ``.sources`` for caret lines) for errors before the check;
     a failed check is returned, not raised: ``build.check.ok`` is False and its diagnostics
     say why. Warnings of the front end (``W-empty``) lead ``build.check.diagnostics``.
+    With ``predict`` (check, compile), a program that passes is run on the linear closed
+    loop (check/predict.py, with ``feedforward`` as run would): ``build.check.prediction``
+    holds the sites' predicted settling, and sites predicted to time out are warnings.
     """
     from maglevctl.check import check_trajectory
     from maglevctl.lang import load_program
@@ -71,9 +76,54 @@ def build(path: str | Path, stage) -> Build:
             err.sources = program.sources  # type: ignore[attr-defined]
         raise
     report = check_trajectory(traj, stage, stream)
+    if predict and report.ok:
+        report = with_prediction(report, stage, stream, feedforward, settle_m)
     if program.diagnostics:  # the front end's warnings come first, as in source order
         report = replace(report, diagnostics=tuple(program.diagnostics) + tuple(report.diagnostics))
     return Build(program, traj, stream, report)
+
+
+def with_prediction(report, stage, stream, feedforward: bool, settle_m: float | None):
+    """``report`` with the linear loop's prediction and a W-timeout per statement whose sites
+    are predicted not to get in position (check/predict.py)."""
+    from maglevctl.check.predict import predict
+    from maglevctl.ir import DEFAULT_WINDOW_M
+
+    pred = predict(stage, stream, feedforward=feedforward, settle_m=DEFAULT_WINDOW_M if settle_m is None else settle_m)
+    warn = timeout_warnings(pred, stream)
+    return replace(report, prediction=pred, diagnostics=tuple(report.diagnostics) + warn)
+
+
+def timeout_warnings(pred, stream) -> tuple:
+    """One W-timeout per statement whose sites the linear loop predicts to time out."""
+    from maglevctl.diagnostics import Diagnostic
+    from maglevctl.run.exposure import site_list
+
+    by_stmt: dict[int, list] = {}
+    asked: dict[int, int] = {}
+    stmt_of = {e.site: e.stmt for e in stream.exposures}
+    limit_of = {e.site: e for e in stream.exposures}
+    for s in pred.sites:
+        if s.status == "visited":
+            continue
+        k = stmt_of.get(s.index, -1)
+        asked[k] = asked.get(k, 0) + 1
+        if s.status == "timeout":
+            by_stmt.setdefault(k, []).append(s)
+    out = []
+    for k, bad in by_stmt.items():
+        e = limit_of[bad[0].index]
+        T = stream.sample_period_s
+        within = (f"its {e.n_expose * T * 1e3:.6g} ms dwell" if e.fixed else f"its {e.n_timeout * T * 1e3:.6g} ms timeout")
+        span = stream.statements[k].span if 0 <= k < len(stream.statements) else None
+        out.append(Diagnostic(
+            "warning", "W-timeout",
+            f"{len(bad)} of {asked[k]} site{'s are' if asked[k] != 1 else ' is'} predicted not to get in position "
+            f"(+-{bad[0].window_m * 1e9:.6g} nm for {e.n_hold * T * 1e3:.6g} ms) within {within}: nothing would be "
+            f"exposed there (sites {site_list(s.index for s in bad)})", span,
+            ("predicted by the linear closed loop without noise (docs/model.md, 'The prediction of check'); "
+             "a longer dwell or timeout, or a wider settle=, lets them settle",)))
+    return tuple(out)
 
 
 STREAM_KEYS = ("t", "pos", "vel", "acc", "jerk", "line")

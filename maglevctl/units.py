@@ -1,7 +1,9 @@
 """Physical quantities with units: ``10mm``, ``2.5mm/s``, ``0.5m/s^2``, ``20nm``.
 
-A :class:`Dim` is the exponent triple (length, angle, time). Values are converted to SI on
-parse (m, rad, s). Used by the motion language and by CLI options such as ``--settle 20nm``.
+A :class:`Dim` holds the exponents of (length, angle, time, mass). Values are converted to SI
+on parse (m, rad, s, kg). Used by the motion language and by CLI options such as
+``--settle 20nm``. Mass only enters through exposure doses (``20mJ/cm^2`` is 200 J/m^2 =
+200 kg/s^2) and irradiances (``400mW/cm^2``).
 """
 
 from __future__ import annotations
@@ -16,22 +18,24 @@ class Dim:
     length: int = 0
     angle: int = 0
     time: int = 0
+    mass: int = 0
 
     def __mul__(self, o: "Dim") -> "Dim":
-        return Dim(self.length + o.length, self.angle + o.angle, self.time + o.time)
+        return Dim(self.length + o.length, self.angle + o.angle, self.time + o.time, self.mass + o.mass)
 
     def __truediv__(self, o: "Dim") -> "Dim":
-        return Dim(self.length - o.length, self.angle - o.angle, self.time - o.time)
+        return Dim(self.length - o.length, self.angle - o.angle, self.time - o.time, self.mass - o.mass)
 
     def __pow__(self, n: int) -> "Dim":
-        return Dim(self.length * n, self.angle * n, self.time * n)
+        return Dim(self.length * n, self.angle * n, self.time * n, self.mass * n)
 
     def describe(self) -> str:
         return DIM_NAMES.get(self, self.si_unit())
 
     def si_unit(self) -> str:
-        num = [u + (f"^{e}" if e != 1 else "") for u, e in (("m", self.length), ("rad", self.angle), ("s", self.time)) if e > 0]
-        den = [u + (f"^{-e}" if e != -1 else "") for u, e in (("m", self.length), ("rad", self.angle), ("s", self.time)) if e < 0]
+        exps = (("kg", self.mass), ("m", self.length), ("rad", self.angle), ("s", self.time))
+        num = [u + (f"^{e}" if e != 1 else "") for u, e in exps if e > 0]
+        den = [u + (f"^{-e}" if e != -1 else "") for u, e in exps if e < 0]
         s = "*".join(num) or "1"
         return s + ("/" + "/".join(den) if den else "")
 
@@ -47,6 +51,8 @@ JERK = Dim(length=1, time=-3)
 ANG_SPEED = Dim(angle=1, time=-1)
 ANG_ACCEL = Dim(angle=1, time=-2)
 ANG_JERK = Dim(angle=1, time=-3)
+DOSE = Dim(mass=1, time=-2)  # energy per area, J/m^2
+IRRADIANCE = Dim(mass=1, time=-3)  # power per area, W/m^2
 
 DIM_NAMES = {
     DIMENSIONLESS: "a plain number",
@@ -60,6 +66,8 @@ DIM_NAMES = {
     ANG_SPEED: "an angular speed",
     ANG_ACCEL: "an angular acceleration",
     ANG_JERK: "an angular jerk",
+    DOSE: "an exposure dose (energy per area)",
+    IRRADIANCE: "an irradiance (power per area)",
 }
 
 # unit symbol -> (factor to SI, dimension)
@@ -83,6 +91,12 @@ BASE_UNITS: dict[str, tuple[float, Dim]] = {
     "μs": (1e-6, TIME),
     "Hz": (1.0, FREQUENCY),
     "kHz": (1e3, FREQUENCY),
+    # energy and power, for doses (mJ/cm^2) and irradiances (mW/cm^2) only
+    "cm": (1e-2, LENGTH),
+    "J": (1.0, Dim(length=2, time=-2, mass=1)),
+    "mJ": (1e-3, Dim(length=2, time=-2, mass=1)),
+    "W": (1.0, Dim(length=2, time=-3, mass=1)),
+    "mW": (1e-3, Dim(length=2, time=-3, mass=1)),
 }
 
 _UNIT_RE = re.compile(r"^([A-Za-zµμ]+)(?:\^(-?[0-9]+))?$")

@@ -89,7 +89,8 @@ def test_json_shape(stage):
     lim = limits(stage)
     _, rep = check(stage, [ir.Move((0.01, 0.01, 50e-6, 0, 0, 0), lim, ir.Origin(0))])
     js = json.loads(json.dumps(rep.to_json()))
-    assert set(js) == {"ok", "duration_s", "samples", "diagnostics", "limits", "program_limits", "peaks"}
+    assert set(js) == {"ok", "duration_s", "planned_s", "samples", "diagnostics", "limits", "program_limits", "peaks",
+                       "predicted"}
     axes = {"x", "y", "z", "theta", "psi", "phi"}
     assert set(js["limits"]) == axes | {"planar_speed_mps"}
     assert set(js["peaks"]) == axes | {"planar_speed_mps", "phase_current_A"}

@@ -14,7 +14,7 @@ def test_run_and_grid_share_the_one_length_type():
     for name in ("wafer", "scribe", "edge"):
         opt = next(p for p in grid_cmd.grid.params if p.name == name)
         assert type(opt.type) is common.LengthParam and not opt.type.positive
-    assert not hasattr(grid_cmd, "_length") and run_cmd.LengthParam is common.LengthParam
+    assert not hasattr(grid_cmd, "_length") and not hasattr(run_cmd, "LengthParam")  # run takes it from loop_options
 
 
 @pytest.mark.parametrize("text, hint, want", [

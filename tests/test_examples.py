@@ -33,9 +33,9 @@ def test_simulate_step():
 
 def test_run_report(tmp_path):
     prog = tmp_path / "small.prog"
-    prog.write_text("grid cols=2 rows=2 pitch=2mm origin=(-1mm,-1mm) order=serpentine dwell=100ms\n")
+    prog.write_text("grid cols=2 rows=2 pitch=2mm origin=(-1mm,-1mm) order=serpentine expose=100ms\n")
     out = run("run_report.py", str(prog))
-    assert "W/N" in out and "4 sites" in out
+    assert "W/N" in out and "4 of 4 sites exposed in spec" in out
 
 
 def test_readme_example_program_checks(tmp_path):

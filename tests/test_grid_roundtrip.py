@@ -27,7 +27,8 @@ def test_prog_check_run_round_trip(tmp_path):
     for site, want in zip(run["sites"], layout["sites"]):
         assert site["x_m"] * 1e3 == pytest.approx(want["x_mm"], abs=1e-6)
         assert site["y_m"] * 1e3 == pytest.approx(want["y_mm"], abs=1e-6)
-        assert site["dwell_s"] == pytest.approx(0.3, abs=2.01e-4)
+        # a fixed dwell: the wait for in-position and the exposure share its 300 ms
+        assert site["settle_s"] + site["expose_s"] == pytest.approx(0.3, abs=2.01e-4)
     # the move times run reports are the compiler's, which grid summed up for its order
     assert sum(s["move_s"] for s in run["sites"][1:]) == pytest.approx(layout["move_time_s"], abs=1e-6)
     # with feedforward the ideal loop settles into +-300 nm within the 300 ms dwell (measured ~0.2 s)
@@ -42,8 +43,8 @@ def test_wafer_statement_expands_to_the_grid_command_sites(stage):
     got = [v for m in moves for v in m.target[:2]]
     assert got == pytest.approx([v for s in layout.sites for v in (s.x_m, s.y_m)], abs=1e-12)
     assert [m.origin.site for m in moves] == list(range(layout.count))
-    dwells = [op for op in prog.ops if type(op).__name__ == "Dwell"]
-    assert all(d.settle_m == pytest.approx(20e-9) for d in dwells)
+    dwells = [op for op in prog.ops if type(op).__name__ == "Expose"]
+    assert len(dwells) == layout.count and all(d.fixed and d.window_xy_m == pytest.approx(20e-9) for d in dwells)
 
 
 def test_unreachable_wafer_is_an_error(stage):
@@ -51,7 +52,7 @@ def test_unreachable_wafer_is_an_error(stage):
 
     with pytest.raises(DiagnosticError) as exc:
         compile_text("wafer diameter=150mm field=(10mm,10mm) edge=3mm\n", "big.prog", stage)
-    assert any(d.code == "E-range" and "unreachable" in d.message or "outside" in d.message
+    assert any(d.code == "E-range" and ("unreachable" in d.message or "outside" in d.message)
                for d in exc.value.diagnostics)
 
 
@@ -90,7 +91,7 @@ def test_default_dwell_lets_the_paper_loop_settle(tmp_path):
     sites = json.loads(r.stdout)["sites"]
     assert len(sites) == 9
     for s in sites:
-        assert s["dwell_s"] == pytest.approx(DEFAULT_DWELL_S, abs=2.01e-4)
-        assert s["settle_s"] is not None, s
+        assert s["status"] == "exposed" and s["settle_s"] is not None, s
+        assert s["settle_s"] + s["expose_s"] == pytest.approx(DEFAULT_DWELL_S, abs=2.01e-4)
         # the margin the default promises: some of the dwell is left settled for the exposure
-        assert s["settle_s"] < s["dwell_s"] - 0.1, s
+        assert s["expose_s"] > 0.1, s

@@ -15,7 +15,7 @@ let pitch = 10mm
 limits speed=20mm/s accel=0.5m/s^2 jerk=20m/s^3
 move x=-40mm y=-40mm
 move rel y=10mm theta=0.1mrad
-dwell 50ms settle=20nm
+dwell 50ms
 grid cols=3 rows=3 pitch=(pitch,pitch) origin=(-40mm,-40mm) order=serpentine dwell=20ms
 circle center=(0mm,0mm) radius=5mm omega=0.5rad/s turns=1
 star center=(0mm,0mm) points=5 outer=10mm inner=4mm speed=2.5mm/s

@@ -60,11 +60,11 @@ def test_repeat_iterations_and_nesting(stage):
 def test_grid_serpentine_order_and_site_index(stage):
     p = compile_(stage, "grid cols=3 rows=2 pitch=(1mm,2mm) origin=(-1mm,0mm) order=serpentine dwell=5ms settle=20nm\n")
     moves = [op for op in p.ops if isinstance(op, ir.Move)]
-    dwells = [op for op in p.ops if isinstance(op, ir.Dwell)]
+    dwells = [op for op in p.ops if isinstance(op, ir.Expose)]
     xy = [(round(m.target[0] * 1e3, 9), round(m.target[1] * 1e3, 9)) for m in moves]
     assert xy == [(-1, 0), (0, 0), (1, 0), (1, 2), (0, 2), (-1, 2)]
     assert [m.origin.site for m in moves] == list(range(6)) == [d.origin.site for d in dwells]
-    assert all(d.duration_s == 5e-3 and d.settle_m == 2e-8 for d in dwells)
+    assert all(d.duration_s == 5e-3 and d.fixed and d.window_xy_m == 2e-8 for d in dwells)
     raster = compile_(stage, "grid cols=3 rows=2 pitch=1mm\n")
     assert [round(op.target[0] * 1e3, 9) for op in raster.ops] == [0, 1, 2, 0, 1, 2]
     assert len(raster.ops) == 6  # no dwell= means no dwell ops
@@ -214,7 +214,7 @@ def test_wafer_lowers_through_plan_wafer(monkeypatch, stage):
                         "settle=20nm flat=notch offset=(1mm,0mm)\n")
     assert calls == [dict(diameter_m=0.1, field_m=(0.01, 0.012), scribe_m=1e-4, edge_m=3e-3, flat="none", notch=True,
                           offset=(1e-3, 0.0), order="raster", wafer_offset_m=(0.0, 0.0))]
-    assert [type(op).__name__ for op in p.ops] == ["Move", "Dwell", "Move", "Dwell"]
+    assert [type(op).__name__ for op in p.ops] == ["Move", "Expose", "Move", "Expose"]
     assert p.ops[2].target[0] == 0.01 and p.ops[3].origin.site == 1
 
 

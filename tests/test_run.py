@@ -11,7 +11,7 @@ from maglevctl.cli import cli
 from maglevctl.physics.hover import hover
 from maglevctl.pipeline import build
 from maglevctl.run import execute, to_json, to_text
-from maglevctl.run.runner import aligned_feedforward
+from maglevctl.physics.feedforward import aligned_feedforward
 
 PROGRAMS = Path(__file__).resolve().parent.parent / "programs"
 
@@ -202,7 +202,7 @@ def test_a_file_that_is_no_stream_says_what_it_is_not(tmp_path, kind, needle):
 
 
 def test_sites_report_and_outputs(tmp_path, stage):
-    p = write(tmp_path, "grid cols=3 rows=2 pitch=2mm origin=(-2mm,-1mm) order=serpentine dwell=150ms\n")
+    p = write(tmp_path, "grid cols=3 rows=2 pitch=2mm origin=(-2mm,-1mm) order=serpentine expose=150ms\n")
     png, npz = tmp_path / "r.png", tmp_path / "r.npz"
     r = CliRunner().invoke(cli, ["run", str(p), "--json", "--plot", str(png), "--save", str(npz), "--save-every", "10",
                                  "--settle", "200nm"])
@@ -211,11 +211,21 @@ def test_sites_report_and_outputs(tmp_path, stage):
     assert [s["index"] for s in j["sites"]] == list(range(6))
     xy = [(round(s["x_m"] * 1e3, 6), round(s["y_m"] * 1e3, 6)) for s in j["sites"]]
     assert xy == [(-2, -1), (0, -1), (2, -1), (2, 1), (0, 1), (-2, 1)]
-    for s in j["sites"][1:]:
-        assert s["move_s"] > 0.05
-        assert s["dwell_s"] == pytest.approx(0.15, abs=2.01e-4)  # within one sample of the 150 ms dwell
-    tot = j["site_totals"]
-    assert tot["sites_per_hour"] == pytest.approx(6 * 3600 / j["duration_s"])
+    keys = {"index", "x_m", "y_m", "move_s", "settle_s", "expose_start_s", "expose_s", "status", "ma", "msd"}
+    t_end = 0.0
+    for s in j["sites"]:
+        assert keys <= set(s) and s["status"] == "exposed" and s["expose_s"] == 0.15
+        assert set(s["ma"]) == set(s["msd"]) == {"x", "y", "z", "theta", "psi", "phi"}
+        # the exposure starts when the site has settled, after its move, and the next site after it
+        assert s["expose_start_s"] == pytest.approx(t_end + s["move_s"] + s["settle_s"], abs=1e-9)
+        t_end = s["expose_start_s"] + s["expose_s"]
+    ex = j["exposure"]
+    assert {"sites", "exposed", "out_of_spec", "timed_out", "wafer_time_s", "sites_per_hour", "wafers_per_hour"} <= set(ex)
+    assert (ex["sites"], ex["exposed"], ex["out_of_spec"], ex["timed_out"]) == (6, 6, 0, 0)
+    assert ex["wafer_time_s"] == pytest.approx(ex["move_s"] + ex["settle_s"] + ex["expose_s"])
+    assert ex["wafer_time_s"] == pytest.approx(t_end, abs=1e-9)  # the sites run back to back from t = 0
+    assert ex["sites_per_hour"] == pytest.approx(6 * 3600 / ex["wafer_time_s"])
+    assert ex["wafers_per_hour"] == pytest.approx(3600 / ex["wafer_time_s"])
     assert j["settle_window_m"] == pytest.approx(200e-9)
     assert png.stat().st_size > 10_000
     with np.load(npz) as z:
@@ -286,16 +296,17 @@ def test_a_statements_settle_window_times_its_own_sites(tmp_path, stage):
                         "site x=0mm y=0mm dwell=800ms settle=1nm\n"
                         "site x=2mm y=0mm dwell=800ms\n")
     r = CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "1"])
-    assert r.exit_code == 0, r.output
+    assert r.exit_code == 1, r.output  # the 1 nm site never gets in position: a timeout
     sites = json.loads(r.stdout)["sites"]
     assert [s["window_m"] for s in sites] == pytest.approx([5e-6, 1e-9, 50e-9])
-    assert sites[1]["settle_s"] is None  # 1 nm is far inside the 10 nm noise: never
+    assert sites[1]["settle_s"] is None and sites[1]["status"] == "timeout"  # 1 nm is far inside the noise
     # the same site timed against 5 um by --settle settles at the same instant as with settle=5um
     wide = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "1", "--settle", "5um"]).stdout)["sites"]
     assert sites[0]["settle_s"] == wide[0]["settle_s"] < wide[2]["settle_s"] + 0.2
     assert sites[2]["settle_s"] > wide[2]["settle_s"]  # 50 nm takes longer than 5 um
     text = CliRunner().invoke(cli, ["run", str(p), "--seed", "1"]).stdout
     assert "window nm" in text and "unless the program's settle=" in text
+    assert text.splitlines()[0].endswith("2 of 3 sites exposed in spec; 1 timed out, nothing exposed there (sites 1)")
 
 
 def test_run_duration_is_the_programs_as_check_says(tmp_path):
@@ -349,26 +360,26 @@ def test_progress_bar_appears_only_after_a_second(monkeypatch, capsys):
     assert capsys.readouterr().err == ""
 
 
-def test_stream_with_unpaired_settle_windows_is_refused(tmp_path, stage):
+def test_stream_with_an_incomplete_exposure_table_is_refused(tmp_path, stage):
     T = stage.sample_period_s
     n = 100
     pos = np.tile(np.array(stage.home.pose), (n, 1))
     p = tmp_path / "s.npz"
-    np.savez(p, t=np.arange(n) * T, pos=pos, site_settle_index=np.array([0, 1]), site_settle_m=np.array([20e-9]))
+    np.savez(p, t=np.arange(n) * T, pos=pos, exposure_site=np.array([0]), exposure_sample=np.array([3]))
     r = CliRunner().invoke(cli, ["run", str(p)])
-    assert r.exit_code == 1 and "site_settle_index and site_settle_m must pair" in r.output
+    assert r.exit_code == 1 and "the exposure table is incomplete: missing exposure_stmt" in r.output
 
 
 def test_durations_are_period_counts_over_the_rate(tmp_path):
     """3500 periods print as 0.7 s (not 3500 * 0.0002 = 0.7000000000000001), and the site
     totals are summed as counts."""
-    p = write(tmp_path, "site x=1mm y=0mm dwell=700ms\nsite x=2mm y=0mm dwell=700ms\ndwell 300ms\n")
+    p = write(tmp_path, "site x=1mm y=0mm expose=700ms\nsite x=2mm y=0mm expose=700ms\ndwell 300ms\n")
     j = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json", "--ideal"]).stdout)
-    assert [s["dwell_s"] for s in j["sites"]] == [0.7, 0.7]
-    assert j["site_totals"]["dwell_s"] == 1.4
+    assert [s["expose_s"] for s in j["sites"]] == [0.7, 0.7]
+    assert j["exposure"]["expose_s"] == 1.4
     assert j["statements"][-1]["duration_s"] == 0.3002  # with the last sample's period (rows add up to duration + T)
     n_move = [round(s["move_s"] * 5000) for s in j["sites"]]
-    assert j["site_totals"]["move_s"] == sum(n_move) / 5000
+    assert j["exposure"]["move_s"] == sum(n_move) / 5000
 
 
 def test_standstill_noise_after_a_long_move_is_the_noise_not_the_tail(tmp_path, stage):
@@ -387,6 +398,19 @@ def test_standstill_noise_after_a_long_move_is_the_noise_not_the_tail(tmp_path, 
         assert short["measured_rms"][a] == pytest.approx(rest["measured_rms"][a], rel=0.25), a
     # the paper's 10 nm rms (Fig. 10): the model's sensor noise gives about 11-14 nm
     assert 8e-9 < rest["measured_rms"]["x"] < 16e-9
+
+
+def _exposure_table(**over):
+    """A one-site exposure table, as compile writes it, with ``over`` replacing columns."""
+    from maglevctl.plan.exposure import Exposure, table
+
+    e = dict(site=0, stmt=0, sample=10, n_expose=50, fixed=False, n_hold=5, n_timeout=100, window_xy_m=float("nan"),
+             window_z_m=float("inf"), spec_ma=(float("inf"),) * 6, spec_msd=(float("inf"),) * 6,
+             dose_Jm2=float("nan"), focus_m=0.0, x_m=0.0, y_m=0.0)
+    cols = table([Exposure(**e)])
+    for k, v in over.items():
+        cols[f"exposure_{k}"] = np.array([v])
+    return cols
 
 
 def _bad_stream(tmp_path, stage, **over):
@@ -412,8 +436,11 @@ def _bad_stream(tmp_path, stage, **over):
     (dict(t=np.array(["x"] * 200)), "t must hold real numbers"),
     (dict(pos=np.tile(np.array([0, 0, 5e-5, 0, 0, 0], complex), (200, 1))), "pos must hold real numbers"),
     (dict(t=np.arange(200) * 1.0), "t must step by 0.0002 s, but steps by 1 s after sample 0"),
-    (dict(site=np.zeros(200, np.int32), site_settle_index=np.array([2**31 - 1]), site_settle_m=np.array([1e-8])),
-     "site_settle_index must name sites of the stream (0 to 0)"),
+    (dict(site=np.zeros(200, np.int32), **_exposure_table(site=2**31 - 1)), "exposure_site must name sites of the stream"),
+    (dict(site=np.zeros(200, np.int32), **_exposure_table(sample=500)), "exposure_sample must lie inside the stream"),
+    (dict(site=np.zeros(200, np.int32), **_exposure_table(n_timeout=2)), "its timeout at least the hold"),
+    (dict(site=np.zeros(200, np.int32), **_exposure_table(window_xy_m=-1.0)), "exposure windows must be positive"),
+    (dict(site=np.zeros(200, np.int32), **_exposure_table(n_expose=250)), "exposure_n_expose must be at least 1"),
 ])
 def test_malformed_stream_columns_are_refused(tmp_path, stage, over, message):
     """Every per-sample column of a hand-made stream is checked: no traceback, no run on
@@ -482,19 +509,21 @@ def test_settle_option_must_be_finite(tmp_path):
     assert r.exit_code == 2 and "1e999m is not a finite length" in r.output
 
 
-def test_sites_without_a_dwell_have_no_settle_or_exposure_figures(tmp_path):
-    """Only the program's last sample rests at the last site: that is no dwell, so no MA from
-    one sample (it read 33 um), and 'no dwell' rather than 'never'."""
+def test_sites_without_an_exposure_are_only_visited(tmp_path):
+    """Sites that ask for no exposure have no settle, MA or MSD (no MA from the program's last
+    sample, which read 33 um once): they are 'visited', and the run is ok."""
     p = write(tmp_path, "grid cols=3 rows=1 pitch=1mm origin=(1mm,0mm)\nsite x=0mm y=0mm\n")
-    j = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json"]).stdout)
+    r = CliRunner().invoke(cli, ["run", str(p), "--json"])
+    j = json.loads(r.stdout)
+    assert r.exit_code == 0 and j["ok"]
     assert len(j["sites"]) == 4
     for s in j["sites"]:
-        assert s["dwell_s"] == 0 and s["settle_s"] is None and s["ma_m"] is None and s["msd_m"] is None, s
-    tot = j["site_totals"]
-    assert (tot["no_dwell"], tot["never_settled"], tot["settled"]) == (4, 0, 0)
-    assert tot["move_s"] == pytest.approx(j["duration_s"] + 2e-4, abs=1e-12)  # every sample is a move sample
+        assert s["status"] == "visited" and s["expose_s"] == 0 and s["settle_s"] is None and s["ma"] is None, s
+    ex = j["exposure"]
+    assert (ex["sites"], ex["visited"], ex["exposed"], ex["timed_out"]) == (0, 4, 0, 0)
+    assert ex["move_s"] == pytest.approx(j["duration_s"] + 2e-4, abs=1e-12)  # every sample is a move sample
     r = CliRunner().invoke(cli, ["run", str(p)])
-    assert "no dwell 4" in r.output and "nan" not in r.output
+    assert "4 sites visited, none asks for an exposure" in r.output and "nan" not in r.output
 
 
 def test_json_run_of_a_refused_program_prints_its_diagnostics(tmp_path):

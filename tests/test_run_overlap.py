@@ -3,7 +3,7 @@
 from hypothesis import given
 from hypothesis import strategies as st
 
-from maglevctl.run.overlap import chunk_bounds
+from maglevctl.plan.exposure import chunk_bounds
 
 
 @given(st.integers(0, 200_000), st.integers(1, 60_000))

@@ -38,7 +38,7 @@ def test_kernel_currents_and_forces_match_motor_module(stage):
     mid-period pose (approximated here by the mean of two samples: O(a T^2) = 1e-10 m).
 
     The gap law is off here so that the plant stays per-axis (with it, the gap-law share of
-    the springs couples z, theta, psi: sim.params.plant_stiffness); its force is tested below.
+    the springs couples z, theta, psi: physics.plant.plant_stiffness); its force is tested below.
     """
     import dataclasses
 
@@ -79,7 +79,7 @@ def test_gap_dependence_changes_force_as_exp(stage):
     res = simulate(stage, ref, ideal=True)
     fz = res.control[-1, 2]
     g1 = stage.force_law.gamma1_per_m
-    # the plant carries the measured spring less the gap law's hover share (sim.params.plant_stiffness)
+    # the plant carries the measured spring less the gap law's hover share (physics.plant.plant_stiffness)
     residual = stage.springs.kz_Npm - g1 * stage.mass.weight_N
     assert fz == pytest.approx(stage.mass.weight_N * np.exp(g1 * 40e-6) + residual * 40e-6, rel=2e-4)
     # linearised, that is M g + K_z dz again: the measured total spring

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 from maglevctl.diagnostics import Diagnostic
 from maglevctl.stage.description import AXES
 
@@ -40,6 +42,7 @@ class CheckReport:
     phase_current_A: float
     stage: object  # the Stage checked against
     tightened: dict = field(default_factory=dict)  # tightest limits in force below the stage's (limits statements)
+    prediction: object = None  # check.predict.Prediction, for a program that passed (pipeline.build)
 
     @property
     def ok(self) -> bool:
@@ -55,19 +58,32 @@ class CheckReport:
         peaks["phase_current_A"] = self.phase_current_A
         return {
             "ok": self.ok,
-            "duration_s": self.duration_s,
+            # with a prediction, the program's predicted length: the plan plus the predicted waits
+            "duration_s": self.predicted_duration_s,
+            "planned_s": self.duration_s,
             "samples": self.samples,
             "diagnostics": [diagnostic_json(d) for d in self.diagnostics],
             "limits": self.limits_json(),
             "program_limits": self.tightened,
             "peaks": peaks,
+            "predicted": prediction_json(self.prediction, self.stage.sample_period_s),
         }
+
+    @property
+    def predicted_duration_s(self) -> float:
+        """The plan's duration plus the predicted waits for in-position (the plan's alone
+        without a prediction)."""
+        p = self.prediction
+        if p is None:
+            return self.duration_s
+        return max(p.samples - 1, 0) / (1.0 / self.stage.sample_period_s)
 
     def summary(self) -> str:
         """Text table: duration, samples and the peaks per axis beside their limits."""
         lims = self.stage.limits
         lines = [f"duration {self.duration_s:.4f} s, {self.samples} sample{'' if self.samples == 1 else 's'} at "
                  f"{1 / self.stage.sample_period_s:.0f} Hz"]
+        lines.extend(prediction_lines(self.prediction, self.stage.sample_period_s, self.duration_s))
         # every row is the same width: units are padded to 4 ("mm", "um", "mrad")
         lines.append(f"{'axis':<6} {'min':>9} {'':<4} {'max':>9} {'':<4} {'range':>22} {'':<4} {'|vel|':>11} "
                      f"{'limit':>9} {'|acc|':>9} {'limit':>7} {'|jerk|':>9} {'limit':>7}")
@@ -118,3 +134,42 @@ def diagnostic_json(d: Diagnostic) -> dict:
     s = d.span
     return {"severity": d.severity, "file": s.file if s else None, "line": s.line if s else None,
             "column": s.col if s else None, "code": d.code, "message": d.message, "notes": list(d.notes)}
+
+
+MODEL_TEXT = "linear closed loop at 5 kHz (controllers, computation delay, ZOH plant; no noise)"
+
+
+def prediction_json(pred, period_s: float) -> dict | None:
+    """The ``predicted`` block of check --json: what the linear loop predicts run will do."""
+    if pred is None:
+        return None
+    from maglevctl.run.exposure import summarise
+    from maglevctl.run.report import exposure_json, site_json
+
+    rate = 1.0 / period_s
+    return {"model": MODEL_TEXT, "feedforward": pred.feedforward,
+            "duration_s": max(pred.samples - 1, 0) / rate, "samples": pred.samples, "waiting_s": pred.waited / rate,
+            "exposure": exposure_json(summarise(pred.sites, period_s)),
+            "sites": [site_json(s) for s in pred.sites]}
+
+
+def prediction_lines(pred, period_s: float, planned_s: float) -> list[str]:
+    """The text lines of a prediction (none without one, or without waits and sites)."""
+    if pred is None:
+        return []
+    from maglevctl.run.exposure import summarise, verdict
+
+    rate = 1.0 / period_s
+    ex = summarise(pred.sites, period_s)
+    if ex is None and not pred.waited:
+        return []
+    ff = ", feedforward" if pred.feedforward else ", feedback only"
+    out = [f"predicted duration {max(pred.samples - 1, 0) / rate:.4f} s: the plan's {planned_s:.4f} s and "
+           f"{pred.waited / rate:.4f} s waiting for in-position (a prediction of the {MODEL_TEXT}{ff})"]
+    if ex is not None and ex.sites:
+        settles = [s.settle_s for s in pred.sites if s.settle_s is not None]
+        st = (f"settle mean {np.mean(settles) * 1e3:.1f} ms, max {np.max(settles) * 1e3:.1f} ms; " if settles else "")
+        out.append(f"predicted sites: {verdict(ex)}; {st}wafer time {ex.wafer_time_s:.3f} s, "
+                   + (f"{ex.sites_per_hour:.0f} sites/h, {ex.wafers_per_hour:.2f} wafers/h"
+                      if ex.sites_per_hour is not None else "no throughput"))
+    return out

@@ -7,20 +7,26 @@ import sys
 
 import click
 
-from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit, stage_option
+from maglevctl.cli.common import (fail_with_diagnostics, load_stage_or_exit, loop_options, readable_file_or_exit,
+                                  stage_option)
 
 
 @click.command("check")
 @click.argument("program", type=click.Path(), metavar="PROGRAM")  # checked by readable_file_or_exit
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (SI units).")
 @stage_option
-def check(program, as_json, stage_path):
+@loop_options
+def check(program, as_json, stage_path, feedforward, settle_m):
     """Parse, compile and check PROGRAM against every limit of the stage.
 
     Travel, vertical range and every vertical sensor reading, angles, planar speed, per-axis
     speed, acceleration and jerk, and the phase currents for the planned accelerations plus
     gravity are checked at every 5 kHz sample and at the exact extrema between samples.
     Prints compiler-style diagnostics and a summary of the peaks against their limits.
+    A program that passes is then run on the linear closed loop (controllers, delay, ZOH
+    plant, no noise), its sites waiting for in-position as run does: the predicted settle
+    per site, the predicted duration (duration_s in --json) and throughput. Sites predicted
+    to time out are warnings (W-timeout).
 
     Exit status: 0 clean, 1 program error or limit violation, 2 usage error (also a
     PROGRAM path that is missing, a directory or unreadable).
@@ -38,7 +44,7 @@ def check(program, as_json, stage_path):
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
     try:
-        b = build(program, stage)
+        b = build(program, stage, predict=True, feedforward=feedforward, settle_m=settle_m)
     except DiagnosticError as err:
         if as_json:
             from maglevctl.check.report import stage_limits_json

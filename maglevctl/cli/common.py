@@ -60,6 +60,14 @@ class LengthParam(click.ParamType):
         return self.parse(parts[0], param, ctx, hint), self.parse(parts[1], param, ctx, hint)
 
 
+def loop_options(f):
+    """--feedforward and --settle: how the loop runs (run) or is predicted (check, compile)."""
+    f = click.option("--settle", "settle_m", type=LengthParam(positive=True), default="50nm", show_default=True,
+                     help="In-position window on x and y for the sites whose program gives no settle=.")(f)
+    return click.option("--feedforward", is_flag=True,
+                        help="Add the acceleration feedforward m*a and J*alpha to the paper's feedback loop.")(f)
+
+
 def stage_option(f):
     return click.option(
         "--stage", "stage_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.toml",

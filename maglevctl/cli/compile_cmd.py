@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit,
-                                  stage_option)
+from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_stage_or_exit, loop_options,
+                                  readable_file_or_exit, stage_option)
 
 
 @click.command("compile")
@@ -16,13 +16,17 @@ from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_sta
 @click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False), metavar="FILE.npz|FILE.csv",
               help="Output stream: .npz (arrays t, pos, vel, acc, jerk, line, stmt, iteration, site) or .csv.")
 @stage_option
-def compile(program, output, stage_path):  # noqa: A001 - the command's name
+@loop_options
+def compile(program, output, stage_path, feedforward, settle_m):  # noqa: A001 - the command's name
     """Compile PROGRAM to its 5 kHz setpoint stream and write it to FILE.
 
     The program is checked first; when the check fails nothing is written. The .npz holds
     t (N,), pos, vel, acc, jerk (N, 6; SI, axes x y z theta psi phi), line (N,) and also
     stmt, iteration, site (N,). The .csv has one header row naming each column with its
-    unit. The file is written atomically.
+    unit. The file is written atomically. The .npz also carries the exposure table (where
+    each site waits for in-position and exposes), so `maglevctl run FILE.npz` runs the sites
+    as the program does; the printed duration is the one the linear closed loop predicts
+    (as `maglevctl check`, with --feedforward and --settle as run would use them).
 
     Exit status: 0 written, 1 program error or limit violation, 2 usage error (also a
     PROGRAM path that is missing, a directory or unreadable).
@@ -49,7 +53,7 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
     try:
-        b = build(program, stage)
+        b = build(program, stage, predict=True, feedforward=feedforward, settle_m=settle_m)
     except DiagnosticError as err:
         fail_with_diagnostics(err, getattr(err, "sources", None))
     if not b.check.ok:
@@ -59,4 +63,6 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
         sys.exit(1)
     echo_warnings(b.check.diagnostics, b.sources)
     write_stream(b.stream, output)  # block by block: a long program is never whole in memory
-    click.echo(f"{output}: {len(b.stream)} samples, {b.check.duration_s:.4f} s")
+    waits = "" if b.check.prediction is None or not b.check.prediction.waited else (
+        f"; predicted {b.check.predicted_duration_s:.4f} s with the waits for in-position")
+    click.echo(f"{output}: {len(b.stream)} samples, {b.check.duration_s:.4f} s{waits}")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (LengthParam, echo_warnings, fail_with_diagnostics, load_stage_or_exit,
+from maglevctl.cli.common import (echo_warnings, loop_options, fail_with_diagnostics, load_stage_or_exit,
                                   readable_file_or_exit, stage_option)
 
 
@@ -22,9 +22,7 @@ PLOT_FORMATS = (".png", ".svg", ".pdf")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None,
               help="Noise seed, a non-negative integer (default: the stage's noise.seed).")
 @click.option("--ideal", is_flag=True, help="No sensor noise, no sensor or DAC quantisation.")
-@click.option("--feedforward", is_flag=True, help="Add acceleration feedforward m*a and J*alpha to the paper's feedback loop.")
-@click.option("--settle", "settle_m", type=LengthParam(positive=True), default="50nm", show_default=True,
-              help="Settle window for step-and-repeat sites (on x and y, about the setpoint); a statement's own settle= takes precedence for its sites.")
+@loop_options
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
               help="Draw XY path, tracking error, coil power and the standstill noise spectrum (.png, .svg or .pdf).")
@@ -108,7 +106,10 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     t_load = time.perf_counter()
     # one sample first: it loads the compiled loop and reductions (numba's cache, or a compile
     # on the first run after an install), so the speed printed below is the simulation's own
-    execute(stage, sp.chunk(0, 1), seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m)
+    from dataclasses import replace
+
+    execute(stage, replace(sp.chunk(0, 1), exposures=()), seed=seed, ideal=ideal, feedforward=feedforward,
+            settle_m=settle_m)
     t0 = time.perf_counter()
     load = t0 - t_load
     result = execute(stage, sp, seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m,
@@ -132,8 +133,8 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
         with atomic_path(plot_path) as tmp:
             plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:], title=f"{source}: {'ideal' if ideal else f'seed {result.seed}'}"
                      f"{', feedforward' if feedforward else ''}")
+    out = to_json(result, source, stage.source)
     if as_json:
-        out = to_json(result, source, stage.source)
         out["wall_s"] = wall
         out["load_s"] = load
         from maglevctl.check.report import diagnostic_json
@@ -146,7 +147,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
         click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall"
                    + (f" ({speed:.0f}x real time)" if speed >= 1 else "")
                    + f", after {load:.2f} s loading the compiled loop")
-    if result.faults:
+    if not out["ok"]:  # a fault, or a site that timed out or was exposed out of spec
         sys.exit(1)
 
 

@@ -20,11 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path, PurePath
 
 from maglevctl import ir
+from maglevctl.ir import DEFAULT_HOLD_S, DEFAULT_TIMEOUT_S
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
 from maglevctl.lang import ast
 from maglevctl.lang.sitefile import SiteRow, read_sites
 from maglevctl.stage.description import AXES
-from maglevctl.units import (ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, DIMENSIONLESS, FREQUENCY,
+from maglevctl.units import (ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, DIMENSIONLESS, DOSE, FREQUENCY,
                              JERK, LENGTH, SPEED, TIME, Dim, UnitError, apart, parse_unit)
 
 MAX_OPS = 200_000
@@ -39,7 +40,13 @@ _EPS_POS = 1e-12  # m or rad: float round-off allowed at a travel limit
 _REL = 1e-9  # relative slack on rate limits
 
 STATEMENTS = ("let", "repeat", "limits", "move", "dwell", "grid", "circle", "star", "helix", "sine",
-              "site", "sites", "wafer")
+              "site", "sites", "wafer", "spec")
+
+SITE_ARGS = {"expose", "dwell", "settle", "settle_z", "hold", "timeout", "focus", "dose"}
+"""The exposure arguments of site, grid, sites and wafer (docs/language.md, Exposure)."""
+
+SPEC_ARGS = {f"{k}_{g}": (LENGTH if g in ("xy", "z") else ANGLE)
+             for g in ("xy", "z", "tilt", "rz") for k in ("ma", "msd")}
 
 _UNITS = {LENGTH: "m", ANGLE: "rad", TIME: "s", SPEED: "m/s", ACCEL: "m/s^2", JERK: "m/s^3",
           ANG_SPEED: "rad/s", ANG_ACCEL: "rad/s^2", ANG_JERK: "rad/s^3"}
@@ -166,6 +173,10 @@ class _Lowerer:
         self._hinted: set[int] = set()
         self._suggested: set[str] = set()
         self.too_long = False
+        self.spec = ir.ExposureSpec()  # MA/MSD limits in force (spec statements)
+        # the z offset the last site op applied with focus=: the next site's focus is taken from
+        # the same base z, so consecutive sites of a focus series do not add up their offsets
+        self.focus_offset = 0.0
         # exposure sites so far, of every site/grid/sites/wafer statement: each site gets its own
         # index, so run never merges two sites that follow each other (a 'site' then a 'grid')
         self.n_sites = 0
@@ -293,6 +304,8 @@ class _Lowerer:
         self.duration += duration_lb
         self.work += 1
         self.ops.append(op)
+        if op.origin.site < 0:
+            self.focus_offset = 0.0  # the stage now rests at this z: it is the next sites' base
         self.pose = list(ir.end_pose(op, tuple(self.pose)))
 
     def room_for(self, n_ops: int, what: str) -> bool:
@@ -623,61 +636,128 @@ class _Lowerer:
         return max(t, d / (speed or self.planar))
 
     def c_dwell(self, node: ast.Command) -> None:
-        b = self.bind(node, {"settle"}, npos=1)
+        b = self.bind(node, set(), npos=1)
         if not b.pos:
             self.err("E-missing-arg", "'dwell' needs a duration, e.g. dwell 50ms", node.name_span)
             return
         t = self.q(b.pos[0], TIME, positive=True)
-        settle = self.q(b.kw.get("settle"), LENGTH, positive=True)
-        if t is None or ("settle" in b.kw and settle is None):
+        if t is None:
             return
-        self.emit(ir.Dwell(t, self.origin(), settle), t)
+        self.emit(ir.Dwell(t, self.origin()), t)
 
-    def _site_opts(self, b: _Bound):
-        """(dwell_s, settle_m, ok) shared by grid, sites and wafer."""
-        dwell = self.q(b.kw.get("dwell"), TIME, positive=True)
-        settle = self.q(b.kw.get("settle"), LENGTH, positive=True)
-        ok = not ("dwell" in b.kw and dwell is None) and not ("settle" in b.kw and settle is None)
-        return dwell, settle, ok
-
-    def _expand_sites(self, xy: list[tuple[float, float]], dwell, settle) -> None:
-        if not self.room_for(len(xy) * (2 if dwell else 1), f"'{self.stmt.name}' with {len(xy):,} site{'' if len(xy) == 1 else 's'}"):
+    def c_spec(self, node: ast.Command) -> None:
+        """MA/MSD limits for the exposures from here on: any subset of SPEC_ARGS."""
+        b = self.bind(node, set(SPEC_ARGS))
+        if not b.kw:
+            if not b.unknown:
+                self.err("E-missing-arg", "'spec' needs at least one of " + " ".join(f"{k}=" for k in SPEC_ARGS),
+                         node.name_span)
             return
+        new = {}
+        for name, a in b.kw.items():
+            v = self.q(a, SPEC_ARGS[name], positive=True)
+            if v is not None:
+                new[name] = v
+        from dataclasses import replace
+
+        self.spec = replace(self.spec, **new)
+
+    def _exposure(self, node: ast.Command, b: _Bound):
+        """The exposure a site statement asks for: (_SiteRequest or None, ok)."""
+        kw = b.kw
+        vals = {"expose": self.q(kw.get("expose"), TIME, positive=True),
+                "dwell": self.q(kw.get("dwell"), TIME, positive=True),
+                "settle": self.q(kw.get("settle"), LENGTH, positive=True),
+                "settle_z": self.q(kw.get("settle_z"), LENGTH, positive=True),
+                "hold": self.q(kw.get("hold"), TIME, nonneg=True),
+                "timeout": self.q(kw.get("timeout"), TIME, positive=True),
+                "focus": self.q(kw.get("focus"), LENGTH),
+                "dose": self.q(kw.get("dose"), DOSE, positive=True)}
+        ok = all(v is not None for k, v in vals.items() if k in kw)
+        if "expose" in kw and "dwell" in kw:
+            self.err("E-conflict", "expose= and dwell= exclude each other: expose= waits until the stage is in "
+                     "position and then exposes for its time; dwell= holds for a fixed time", kw["dwell"].name_span)
+            ok = False
+        elif "dwell" in kw and "timeout" in kw:
+            self.err("E-conflict", "timeout= applies to expose=; with dwell= the stage holds for exactly the dwell "
+                     "and a site not in position within it is a timeout", kw["timeout"].name_span)
+            ok = False
+        elif "expose" not in kw and "dwell" not in kw:
+            for k in ("settle", "settle_z", "hold", "timeout", "focus", "dose"):
+                if k in kw:
+                    self.err("E-conflict", f"{k}= belongs to an exposure: give expose= (or dwell=) too; "
+                             "a site without one is only visited", kw[k].name_span)
+                    ok = False
+            return None, ok
+        if not ok:
+            return None, False
+        hold = DEFAULT_HOLD_S if vals["hold"] is None else vals["hold"]
+        fixed = "dwell" in kw
+        duration = vals["dwell"] if fixed else vals["expose"]
+        timeout = duration if fixed else (DEFAULT_TIMEOUT_S if vals["timeout"] is None else vals["timeout"])
+        if fixed and hold >= duration:
+            at = kw.get("hold") or kw["dwell"]
+            self.err("E-range", f"hold={fmt(hold, TIME)} is not shorter than dwell={fmt(duration, TIME)}: no part "
+                     "of the dwell would be left for the exposure", at.span)
+            return None, False
+        if not fixed and timeout < hold:
+            at = kw.get("timeout") or kw["hold"]
+            self.err("E-range", f"timeout={fmt(timeout, TIME)} is shorter than hold={fmt(hold, TIME)}: the stage "
+                     "could never be in position for the hold before the timeout", at.span,
+                     *(() if "timeout" in kw else (f"the default timeout is {fmt(DEFAULT_TIMEOUT_S, TIME)}",)))
+            return None, False
+        return _SiteRequest(duration, fixed, vals["settle"], vals["settle_z"], hold, timeout,
+                            0.0 if vals["focus"] is None else vals["focus"], vals["dose"],
+                            kw.get("focus")), True
+
+    def _expand_sites(self, xy: list[tuple[float, float]], req: "_SiteRequest | None") -> None:
+        """A move to each (x, y) with the other axes kept (z at the focus plane), then the
+        exposure ``req`` asks for; each site gets the next exposure index."""
+        if not self.room_for(len(xy) * (2 if req else 1), f"'{self.stmt.name}' with {len(xy):,} site{'' if len(xy) == 1 else 's'}"):
+            return
+        focus = req.focus_m if req else 0.0
+        z = self.pose[2] - self.focus_offset + focus
+        if req and req.focus_arg is not None:
+            if not self.in_travel(2, z, req.focus_arg.span, f"focus={fmt(focus, LENGTH)} puts the exposure at "):
+                return
         for x, y in xy:
             target = list(self.pose)
-            target[0], target[1] = x, y
+            target[0], target[1], target[2] = x, y, z
             org = self.origin(site=self.n_sites)
             self.n_sites += 1
             self.emit(ir.Move(tuple(target), self.mlimits, org), self._move_time(target, None))
-            if dwell:
-                self.emit(ir.Dwell(dwell, org, settle), dwell)
+            if req:
+                self.emit(ir.Expose(req.duration_s, req.fixed, req.window_xy_m, req.window_z_m, req.hold_s,
+                                    req.timeout_s, self.spec, org, req.dose_Jm2, focus),
+                          req.duration_s + (0.0 if req.fixed else req.hold_s))
+            self.focus_offset = focus
 
     def c_site(self, node: ast.Command) -> None:
-        """One exposure site: a move to x, y, then an optional dwell, reported per site by run."""
-        b = self.bind(node, {"x", "y", "dwell", "settle"})
+        """One exposure site: a move to x, y, then an optional exposure, reported per site by run."""
+        b = self.bind(node, {"x", "y"} | SITE_ARGS)
         have = self.require(node, b, ("x", "y"))
         x = self.q(b.kw.get("x"), LENGTH)
         y = self.q(b.kw.get("y"), LENGTH)
-        dwell, settle, ok = self._site_opts(b)
+        req, ok = self._exposure(node, b)
         if not have or x is None or y is None or not ok:
             return
         if not (self.in_travel(0, x, b.kw["x"].span, "site ") & self.in_travel(1, y, b.kw["y"].span, "site ")):
             return
-        self._expand_sites([(x, y)], dwell, settle)
+        self._expand_sites([(x, y)], req)
 
     def c_grid(self, node: ast.Command) -> None:
-        b = self.bind(node, {"cols", "rows", "pitch", "origin", "order", "dwell", "settle"})
+        b = self.bind(node, {"cols", "rows", "pitch", "origin", "order"} | SITE_ARGS)
         have = self.require(node, b, ("cols", "rows", "pitch"))
         cols = self.count(b.kw.get("cols"), "cols")
         rows = self.count(b.kw.get("rows"), "rows")
         pitch = self.pair(b.kw.get("pitch"), LENGTH, scalar_ok=True, positive=True)
         origin = self.pair(b.kw.get("origin"), LENGTH, default=(self.pose[0], self.pose[1]))
         order = self.word(b.kw.get("order"), ("raster", "serpentine"), default="raster")
-        dwell, settle, ok = self._site_opts(b)
+        req, ok = self._exposure(node, b)
         if not have or None in (cols, rows, pitch, origin, order) or not ok:
             return
         n = cols * rows
-        if not self.room_for(n * (2 if dwell else 1), f"a {cols} x {rows} grid"):
+        if not self.room_for(n * (2 if req else 1), f"a {cols} x {rows} grid"):
             return
         xy = []
         for r in range(rows):
@@ -694,7 +774,7 @@ class _Lowerer:
                      f"the grid spans x {fmt(min(p[0] for p in xy), LENGTH)} to {fmt(max(p[0] for p in xy), LENGTH)}, "
                      f"y {fmt(min(p[1] for p in xy), LENGTH)} to {fmt(max(p[1] for p in xy), LENGTH)}")
             return
-        self._expand_sites(xy, dwell, settle)
+        self._expand_sites(xy, req)
 
     def _pattern_speed(self, node, b, radius: float | None, rise: float = 0.0, turns: float | None = None):
         """Planar speed from omega= or speed= (exactly one). Returns (v_xy, v_path) or None."""
@@ -845,8 +925,8 @@ class _Lowerer:
         self.emit(ir.Sine(i, amp, freq, cycles, self.mlimits, self.origin()), cycles / freq)
 
     def c_sites(self, node: ast.Command) -> None:
-        b = self.bind(node, {"dwell", "settle"}, npos=1)
-        dwell, settle, ok = self._site_opts(b)
+        b = self.bind(node, set(SITE_ARGS), npos=1)
+        req, ok = self._exposure(node, b)
         if not b.pos:
             self.err("E-missing-arg", "'sites' needs a CSV file name, e.g. sites \"sites.csv\" dwell=20ms",
                      node.name_span)
@@ -876,11 +956,11 @@ class _Lowerer:
             for i, v in ((0, row.x_m), (1, row.y_m)):
                 ok &= self.in_travel(i, v, row.span, f"site {row.label()} at ")
         if ok:
-            self._expand_sites([(r.x_m, r.y_m) for r in res.rows], dwell, settle)
+            self._expand_sites([(r.x_m, r.y_m) for r in res.rows], req)
 
     def c_wafer(self, node: ast.Command) -> None:
-        b = self.bind(node, {"diameter", "field", "edge", "scribe", "flat", "offset", "order", "dwell", "settle",
-                             "wafer_offset"})
+        b = self.bind(node, {"diameter", "field", "edge", "scribe", "flat", "offset", "order", "wafer_offset"}
+                      | SITE_ARGS)
         have = self.require(node, b, ("diameter", "field", "edge"))
         dia = self.q(b.kw.get("diameter"), LENGTH, positive=True)
         field = self.pair(b.kw.get("field"), LENGTH, scalar_ok=True, positive=True)
@@ -888,7 +968,7 @@ class _Lowerer:
         scribe = self.q(b.kw.get("scribe"), LENGTH, nonneg=True, default=0.0)
         order = self.word(b.kw.get("order"), ("raster", "serpentine", "fastest"), default="serpentine")
         woff = self.pair(b.kw.get("wafer_offset"), LENGTH, default=(0.0, 0.0))
-        dwell, settle, ok = self._site_opts(b)
+        req, ok = self._exposure(node, b)
         flat, notch = self._flat(b.kw.get("flat"))
         offset = self._offset(b.kw.get("offset"))
         if not have or None in (dia, field, edge, scribe, order, woff, flat, offset) or not ok:
@@ -928,7 +1008,7 @@ class _Lowerer:
         if not plan.sites:
             self.err("E-grid", "no complete field fits on this wafer", node.span)
             return
-        self._expand_sites([(s.x_m, s.y_m) for s in plan.sites], dwell, settle)
+        self._expand_sites([(s.x_m, s.y_m) for s in plan.sites], req)
 
     def _flat(self, a: ast.Arg | None):
         """(flat, notch): flat is 'auto', 'none' or a length in m; (None, None) when bad."""
@@ -953,6 +1033,21 @@ class _Lowerer:
         if isinstance(v, ast.Ref) and v.name not in self.vars:
             return self.word(a, words)
         return self.pair(a, LENGTH)
+
+
+@dataclass(frozen=True, slots=True)
+class _SiteRequest:
+    """The exposure arguments of one site statement, checked, in SI (see ir.Expose)."""
+
+    duration_s: float
+    fixed: bool
+    window_xy_m: float | None
+    window_z_m: float | None
+    hold_s: float
+    timeout_s: float
+    focus_m: float
+    dose_Jm2: float | None
+    focus_arg: ast.Arg | None  # where a focus= outside the vertical range is reported
 
 
 _KIND = {"vel": "speed", "acc": "acceleration", "jerk": "jerk", "accel": "acceleration"}

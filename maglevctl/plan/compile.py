@@ -4,6 +4,9 @@ A program starts at rest at ``program.start_pose``.  Ops are planned in order:
 
 * ``Move``   one ruckig line (:mod:`maglevctl.plan.ptp`); a zero-length move adds nothing;
 * ``Dwell``  a hold, rounded up to whole cycles;
+* ``Expose`` an :class:`~maglevctl.plan.exposure.Exposure` at the current sample (where the
+  site's move ended) and a hold of its exposure (or fixed dwell) time; the wait for
+  in-position before it takes no plan time (plan/exposure.py);
 * ``Circle``, ``Star``: an automatic line approach from the current pose to
   :func:`maglevctl.ir.start_pose` (the op's limits, no speed cap), then the path
   (:mod:`maglevctl.plan.path`);
@@ -27,7 +30,7 @@ import numpy as np
 
 from maglevctl import ir
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
-from maglevctl.plan import path
+from maglevctl.plan import exposure, path
 from maglevctl.plan.ptp import PlanError, plan_line
 from maglevctl.plan.trajectory import Hold, Line, Trajectory
 
@@ -54,6 +57,7 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
     cycle_s = stage.sample_period_s
     cur = np.asarray(program.start_pose, dtype=float)
     segs: list = []
+    exposures: list = []
     diags: list[Diagnostic] = []
     total = 0
     limit_cycles = max_samples - 1
@@ -77,7 +81,17 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
                 n = math.ceil(op.duration_s / cycle_s - 1e-9)
                 if total + n > limit_cycles:
                     raise too_large(program, op.origin, total + n, cycle_s, max_samples)
-                add(Hold(cur.copy(), n * cycle_s, op.origin, op.settle_m), None)
+                add(Hold(cur.copy(), n * cycle_s, op.origin), None)
+                continue
+            if isinstance(op, ir.Expose):
+                e = exposure.from_op(op, total, cur, cycle_s)
+                if e.fixed and e.n_hold >= e.n_expose:
+                    raise PlanError(f"the hold ({e.n_hold} periods) leaves nothing of the {e.n_expose}-period dwell "
+                                    "for the exposure")
+                if total + e.n_expose > limit_cycles:
+                    raise too_large(program, op.origin, total + e.n_expose, cycle_s, max_samples)
+                exposures.append(e)
+                add(Hold(cur.copy(), e.n_expose * cycle_s, op.origin), None)
                 continue
             if isinstance(op, ir.Move):
                 add(Line(plan_line(cur, op.target, op.limits, op.speed_mps, cycle_s), op.origin), op.limits)
@@ -116,6 +130,7 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
         cycle_s=cycle_s,
         start_pose=np.asarray(program.start_pose, dtype=float),
         statements=program.statements,
+        exposures=tuple(exposures),
     )
 
 

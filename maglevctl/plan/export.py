@@ -4,7 +4,7 @@
   x y z theta psi phi, line (N,) the source line per sample, plus stmt, iteration, site,
   and the statement table (statement_file, statement_line, statement_text: one entry per
   stmt index, plain unicode arrays, so `maglevctl run` reports a stream by statement), and
-  the program's own settle windows: site_settle_index (K,) site indices, site_settle_m (K,) m.
+  the exposure table (plan/exposure.py: where each site waits for in-position and exposes).
 * ``.csv``: header ``t_s, x_m, y_m, z_m, theta_rad, psi_rad, phi_rad, vx_mps, ...,
   jphi_radps3, line``, then one row per sample (17 significant digits).
 """
@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from maglevctl.io import atomic_path
+from maglevctl.plan.exposure import table as exposure_table
 from maglevctl.stage.description import AXES
 
 _LIN = ("x", "y", "z")
@@ -82,9 +83,7 @@ def write_stream(sp, path) -> None:
                 for fh in files.values():
                     fh.close()
             table = statement_table(sp.statements)
-            settle = getattr(sp, "site_settle_m", None) or {}  # a site's settle= travels with the stream
-            table["site_settle_index"] = np.array(sorted(settle), dtype=np.int32)
-            table["site_settle_m"] = np.array([settle[k] for k in sorted(settle)], dtype=np.float64)
+            table.update(exposure_table(sp.exposures))  # the sites' triggers travel with the stream
             with atomic_path(path) as tmp:
                 with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
                     for k in cols:

@@ -14,8 +14,9 @@ def load_stream(path: str | Path, stage):
     """Setpoints from an ``.npz`` written by ``maglevctl compile`` (or by hand, same keys).
 
     Checks shapes, finiteness and the 5 kHz sample clock; raises DiagnosticError otherwise.
-    Per-sample ``stmt``, ``iteration`` and ``site`` are used when present, and so are the
-    program's settle windows (``site_settle_index``, ``site_settle_m``).
+    Per-sample ``stmt``, ``iteration`` and ``site`` are used when present, and so is the
+    program's exposure table (plan/exposure.py: TABLE_KEYS), so the sites wait and expose as
+    in the program.
     """
     from maglevctl import ir
     from maglevctl.plan.sample import Setpoints
@@ -119,15 +120,61 @@ def load_stream(path: str | Path, stage):
         if ap.shape != (n,) or ap.dtype.kind not in "biu" or (ap.dtype.kind != "b" and not np.isin(ap, (0, 1)).all()):
             fail(f"approach must be one flag per sample, shape ({n},), of booleans, got {ap.dtype} {ap.shape}")
         approach = ap.astype(bool)
-    settle = None
-    if "site_settle_index" in data and "site_settle_m" in data:  # the program's settle= per site
-        idx, win = np.asarray(data["site_settle_index"]).ravel(), np.asarray(data["site_settle_m"]).ravel()
-        if (idx.shape != win.shape or idx.dtype.kind not in "iu" or win.dtype.kind not in "iuf"
-                or not np.all(np.isfinite(win)) or np.any(win <= 0)):
-            fail("site_settle_index and site_settle_m must pair site indices with positive windows")
-        top = int(extra["site"].max(initial=-1))
-        if idx.size and (idx.min() < 0 or idx.max() > top):
-            fail(f"site_settle_index must name sites of the stream (0 to {top}), got {idx.min()} to {idx.max()}")
-        settle = {int(i): float(w) for i, w in zip(idx, win)}
+    exposures = _exposures(data, n, extra["site"], len(statements), fail)
     return Setpoints(t, arrs["pos"], arrs["vel"], arrs["acc"], arrs["jerk"], extra["stmt"], line,
-                     extra["iteration"], extra["site"], statements, T, approach, settle)
+                     extra["iteration"], extra["site"], statements, T, approach, exposures)
+
+
+def _exposures(data: dict, n: int, site: np.ndarray, n_stmt: int, fail) -> tuple:
+    """The exposure table of a stream, checked: every column present (or none), one row per
+    site of the stream, in plan order, inside the stream, with valid windows and limits."""
+    from maglevctl.plan.compile import MAX_SAMPLES
+    from maglevctl.plan.exposure import TABLE_KEYS, from_table
+
+    have = [k for k in TABLE_KEYS if k in data]
+    if not have:
+        return ()
+    if len(have) != len(TABLE_KEYS):
+        fail("the exposure table is incomplete: missing " + ", ".join(k for k in TABLE_KEYS if k not in data))
+    cols = {k: np.asarray(data[k]) for k in TABLE_KEYS}
+    k = cols["exposure_site"].shape[0] if cols["exposure_site"].ndim == 1 else -1
+    for key, a in cols.items():
+        want = (k, 6) if key.startswith("exposure_spec") else (k,)
+        if a.shape != want or a.dtype.kind not in "biuf":
+            fail(f"{key} must be a numeric array of shape {want}, got {a.dtype} {a.shape}")
+    ints = {key: cols[key] for key in TABLE_KEYS[:7]}
+    for key, a in ints.items():
+        if a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a))):
+            fail(f"{key} must hold whole numbers")
+    top = int(site.max(initial=-1))
+    checks = (
+        (ints["exposure_site"], 0, top, "name sites of the stream"),
+        (ints["exposure_stmt"], -1, n_stmt - 1, "index the statement table"),
+        (ints["exposure_sample"], 0, n - 1, "lie inside the stream"),
+        (ints["exposure_n_expose"], 1, n, "be at least 1 period and fit the stream"),
+        (ints["exposure_fixed"], 0, 1, "be 0 or 1"),
+        (ints["exposure_n_hold"], 1, MAX_SAMPLES, "be at least 1 period"),
+        (ints["exposure_n_timeout"], 1, MAX_SAMPLES, f"be 1 to {MAX_SAMPLES} periods"),
+    )
+    for a, lo, hi, what in checks:
+        if k and (a.min() < lo or a.max() > hi):
+            name = next(key for key, v in ints.items() if v is a)
+            fail(f"{name} must {what} ([{lo}, {hi}]), got values from {a.min():.0f} to {a.max():.0f}")
+    start, end = ints["exposure_sample"].astype(np.int64), ints["exposure_sample"].astype(np.int64) + ints["exposure_n_expose"]
+    if np.any(end > n) or np.any(start[1:] < end[:-1]) or len(np.unique(ints["exposure_site"])) != k:
+        fail("exposures must be one per site, in order, inside the stream and not overlapping")
+    wxy, wz = cols["exposure_window_xy_m"].astype(float), cols["exposure_window_z_m"].astype(float)
+    if np.any(~np.isnan(wxy) & ~(np.isfinite(wxy) & (wxy > 0))) or np.any(~(wz > 0)):
+        fail("exposure windows must be positive lengths (NaN: the default window; inf: z not tested)")
+    for key in ("exposure_spec_ma", "exposure_spec_msd"):
+        if np.any(~(cols[key].astype(float) > 0)):
+            fail(f"{key} must hold positive limits (inf: no limit)")
+    fixed = ints["exposure_fixed"].astype(bool)
+    if np.any(fixed & (ints["exposure_n_hold"] >= ints["exposure_n_expose"])) or \
+            np.any(~fixed & (ints["exposure_n_timeout"] < ints["exposure_n_hold"])):
+        fail("an exposure's hold must be shorter than its dwell, and its timeout at least the hold")
+    for key in ("exposure_dose_Jm2", "exposure_focus_m", "exposure_x_m", "exposure_y_m"):
+        a = cols[key].astype(float)
+        if np.any(np.isinf(a)) or (key != "exposure_dose_Jm2" and np.any(np.isnan(a))):
+            fail(f"{key} must be finite")
+    return from_table(cols)

@@ -36,7 +36,7 @@ class Setpoints:
     statements: tuple[ir.Statement, ...]
     sample_period_s: float
     approach: np.ndarray | None = None  # (N,) bool: the sample belongs to a pattern's automatic approach
-    site_settle_m: dict | None = None  # site index -> the program's settle= window (m), where given
+    exposures: tuple = ()  # plan.exposure.Exposure of the whole stream (sample indices from its start)
 
     def __len__(self) -> int:
         return self.t.shape[0]
@@ -46,7 +46,7 @@ class Setpoints:
         sl = slice(start, stop)
         return Setpoints(self.t[sl], self.pos[sl], self.vel[sl], self.acc[sl], self.jerk[sl], self.stmt[sl],
                          self.line[sl], self.iteration[sl], self.site[sl], self.statements, self.sample_period_s,
-                         None if self.approach is None else self.approach[sl], self.site_settle_m)
+                         None if self.approach is None else self.approach[sl], self.exposures)
 
 
 def _check_clock(traj: Trajectory, stage) -> float:
@@ -66,13 +66,6 @@ def sample(traj: Trajectory, stage=None, max_samples: int = MAX_SAMPLES) -> Setp
     return sample_range(traj, T, 0, n)
 
 
-def site_settle(traj: Trajectory) -> dict[int, float]:
-    """Site index -> settle window (m) of the site's dwell, for the sites whose statement gives
-    ``settle=``."""
-    return {s.origin.site: s.settle_m for s in traj.segments
-            if s.origin.site >= 0 and getattr(s, "settle_m", None) is not None}
-
-
 def segment_tables(traj: Trajectory) -> tuple[np.ndarray, ...]:
     """Per segment (S,): statement, iteration, site (int32), approach (bool); and the source
     line per statement, plus -1 for none (len(statements) + 1,). Built once per stream."""
@@ -84,10 +77,9 @@ def segment_tables(traj: Trajectory) -> tuple[np.ndarray, ...]:
             np.array([s.span.line for s in traj.statements] + [-1], dtype=np.int32))
 
 
-def sample_range(traj: Trajectory, T: float, start: int, stop: int, tables=None, settle=None) -> Setpoints:
-    """Samples k = start .. stop-1 of ``traj`` (t = k T) as a Setpoints block. ``tables``,
-    ``settle``: ``segment_tables(traj)`` and ``site_settle(traj)``, when the caller samples
-    many blocks of one stream."""
+def sample_range(traj: Trajectory, T: float, start: int, stop: int, tables=None) -> Setpoints:
+    """Samples k = start .. stop-1 of ``traj`` (t = k T) as a Setpoints block. ``tables``:
+    ``segment_tables(traj)``, when the caller samples many blocks of one stream."""
     k = np.arange(start, stop, dtype=np.int64)
     n = len(k)
     t = k * T
@@ -108,7 +100,7 @@ def sample_range(traj: Trajectory, T: float, start: int, stop: int, tables=None,
         line, iteration, site = stmt.copy(), stmt.copy(), stmt.copy()
         approach = np.zeros(n, dtype=bool)
     return Setpoints(t, pos, vel, acc, jerk, stmt, line, iteration, site, traj.statements, T, approach,
-                     site_settle(traj) if settle is None else settle)
+                     traj.exposures)
 
 
 class LazySetpoints:
@@ -129,11 +121,10 @@ class LazySetpoints:
                             self.sample_period_s, max_samples)
         self.statements = traj.statements
         self._tables = segment_tables(traj)
-        self.site_settle_m = site_settle(traj)
+        self.exposures = traj.exposures
 
     def __len__(self) -> int:
         return self.n
 
     def chunk(self, start: int, stop: int) -> Setpoints:
-        return sample_range(self.traj, self.sample_period_s, start, min(stop, self.n), self._tables,
-                            self.site_settle_m)
+        return sample_range(self.traj, self.sample_period_s, start, min(stop, self.n), self._tables)

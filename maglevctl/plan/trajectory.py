@@ -33,7 +33,6 @@ class Hold:
     pose: np.ndarray  # (6,)
     duration_s: float
     origin: ir.Origin
-    settle_m: float | None = None  # the dwell's settle= window for the run report (ir.Dwell)
     kind = "hold"
 
     @property
@@ -230,7 +229,9 @@ class Trajectory:
 
     Every start and duration is a whole number of ``cycle_s``; ``start_cycle[i]`` is the
     integer cycle at which segment i begins.  ``statements`` is MotionProgram.statements;
-    ``limits[i]`` the MotionLimits of the op that produced segment i.
+    ``limits[i]`` the MotionLimits of the op that produced segment i. ``exposures``: the
+    sites' exposures in plan order (plan/exposure.py); the waits for in-position they imply
+    take no time here.
     """
 
     segments: tuple[Segment, ...]
@@ -240,6 +241,7 @@ class Trajectory:
     start_pose: np.ndarray  # (6,)
     statements: tuple[ir.Statement, ...] = ()
     limits: tuple[ir.MotionLimits | None, ...] = ()  # per segment: the op's limits in force
+    exposures: tuple = ()  # plan.exposure.Exposure, in plan order
 
     @property
     def starts_s(self) -> np.ndarray:

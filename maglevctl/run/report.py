@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from maglevctl.run.exposure import PERCENTILE, summarise, verdict
 from maglevctl.run.runner import RunResult
 from maglevctl.stage.description import AXES
 from maglevctl.units import fmt_length
@@ -61,17 +62,19 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         s = r.by_statement[-1]
         statements.append({"line": None, "text": "(end of program hold)", "duration_s": _seconds(s["n"], T),
                            "tracking": _track(s), "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]}})
-    sites = [{"index": s.index, "line": s.line, "x_m": s.x_m, "y_m": s.y_m, "move_s": s.move_s,
-              "settle_s": _num(s.settle_s), "dwell_s": s.dwell_s, "ma_m": _num(s.ma_m), "msd_m": _num(s.msd_m),
-              "window_m": _num(s.window_m)}
-             for s in r.sites]
+    sites = [site_json(s) for s in r.sites]
+    ex = summarise(r.sites, T)
     out = {
-        "ok": not r.faults,
+        "ok": not r.faults and (ex is None or ex.ok),
         "program": program,
         "stage": stage_source,
-        "duration_s": _seconds(max(r.n_samples - 1, 0), T),  # the program's, t of the last sample: as check and compile say
+        # the run's own length: the plan's plus the waits for in-position (t of the last sample,
+        # as check predicts it); planned_s is the plan alone, as compile writes it
+        "duration_s": _seconds(max(r.n_run - 1, 0), T) if not r.faults else None,
+        "planned_s": _seconds(max(r.n_samples - 1, 0), T),
         "simulated_s": _seconds(r.n_run, T),
-        "samples": r.n_samples,
+        "samples": r.n_run,
+        "planned_samples": r.n_samples,
         "seed": r.seed,
         "ideal": r.ideal,
         "feedforward": r.feedforward,
@@ -80,7 +83,8 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         "power": r.power if r.n_run else _no_power(r.power),
         "statements": statements,
         "sites": sites,
-        "site_totals": site_totals(r),
+        "exposure": exposure_json(ex),
+        "verdict": verdict_text(r),
         "settle_window_m": r.settle_window_m,
         "standstill_noise": standstill_noise(r),
         "faults": r.faults,
@@ -88,27 +92,41 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
     return out
 
 
-def site_totals(r: RunResult) -> dict | None:
-    if not r.sites:
+def _axes(v) -> dict | None:
+    return None if v is None else {a: float(v[i]) for i, a in enumerate(AXES)}
+
+
+def site_json(s) -> dict:
+    """One site of ``sites`` in --json (README: the run report's keys)."""
+    return {"index": s.index, "line": s.line, "x_m": s.x_m, "y_m": s.y_m, "move_s": s.move_s,
+            "settle_s": s.settle_s, "wait_s": s.wait_s, "expose_start_s": s.expose_start_s, "expose_s": s.expose_s,
+            "status": s.status, "mode": s.mode, "ma": _axes(s.ma), "msd": _axes(s.msd), "window_m": _num(s.window_m),
+            "dose_mJcm2": None if s.dose_Jm2 is None else s.dose_Jm2 / 10.0, "focus_m": s.focus_m,
+            "beyond_spec": [{"figure": f, "axis": AXES[i], "value": v, "limit": lim} for f, i, v, lim in s.beyond]}
+
+
+def exposure_json(ex) -> dict | None:
+    if ex is None:
         return None
-    settled = [s.settle_s for s in r.sites if s.settle_s is not None]
-    T = r.period_s
+    stats = (lambda d: None if d is None else
+             {a: {"mean": v.mean, "max": v.max, f"p{PERCENTILE:g}": v.p997} for a, v in d.items()})
+    return {"sites": ex.sites, "exposed": ex.exposed, "out_of_spec": ex.out_of_spec, "timed_out": ex.timed_out,
+            "visited": ex.visited, "wafer_time_s": ex.wafer_time_s, "move_s": ex.move_s, "settle_s": ex.settle_s,
+            "expose_s": ex.expose_s, "sites_per_hour": ex.sites_per_hour, "wafers_per_hour": ex.wafers_per_hour,
+            "ma_abs": stats(ex.ma), "msd": stats(ex.msd),
+            "timed_out_sites": list(ex.timed_out_sites), "out_of_spec_sites": list(ex.out_of_spec_sites)}
 
-    def total(f):  # summed as period counts (each site's figure is a whole number of periods)
-        return _seconds(sum(round(f(s) / T) for s in r.sites), T)
 
-    return {
-        "sites": len(r.sites),
-        "move_s": total(lambda s: s.move_s),
-        "dwell_s": total(lambda s: s.dwell_s),
-        "settled": len(settled),
-        "never_settled": sum(1 for s in r.sites if s.settle_s is None and s.dwell_s > 0),
-        "no_dwell": sum(1 for s in r.sites if s.dwell_s == 0),
-        "mean_settle_s": float(np.mean(settled)) if settled else None,
-        "max_settle_s": float(np.max(settled)) if settled else None,
-        "site_time_s": total(lambda s: s.move_s + s.dwell_s),
-        "sites_per_hour": 3600.0 * len(r.sites) / ((r.n_samples - 1) * r.period_s) if r.n_samples > 1 else None,
-    }
+def verdict_text(r: RunResult) -> str:
+    """The line that leads the report: a fault, then the exposures, else ok."""
+    parts = []
+    if r.faults:
+        f = r.faults[0]
+        parts.append(f"STOPPED by a {f['what']} fault at t = {f['t_s']:.4f} s, {where_line(f['line'], 'line')}")
+    v = verdict(summarise(r.sites, r.period_s))
+    if v:
+        parts.append(v)
+    return "; ".join(parts) if parts else "ok: the program ran to its end"
 
 
 MIN_STANDSTILL_TAIL_S = 0.1
@@ -225,11 +243,13 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     j = to_json(r, program, stage_source)
     L = []
     mode = "ideal (no noise, no quantisation)" if r.ideal else f"noise on, seed {r.seed}"
-    L.append(f"maglevctl run  {program or ''}")
+    L.append(f"maglevctl run {program or ''}: {j['verdict']}")
     L.append(f"  stage {stage_source}; {mode}; {'acceleration feedforward' if r.feedforward else 'feedback only (paper loop)'}")
-    L.append(f"  duration {j['duration_s']:.4f} s, {r.n_samples} sample{'' if r.n_samples == 1 else 's'} at {1 / r.period_s:.0f} Hz"
-             f" (one control period each: the rows below add up to {r.n_samples * r.period_s:.4f} s)"
-             + ("" if r.n_run == r.n_samples else f"; STOPPED after {r.n_run * r.period_s:.4f} s"))
+    waited = r.n_run - r.n_samples if not r.faults else None
+    L.append(f"  ran {r.n_run * r.period_s:.4f} s, {r.n_run} period{'' if r.n_run == 1 else 's'} at {1 / r.period_s:.0f} Hz"
+             + (f" (STOPPED; the plan is {r.n_samples * r.period_s:.4f} s)" if r.faults else
+                f": the plan's {r.n_samples * r.period_s:.4f} s" + (f" and {waited * r.period_s:.4f} s waiting for in-position"
+                                                                    if waited else "")))
     L.append(f"  tracking error = {j['error_definition']}")
     L.append("")
     if r.overall:
@@ -265,25 +285,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         it = f" x{len(row['iterations'])}" if row.get("iterations") else ""
         L.append(table_row(line, text + it, row["duration_s"], row["tracking"], row["power"]["mean_W"]))
     if r.sites:
-        L.append("")
-        own = any(s.window_m != r.settle_window_m for s in r.sites)  # some statement gives settle=
-        win = (f"+-{r.settle_window_m * 1e9:.0f} nm unless the program's settle= gives another (column 'window')"
-               if own else f"+-{r.settle_window_m * 1e9:.0f} nm")
-        L.append(f"Step and repeat (settle window {win} on x and y; MA, MSD: norms over x, y of the mean and std of the error over the dwell after settling)")
-        L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'MA nm':>7} {'MSD nm':>7}"
-                 + (f" {'window nm':>9}" if own else ""))
-        for s in r.sites:
-            st = "no dwell" if s.dwell_s == 0 else ("never" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}")
-            ma = "-" if math.isnan(s.ma_m) else f"{s.ma_m * 1e9:.2f}"
-            msd = "-" if math.isnan(s.msd_m) else f"{s.msd_m * 1e9:.2f}"
-            L.append(f"  {s.index:>4} {s.x_m * 1e3:9.3f} {s.y_m * 1e3:9.3f} {s.move_s * 1e3:8.1f} {st:>9}"
-                     f" {ma:>7} {msd:>7}" + (f" {s.window_m * 1e9:9.0f}" if own else ""))
-        tot = j["site_totals"]
-        ms = "n/a" if tot["mean_settle_s"] is None else f"{tot['mean_settle_s'] * 1e3:.1f} ms"
-        L.append(f"  {tot['sites']} sites: moves {tot['move_s']:.3f} s, dwells {tot['dwell_s']:.3f} s, "
-                 f"settled {tot['settled']} (mean {ms}), never {tot['never_settled']}"
-                 + (f", no dwell {tot['no_dwell']}" if tot["no_dwell"] else "") + "; "
-                 f"throughput {tot['sites_per_hour']:.0f} sites/h")
+        L.extend(_site_lines(r, j))
     ns = j["standstill_noise"]
     if ns:
         L.append("")
@@ -309,3 +311,51 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
             L.append(f"  t = {f['t_s']:.4f} s  {where_line(f['line'], 'line')}: {f['what']} fault, {where}"
                      f" {_fault_value(f, 'value')} against the limit {_fault_value(f, 'limit')}{past}")
     return "\n".join(L) + "\n"
+
+
+def _site_lines(r: RunResult, j: dict) -> list[str]:
+    """The step-and-repeat table and its totals."""
+    L = [""]
+    own = any(s.window_m != r.settle_window_m for s in r.sites if s.mode)  # some statement gives settle=
+    win = (f"+-{r.settle_window_m * 1e9:.0f} nm unless the program's settle= gives another (column 'window')"
+           if own else f"+-{r.settle_window_m * 1e9:.0f} nm")
+    L.append(f"Step and repeat (in-position window {win} on x and y, measured error; settle: end of move to shutter "
+             "open; MA, MSD: mean and std of the true error over the exposure)")
+    L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'expose ms':>9} "
+             f"{'MA x nm':>8} {'MA y nm':>8} {'MSD x':>6} {'MSD y':>6} {'MA z':>6} {'MSD z':>6}  status"
+             + (f" {'window nm':>9}" if own else ""))
+    for s in r.sites:
+        st = "-" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}"
+        if s.ma is None:
+            figs = f"{'-':>8} {'-':>8} {'-':>6} {'-':>6} {'-':>6} {'-':>6}"
+        else:
+            figs = (f"{s.ma[0] * 1e9:8.2f} {s.ma[1] * 1e9:8.2f} {s.msd[0] * 1e9:6.2f} {s.msd[1] * 1e9:6.2f}"
+                    f" {s.ma[2] * 1e9:6.2f} {s.msd[2] * 1e9:6.2f}")
+        L.append(f"  {s.index:>4} {s.x_m * 1e3:9.3f} {s.y_m * 1e3:9.3f} {s.move_s * 1e3:8.1f} {st:>9}"
+                 f" {s.expose_s * 1e3:9.1f} {figs}  {s.status}" + (f" {s.window_m * 1e9:9.0f}" if own and s.mode else ""))
+    ex = j["exposure"]
+    if ex["sites"]:
+        L.append(f"  {ex['sites']} sites: exposed in spec {ex['exposed']}, out of spec {ex['out_of_spec']}, "
+                 f"timed out {ex['timed_out']}" + (f"; {ex['visited']} only visited" if ex["visited"] else ""))
+        L.append(f"  wafer time {ex['wafer_time_s']:.3f} s: moves {ex['move_s']:.3f} s, settling {ex['settle_s']:.3f} s, "
+                 f"exposure {ex['expose_s']:.3f} s; "
+                 + (f"{ex['sites_per_hour']:.0f} sites/h, {ex['wafers_per_hour']:.2f} wafers/h (in spec only)"
+                    if ex["sites_per_hour"] is not None else "no throughput (no time)"))
+        if ex["ma_abs"]:
+            p = f"p{PERCENTILE:g}"
+            L.append("  over the exposed sites (mean / max / " + p + "): "
+                     + ", ".join(f"|MA {a}| {ex['ma_abs'][a]['mean'] * 1e9:.2f} / {ex['ma_abs'][a]['max'] * 1e9:.2f} / "
+                                 f"{ex['ma_abs'][a][p] * 1e9:.2f} nm" for a in ("x", "y", "z"))
+                     + "; " + ", ".join(f"MSD {a} {ex['msd'][a]['mean'] * 1e9:.2f} / {ex['msd'][a]['max'] * 1e9:.2f} / "
+                                        f"{ex['msd'][a][p] * 1e9:.2f} nm" for a in ("x", "y", "z")))
+        bad = [s for s in r.sites if s.beyond][:5]
+        for s in bad:
+            L.append(f"  site {s.index} out of spec: " + ", ".join(
+                f"{'|MA|' if f == 'ma' else 'MSD'} {AXES[i]} {_fig(abs(v), i)} > {_fig(lim, i)}" for f, i, v, lim in s.beyond))
+    else:
+        L.append(f"  {ex['visited']} sites visited, none asks for an exposure; moves {ex['move_s']:.3f} s")
+    return L
+
+
+def _fig(v: float, axis: int) -> str:
+    return f"{v * 1e9:.2f} nm" if axis < 3 else f"{v * 1e6:.3f} urad"

@@ -2,7 +2,7 @@
 
 ``execute`` drives :class:`maglevctl.sim.Simulator` with chunks of ``chunk_samples`` samples
 (default 50,000 = 10 s of stage time; growing from at most 5,000 by doubling at the start
-and shrinking the same way at the end, run/overlap.chunk_bounds), sampled from the
+and shrinking the same way at the end, plan/exposure.chunk_bounds), sampled from the
 trajectory block by block when the stream is long (plan.sample.LazySetpoints), and feeds
 each chunk to the streaming accumulators.
 
@@ -29,10 +29,11 @@ from typing import Callable
 
 import numpy as np
 
+from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats
-from maglevctl.run.overlap import Chunk, LoopThread, Serial, chunk_bounds
-from maglevctl.stage.description import AXES, MOTORS, Stage
+from maglevctl.run.overlap import Chunk, LoopThread, Serial
+from maglevctl.stage.description import MOTORS, Stage
 
 DEFAULT_SETTLE_M = 50e-9
 """Default settle window: +-50 nm on x and y, five times the paper's 10 nm rms noise."""
@@ -69,6 +70,72 @@ class RunResult:
     extra: dict = field(default_factory=dict)
 
 
+class NoiseStream:
+    """The measurement noise of the run as one sequence over run samples, drawn in blocks.
+
+    The noise does not depend on the loop, so it is drawn apart from it (noise.draw_block),
+    but how many samples a wait for in-position uses is only known once it ran: ``take(n)``
+    hands out the next n rows and ``give_back(k)`` returns the last k of them unused, so the
+    noise at run sample g is the same however the run is cut. Blocks, once drawn, are never
+    written again (views handed to the loop thread stay valid); at most three are held.
+    """
+
+    def __init__(self, sim, block: int):
+        self.sim = sim
+        self.block = max(1, int(block))
+        self.on = bool(sim._noise_on)
+        self._blocks: list[tuple[int, np.ndarray]] = []  # (first run sample, (B, 6) rows)
+        self.cursor = 0  # next run sample to hand out
+        self._drawn = 0
+        self._zeros = np.zeros((0, 6))
+
+    def _ensure(self, upto: int) -> None:
+        while self._drawn < upto:
+            self._blocks.append((self._drawn, self.sim.draw_noise(self.block)))
+            self._drawn += self.block
+        while len(self._blocks) > 3 and self._blocks[1][0] <= self.cursor:
+            self._blocks.pop(0)
+
+    def take(self, n: int) -> np.ndarray:
+        """(n, 6) rows for run samples [cursor, cursor + n); C-contiguous."""
+        g0 = self.cursor
+        self.cursor += n
+        if not self.on:  # the loop reads no noise rows; Simulator.inputs wants the shape
+            if len(self._zeros) < n:
+                self._zeros = np.zeros((max(n, self.block), 6))
+            return self._zeros[:n]
+        self._ensure(g0 + n)
+        for b0, rows in self._blocks:
+            if b0 <= g0 and g0 + n <= b0 + len(rows):
+                return rows[g0 - b0: g0 - b0 + n]
+        parts = [rows[max(g0, b0) - b0: min(g0 + n, b0 + len(rows)) - b0]
+                 for b0, rows in self._blocks if b0 < g0 + n and g0 < b0 + len(rows)]
+        return np.ascontiguousarray(np.concatenate(parts))
+
+    def give_back(self, k: int) -> None:
+        self.cursor -= k
+
+    def prefetch(self, n: int) -> None:
+        """Draw ahead so that the next ``n`` rows are ready (while the loop runs)."""
+        if self.on:
+            self._ensure(self.cursor + n)
+
+
+@dataclass
+class _Job:
+    """One call of the loop: plan samples [a, b) (``wait`` None), or a piece of the wait for
+    in-position before exposure ``wait`` (``n`` periods at most)."""
+
+    a: int
+    b: int
+    wait: object = None  # plan.exposure.Exposure
+    n: int = 0
+    block: Setpoints | None = None  # the samples as run (run-time t), tags for the reducers
+    ref: np.ndarray | None = None  # (n, 6) C-contiguous
+    ff: np.ndarray | None = None  # (n, 6) aligned acceleration feedforward, or None
+    in_position: object = None
+
+
 def execute(
     stage: Stage,
     sp: Setpoints,
@@ -82,34 +149,46 @@ def execute(
     save_every: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     threads: bool | None = None,
+    max_samples: int | None = None,
 ) -> RunResult:
     """Run ``sp`` on the stage starting levitated at rest at the stream's first pose.
 
-    ``save_every`` keeps a full-rate (1) or decimated (k) time series in ``extra["series"]``.
-    ``threads``: run the loop in a worker thread, overlapped with the reductions (default:
-    when the machine has more than one core); the results are the same either way.
+    Sites with ``expose=`` wait for in-position before their exposure, as the machine does
+    (plan/exposure.py): the wait is run on the loop until the measured error has held inside
+    the window, so everything after a site depends on when it settled. ``save_every`` keeps
+    a full-rate (1) or decimated (k) time series in ``extra["series"]``. ``threads``: run the
+    loop in a worker thread, overlapped with the reductions (default: when the machine has
+    more than one core); the results are the same either way. ``max_samples``: the run stops
+    there (default the planner's cap, plan.MAX_SAMPLES), however long its sites wait.
     """
+    from maglevctl.plan.compile import MAX_SAMPLES
+    from maglevctl.plan.exposure import Schedule
     from maglevctl.run.fused import ChunkReducer  # numba: imported when a run starts, as the kernel is
-    from maglevctl.run.sites import SiteTracker
+    from maglevctl.run.sites import WAIT, SiteTracker, phases
     from maglevctl.sim import Simulator
-    from maglevctl.sim.loop import _as_stream
+    from maglevctl.sim.loop import InPosition, _as_stream
 
     seed = stage.noise.seed if seed is None else int(seed)
+    cap = MAX_SAMPLES if max_samples is None else int(max_samples)
     N = len(sp)
     delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
-    bounds = chunk_bounds(N, chunk_samples)
+    exposures = tuple(getattr(sp, "exposures", ()) or ())
+    schedule = Schedule(N, exposures, chunk_samples)
+    n_sites = max((e.site for e in exposures), default=-1) + 1
+    n_sites = max(n_sites, int(sp.chunk(N - 1, N).site.max(initial=-1)) + 1 if N else 0)
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
                     # two buffer sets: chunk k is reduced (what is kept, copied) while k + 1 runs
                     reuse_buffers=2,
                     # sized for the longest chunk to come, and at least 4 MiB so it gets huge pages
-                    buffer_samples=max(RECORD_HUGE_SAMPLES, max((b - a for a, b in bounds), default=0)),
+                    buffer_samples=max(RECORD_HUGE_SAMPLES, min(N, chunk_samples)),
                     record="all" if save_every else "pose",  # the rest comes from the kernel's summary
                     error_summary=False)  # the reducer takes the error per statement from the records
+    noise = NoiseStream(sim, min(max(N, 1), chunk_samples))
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
-    sites = SiteTracker(settle_m, T, getattr(sp, "site_settle_m", None))  # a program's settle= wins for its sites
+    sites = SiteTracker(exposures, settle_m, T)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
     weight = stage.mass.weight_N
@@ -120,84 +199,174 @@ def execute(
     best_still: dict | None = None
     zoom: dict | None = None  # full-rate xy around the largest planar error, for the plot's inset
     run_still = None  # the still stretch open at the end of the last chunk
-    done = 0
-    # block k in k % 2; one allocation, so at 50,000 samples (4.8 MB) it gets huge pages (maglevctl.arrays)
-    noise_bufs = list(np.empty((2, min(N, chunk_samples), 6)))
+    g_done = 0  # run samples done
+    p_done = 0  # plan samples done
+    disagree = []  # sites where the loop's in-position stop and the tracker's rule differ
 
-    def prepare(k: int) -> Chunk:
-        """Chunk k's setpoints, feedforward and noise block, checked (this thread, while the
-        loop runs earlier chunks)."""
-        a, b = bounds[k]
-        look = sp.chunk(a, b + delay + 1)  # the feedforward looks `delay` + 1 samples ahead
-        ff = aligned_feedforward(look.acc, delay, end=N - a)[: b - a] if feedforward else None
-        c = look.chunk(0, b - a)
-        noise = sim.draw_noise(b - a, noise_bufs[k % 2][: b - a])
+    def prepare_plan(a: int, b: int, s1: int) -> _Job:
+        """Plan samples [a, b) of the stretch that ends at s1 (a wait, or the stream's end):
+        setpoints and the feedforward, which looks ahead only inside the stretch (what follows
+        a wait depends on when the stage settles; at a wait it rests: zero acceleration)."""
+        c = sp.chunk(a, b)
+        ff = None
+        if feedforward:
+            look = sp.chunk(a, min(b + delay + 1, s1))
+            acc = look.acc
+            if s1 < N and len(acc) < b - a + delay + 1:  # a wait follows: at rest there
+                acc = np.vstack([acc, np.zeros((b - a + delay + 1 - len(acc), 6))])
+            ff = _as_stream("ref_acc", aligned_feedforward(acc, delay, end=N - a)[: b - a], b - a)
         # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not
         # in the worker. ref_vel is unused by the loop; reducer.reduce checks it
-        pos = np.ascontiguousarray(c.pos, dtype=float)
-        return Chunk(a, b, look, c, sim.inputs(pos, None, ff, noise=noise))
+        ref = _as_stream("ref_pos", np.ascontiguousarray(c.pos, dtype=float), None)
+        return _Job(a, b, block=c, ref=ref, ff=ff)
+
+    def prepare_wait(e, n: int, test) -> _Job:
+        """Up to n periods at rest at the site before exposure ``e``."""
+        c = sp.chunk(e.sample, e.sample + 1)
+        pos = np.ascontiguousarray(np.repeat(c.pos, n, axis=0))
+        z = np.zeros((n, 6))
+        rep = (lambda a: np.repeat(a, n)) if n else (lambda a: a[:0])
+        block = Setpoints(np.zeros(n), pos, z, z, z, rep(c.stmt), rep(c.line), rep(c.iteration), rep(c.site),
+                          sp.statements, T, np.zeros(n, bool), exposures)
+        return _Job(e.sample, e.sample, wait=e, n=n, block=block, ref=pos, ff=z if feedforward else None,
+                    in_position=test)
+
+    def send(job: _Job) -> None:
+        n = len(job.ref)
+        nz = noise.take(n)
+        acc = job.ff if job.ff is not None else _NO_FF
+        worker.send(Chunk(job.a, job.b, None, job.block, (job.ref, acc, nz), job.in_position))
+        noise.prefetch(noise.block)
+
+    def reduce(job: _Job, res, g0: int) -> None:
+        nonlocal best_still, run_still, zoom
+        n = res.n_steps
+        c = job.block.chunk(0, n)
+        if n < len(job.ref) and job.wait is None:  # a fault: the reducer sees only the samples run
+            _as_stream("ref_vel", job.block.vel, None)
+        if not n:
+            return
+        t = (g0 + np.arange(n)) * T  # run time: the waits so far shift the plan
+        p = res.power[:n]
+        ref = job.ref[:n]
+        r = reducer.reduce(res.true[:n], res.measured[:n], ref, np.ascontiguousarray(c.vel), c.stmt,
+                           c.iteration, c.approach, p)
+        err, meas_err, moving = r.err, r.meas_err, r.moving
+        for j, key in enumerate(r.keys.tolist()):
+            stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
+        if job.wait is not None:
+            ph = np.full(n, WAIT, np.int8)
+        else:
+            ph = phases(c.site, np.arange(job.a, job.a + n), exposures, n_sites)
+        sites.add(c.site, c.line, ph, ref, err, meas_err, g0)
+        summ = res.summary  # the kernel's own reductions over every sample of the chunk
+        acc_p["sum"] += summ.power_mean_W * summ.n
+        acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
+        acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
+        acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], summ.motor_power_peak_W)
+        acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
+        acc_p["dac_sat"] += int(res.dac_saturations)
+        acc_p["cur_sat"] += int(res.current_saturations)
+        trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
+        if series is not None:
+            series.add(t=t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
+                       control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
+        best_still, run_still = _track_standstill(best_still, run_still, g0, moving, meas_err, c, T)
+        zoom = _track_zoom(zoom, g0, err, c.pos, res.true[:n])
 
     use_threads = (os.cpu_count() or 1) > 1 if threads is None else bool(threads)
-    worker = LoopThread(sim) if use_threads and len(bounds) > 1 else Serial(sim)
-    # two chunks in flight: chunk k + 2 is prepared (into k's noise block) and sent once the
-    # loop is done with k and k is reduced (the loop then writes k + 2 into k's record buffers)
-    prepared = {}
+    worker = LoopThread(sim) if use_threads and N > chunk_samples // 10 else Serial(sim)
+    todo = iter(schedule)
+    pending: list = []  # prepared jobs not yet sent, in run order
+    inflight: list[_Job] = []  # sent, in run order
+
+    def upcoming():
+        """The next job: a prepared _Job, an Exposure (a wait to begin), or None at the end."""
+        if pending:
+            return pending.pop(0)
+        item = next(todo, None)
+        if item is None or item[0] == "wait":
+            return None if item is None else item[1]
+        return prepare_plan(*item[1:])
+
+    def skip(to: int) -> None:
+        """After a timeout: the exposure's samples are not run; drop or trim the plan pieces
+        already prepared below ``to``."""
+        schedule.skip(to)
+        kept = []
+        for j in pending:
+            if isinstance(j, _Job) and j.wait is None and j.a < to:
+                if j.b <= to:
+                    continue
+                k = to - j.a
+                j = _Job(to, j.b, block=j.block.chunk(k, len(j.block)), ref=j.ref[k:],
+                         ff=None if j.ff is None else j.ff[k:])
+            kept.append(j)
+        pending[:] = kept
+
+    wait = None  # (exposure, InPosition, periods waited so far) of the wait under way
+    job = upcoming()
+    stop = False
     try:
-        for k in range(min(2, len(bounds))):
-            prepared[k] = prepare(k)
-            worker.send(prepared[k])
-        for k in range(len(bounds)):
-            res = worker.receive()
-            cur = prepared.pop(k)
-            a, b = cur.a, cur.b
-            n = res.n_steps
-            stop = bool(res.faults) or n < b - a
-            look, c = cur.look, cur.sp
-            if n < b - a:  # a fault: the reducer sees only the samples run, so check all of ref_vel here
-                _as_stream("ref_vel", c.vel, None)
-            if n:
-                c = c.chunk(0, n)
-                p = res.power[:n]
-                # the setpoints as C arrays (the loop's own copy, and one of vel): a stream's columns
-                # are F or strided by chunk, and each layout is another compiled version to load
-                ref = cur.inputs[0][:n]
-                r = reducer.reduce(res.true[:n], res.measured[:n], ref, np.ascontiguousarray(c.vel), c.stmt,
-                                   c.iteration, c.approach, p)
-                err, meas_err, moving = r.err, r.meas_err, r.moving
-                for j, key in enumerate(r.keys.tolist()):
-                    stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
-                sites.add(c.site, c.line, ref, moving, err)
-                summ = res.summary  # the kernel's own reductions over every sample of the chunk
-                acc_p["sum"] += summ.power_mean_W * summ.n
-                acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
-                acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
-                acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], summ.motor_power_peak_W)
-                acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
-                acc_p["dac_sat"] += int(res.dac_saturations)
-                acc_p["cur_sat"] += int(res.current_saturations)
-                trace.add(t=c.t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
-                if series is not None:
-                    series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
-                               control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
-                best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, c, T)
-                zoom = _track_zoom(zoom, a, err, c.pos, res.true[:n])
-            done = a + n
-            if progress:
-                progress(done, N)
-            for f in res.faults:
-                i = min(max(int(f.sample) - a, 0), len(look) - 1)  # Fault.sample counts from the run's start
-                faults.append({"t_s": float(look.t[i]), "what": f.what, "axis": f.axis, "motor": f.motor,
-                               "value": float(f.value), "limit": float(f.limit), "line": int(look.line[i])})
-            if stop:
+        while not stop and (job is not None or inflight):
+            # send while the run's next samples are known: at most two jobs in flight, and
+            # nothing after a wait until it has ended (what follows depends on when)
+            while job is not None and len(inflight) < 2 and not (inflight and inflight[-1].wait is not None):
+                if not isinstance(job, _Job):  # an exposure: its wait for in-position begins
+                    wait = (job, InPosition(job.window(settle_m), job.n_hold), 0)
+                    job = prepare_wait(job, min(job.n_timeout, chunk_samples), wait[1])
+                if sim.step + sum(len(j.ref) for j in inflight) + len(job.ref) > cap:
+                    faults.append(_cap_fault(cap, T, job.block))
+                    stop, job = True, None
+                    break
+                send(job)
+                inflight.append(job)
+                job = upcoming() if job.wait is None else None
+                if job is None and inflight[-1].wait is not None:
+                    nxt = upcoming()  # prepared while the wait runs, as if it settles (skip() trims it)
+                    if nxt is not None:
+                        pending.insert(0, nxt)
+            if not inflight:
                 break
-            if k + 2 < len(bounds):
-                prepared[k + 2] = prepare(k + 2)
-                worker.send(prepared[k + 2])
+            cur = inflight.pop(0)
+            res = worker.receive()
+            n, g0 = res.n_steps, g_done
+            if cur.wait is not None:
+                noise.give_back(len(cur.ref) - n)
+            reduce(cur, res, g0)
+            g_done += n
+            if cur.wait is None:
+                p_done = cur.a + n
+            for f in res.faults:
+                i = min(max(int(f.sample) - g0, 0), max(len(cur.block) - 1, 0))
+                faults.append({"t_s": _secs(int(f.sample), T), "what": f.what, "axis": f.axis, "motor": f.motor,
+                               "value": float(f.value), "limit": float(f.limit),
+                               "line": int(cur.block.line[i]) if len(cur.block) else -1})
+            if res.faults or (cur.wait is None and n < len(cur.ref)):
+                stop = True
+                break
+            if progress:
+                progress(p_done, N)
+            if cur.wait is not None:
+                e, test, done_before = wait
+                waited = done_before + n
+                if test.reached:
+                    if sites.open_count < e.n_hold:  # the tracker's rule must agree with the loop's
+                        disagree.append(e.site)
+                    wait, job = None, upcoming()
+                elif waited >= e.n_timeout:  # never in position: nothing exposed, move on
+                    skip(e.end)
+                    wait, job = None, upcoming()
+                else:  # the wait goes on in another piece
+                    wait = (e, test, waited)
+                    job = prepare_wait(e, min(e.n_timeout - waited, chunk_samples), test)
     finally:
         worker.close()
-    best_still, _ = _track_standstill(best_still, run_still, done, np.ones(1, bool), None, None, T, flush=True)
+    best_still, _ = _track_standstill(best_still, run_still, g_done, np.ones(1, bool), None, None, T, flush=True)
     sites.close()
-    n_run = max(done, 1)
+    if disagree:  # pragma: no cover - a bug, not a user error
+        raise RuntimeError(f"in-position stop and site tracker disagree at sites {disagree}")
+    n_run = max(g_done, 1)
     power = {
         "mean_W": acc_p["sum"] / n_run,
         "peak_W": acc_p["peak"],
@@ -226,7 +395,7 @@ def execute(
     for key in main.n:
         by_iter[(stmt_of(key), key // 2 % n_iter - 1)] = main.summary(key)
     return RunResult(
-        n_samples=N, n_run=done, period_s=T, seed=seed, ideal=ideal, feedforward=feedforward,
+        n_samples=N, n_run=g_done, period_s=T, seed=seed, ideal=ideal, feedforward=feedforward,
         settle_window_m=settle_m,
         overall=stats_all.summary(0) if stats_all.n else {},
         by_statement={k: stats_stmt.summary(k) for k in stats_stmt.n},
@@ -238,21 +407,17 @@ def execute(
     )
 
 
-def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> np.ndarray:
-    """(n, 6) acceleration feedforward aligned with when its force acts.
+_NO_FF = np.zeros((1, 6))  # what the loop reads without feedforward (Simulator.inputs)
 
-    The command computed at sample k reaches the coils ``delay`` samples later and is held
-    for one period, so the force it should carry is the mean planned acceleration over
-    [t_(k+d), t_(k+d+1)]; for the piecewise-linear acceleration of a jerk-limited plan that is
-    (a[k+d] + a[k+d+1]) / 2 exactly. ``acc`` may run ahead of the samples wanted; past
-    ``end`` (the stream's end) the last acceleration is held. Without this alignment the
-    feedforward lags by 1.5 samples and leaves more error (tests/test_run.py measures both).
-    """
-    end = len(acc) if end is None else min(end, len(acc))
-    acc = acc[:end]
-    n = len(acc)
-    pad = np.vstack([acc, np.repeat(acc[-1:], delay + 1, axis=0)])
-    return 0.5 * (pad[delay:delay + n] + pad[delay + 1:delay + 1 + n])
+
+def _secs(n: int, T: float) -> float:
+    return n / (1.0 / T)
+
+
+def _cap_fault(cap: int, T: float, block) -> dict:
+    """The run reached the duration cap (its sites waited too long in all)."""
+    return {"t_s": _secs(cap, T), "what": "duration_cap", "axis": None, "motor": None, "value": _secs(cap, T),
+            "limit": _secs(cap, T), "line": int(block.line[0]) if len(block) else -1}
 
 
 ZOOM_HALF = 500

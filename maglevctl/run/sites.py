@@ -1,19 +1,24 @@
-"""Per exposure site, streamed: move time, settle time, and MA / MSD over the exposure.
+"""Per exposure site, streamed: move, settle, exposure window, MA / MSD per axis, status.
 
-A site is a run of consecutive samples with the same site index >= 0. Its move ends at the
-last sample with a moving setpoint; the rest is the dwell. The settle time counts from the
-end of the move until the planar error max(|e_x|, |e_y|) enters the +-window and stays
-there to the end of the dwell (the window is the site's own ``settle=`` from the program
-where it gives one, else the run's default); None when it never does (the last dwell sample is outside).
-MA and MSD are the norms over (x, y) of the mean and the (population) standard deviation of
-the error over the exposure: the dwell after settling, or the whole dwell when the site
-never settles.
+The runner tags every sample it runs with the site it belongs to and a phase:
 
-Everything here is known at the site's end from a few running sums, so no sample is kept:
-a moving sample restarts the dwell sums, an outside sample restarts the sums of the
-exposure-to-be. ``_site_pass`` does one compiled pass per chunk (numba, GIL-free); the sums
-are shifted by the first sample they hold, so the variance loses nothing to cancellation at
-these magnitudes (errors of nm to um).
+* ``MOVE``   the site's move (plan samples before its exposure);
+* ``WAIT``   the wait for in-position before an ``expose=`` exposure (samples the runner
+  inserted; the loop stopped it once in position, or at the timeout);
+* ``EXPOSE`` the shutter-open samples of an ``expose=`` exposure (skipped after a timeout);
+* ``DWELL``  the fixed dwell of a ``dwell=`` site: the shutter opens inside it.
+
+The in-position rule is the one the loop applies (sim.loop.InPosition): the measured error
+|ref - measured| inside the site's window on every tested axis for ``hold`` periods in a row;
+the shutter opens with the next period. Here it is applied to the measured error of the WAIT
+and DWELL samples: for a WAIT it must fire exactly at the wait's last sample (the runner
+checks that the two agree), for a DWELL it decides where the exposure starts.
+
+MA and MSD are the mean and the (population) standard deviation of the *true* error (actual
+pose minus setpoint) per axis over the exposure, the time the field receives light. Nothing
+is kept per sample: running sums per axis, shifted by the exposure's first sample so that
+the variance loses nothing to cancellation (errors of nm on offsets of um). One compiled
+pass per chunk (numba, GIL-free).
 """
 
 from __future__ import annotations
@@ -24,169 +29,214 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-# state st[...] (float64): the open site and its running sums
-_SITE, _LINE, _N, _NDWELL, _LASTOUT, _REFX, _REFY = 0, 1, 2, 3, 4, 5, 6
-_W0X, _W0Y, _W1X, _W1Y, _W2X, _W2Y = 7, 8, 9, 10, 11, 12  # whole dwell: shift, sum, sum of squares
-_E0X, _E0Y, _E1X, _E1Y, _E2X, _E2Y, _EN = 13, 14, 15, 16, 17, 18, 19  # since the last outside sample
-_WIN = 20  # this site's window (m)
-_NST = 21
+NONE, MOVE, WAIT, EXPOSE, DWELL = 0, 1, 2, 3, 4
+
+# state st[...] (float64) of the open site
+_SITE, _LINE, _NMOVE, _NSETTLE, _NEXP, _COUNT, _OPEN, _START, _REFX, _REFY = range(10)
+_SHIFT, _S1, _S2 = 10, 16, 22  # (6,) each
+_NST = 28
 # one finished site per row of out[...]
-_O_SITE, _O_LINE, _O_REFX, _O_REFY, _O_MOVE, _O_SETTLE, _O_NDWELL, _O_MA, _O_MSD, _O_WIN = range(10)
-_NOUT = 10
+_O_SITE, _O_LINE, _O_NMOVE, _O_NSETTLE, _O_NEXP, _O_OPEN, _O_START, _O_REFX, _O_REFY = range(9)
+_O_MA, _O_MSD = 9, 15  # (6,) each
+_NOUT = 21
 
 
 @njit(cache=True, nogil=True)
-def _finish(st, rate, out, j):
-    """Write the open site of ``st`` to out[j]; settle is NaN for never. Durations are sample
-    counts over ``rate`` (1/T, Hz): 3500 / 5000 is 0.7, where 3500 * 0.0002 is 0.7000000000000001."""
-    n, nd, last = st[_N], st[_NDWELL], st[_LASTOUT]
-    out[j, _O_SITE] = st[_SITE]
-    out[j, _O_LINE] = st[_LINE]
-    out[j, _O_REFX] = st[_REFX]
-    out[j, _O_REFY] = st[_REFY]
-    out[j, _O_MOVE] = (n - nd) / rate
-    out[j, _O_NDWELL] = nd
-    out[j, _O_WIN] = st[_WIN]
-    if nd == 0:
-        out[j, _O_SETTLE] = math.nan
-        out[j, _O_MA] = math.nan
-        out[j, _O_MSD] = math.nan
-        return
-    if last < 0 or last < nd - 1:  # settled (at once, or after the last outside sample)
-        out[j, _O_SETTLE] = (last + 1.0) / rate
-        m, x0, y0, s1x, s1y, s2x, s2y = (st[_EN], st[_E0X], st[_E0Y], st[_E1X], st[_E1Y],
-                                         st[_E2X], st[_E2Y])
-    else:  # never: the exposure is the whole dwell
-        out[j, _O_SETTLE] = math.nan
-        m, x0, y0, s1x, s1y, s2x, s2y = (nd, st[_W0X], st[_W0Y], st[_W1X], st[_W1Y],
-                                         st[_W2X], st[_W2Y])
-    mx, my = s1x / m, s1y / m
-    vx = max(s2x / m - mx * mx, 0.0)
-    vy = max(s2y / m - my * my, 0.0)
-    out[j, _O_MA] = math.hypot(x0 + mx, y0 + my)
-    out[j, _O_MSD] = math.hypot(math.sqrt(vx), math.sqrt(vy))
-
-
-@njit(inline="always", cache=True)
-def _accumulate(st, b, ex, ey, first):
-    """Add (ex, ey) to the sums at st[b:b + 6] = [shift x, y, sum x, y, sum of squares x, y];
-    ``first`` restarts them, shifted by this sample."""
-    if first:
-        st[b], st[b + 1] = ex, ey
-        for i in range(2, 6):
-            st[b + i] = 0.0
-    dx, dy = ex - st[b], ey - st[b + 1]
-    st[b + 2] += dx
-    st[b + 3] += dy
-    st[b + 4] += dx * dx
-    st[b + 5] += dy * dy
+def _finish(st, out, j):
+    for c, o in ((_SITE, _O_SITE), (_LINE, _O_LINE), (_NMOVE, _O_NMOVE), (_NSETTLE, _O_NSETTLE),
+                 (_NEXP, _O_NEXP), (_OPEN, _O_OPEN), (_START, _O_START), (_REFX, _O_REFX), (_REFY, _O_REFY)):
+        out[j, o] = st[c]
+    m = st[_NEXP]
+    for i in range(6):
+        if m > 0:
+            mean = st[_S1 + i] / m
+            out[j, _O_MA + i] = st[_SHIFT + i] + mean
+            out[j, _O_MSD + i] = math.sqrt(max(st[_S2 + i] / m - mean * mean, 0.0))
+        else:
+            out[j, _O_MA + i] = math.nan
+            out[j, _O_MSD + i] = math.nan
 
 
 @njit(cache=True, nogil=True)
-def _site_pass(site, line, ref, moving, err, window, wins, rate, st, out):
-    """Advance the site state ``st`` (_NST,) over one chunk; finished sites go to out (rows);
-    returns how many. site, line (n,) int; ref, err (n, >= 2); moving (n,) bool; wins (S,)
-    the window per site index (NaN: ``window``, the default)."""
+def _site_pass(site, line, phase, ref, err, meas_err, g0, win, hold, st, out):
+    """Advance the open-site state ``st`` over one chunk; finished sites go to ``out`` rows,
+    returns how many. site, line, phase (n,) int; ref, err, meas_err (n, 6); g0 the run
+    sample of the chunk's first row; win (S, 6), hold (S,) per site index (the in-position
+    test)."""
     n_out = 0
     for k in range(site.shape[0]):
         s = site[k]
         if s != st[_SITE]:
             if st[_SITE] >= 0:
-                _finish(st, rate, out, n_out)
+                _finish(st, out, n_out)
                 n_out += 1
             st[:] = 0.0
             st[_SITE] = s
             st[_LINE] = line[k]
-            st[_LASTOUT] = -1.0
-            st[_WIN] = wins[s] if 0 <= s < wins.shape[0] and wins[s] == wins[s] else window
+            st[_START] = -1.0
         if s < 0:
             continue
-        st[_N] += 1.0
+        ph = phase[k]
         st[_REFX] = ref[k, 0]
         st[_REFY] = ref[k, 1]
-        if moving[k]:  # the dwell starts after the last moving sample
-            st[_NDWELL] = 0.0
-            st[_LASTOUT] = -1.0
-            st[_EN] = 0.0
+        if ph == MOVE:
+            st[_NMOVE] += 1.0
             continue
-        ex, ey = err[k, 0], err[k, 1]
-        _accumulate(st, _W0X, ex, ey, st[_NDWELL] == 0.0)
-        if max(abs(ex), abs(ey)) > st[_WIN]:
-            st[_LASTOUT] = st[_NDWELL]
-            st[_EN] = 0.0
-        else:
-            _accumulate(st, _E0X, ex, ey, st[_EN] == 0.0)
-            st[_EN] += 1.0
-        st[_NDWELL] += 1.0
+        if ph == NONE:
+            continue
+        if (ph == WAIT or ph == DWELL) and st[_OPEN] == 0.0:
+            st[_NSETTLE] += 1.0
+            inside = True
+            for i in range(6):
+                if not abs(meas_err[k, i]) <= win[s, i]:
+                    inside = False
+            st[_COUNT] = st[_COUNT] + 1.0 if inside else 0.0
+            if st[_COUNT] >= hold[s]:
+                st[_OPEN] = 1.0  # the shutter opens with the next period
+            continue
+        if ph == WAIT:  # a WAIT after the trigger: the loop should have stopped
+            st[_NSETTLE] += 1.0
+            continue
+        # EXPOSE, or DWELL with the shutter open
+        if st[_NEXP] == 0.0:
+            st[_START] = g0 + k
+            for i in range(6):
+                st[_SHIFT + i] = err[k, i]
+                st[_S1 + i] = 0.0
+                st[_S2 + i] = 0.0
+        for i in range(6):
+            d = err[k, i] - st[_SHIFT + i]
+            st[_S1 + i] += d
+            st[_S2 + i] += d * d
+        st[_NEXP] += 1.0
     return n_out
 
 
-MIN_DWELL_SAMPLES = 2
-"""A site whose setpoint rests for fewer samples has no dwell (no settle time, MA or MSD):
-a site without ``dwell=`` at the end of a program rests only on the program's last sample."""
-
-
-@dataclass
+@dataclass(frozen=True)
 class SiteResult:
+    """One site as run. Durations in s, times from the start of the run; ma, msd (6,) in AXES
+    order (m, rad), None when nothing was exposed. status: ``exposed`` (in spec),
+    ``out_of_spec`` (exposed, an MA or MSD beyond the spec), ``timeout`` (never in position:
+    nothing exposed), ``visited`` (the site asks for no exposure)."""
+
     index: int
+    line: int
     x_m: float
     y_m: float
-    line: int
     move_s: float
-    settle_s: float | None
-    dwell_s: float
-    ma_m: float
-    msd_m: float
-    window_m: float = float("nan")  # the settle window the site was timed against
+    settle_s: float | None  # end of move to shutter open
+    wait_s: float  # time spent waiting for in-position (the timeout when it never came)
+    expose_start_s: float | None
+    expose_s: float
+    status: str
+    ma: tuple | None
+    msd: tuple | None
+    window_m: float  # the x/y in-position window
+    mode: str | None  # "expose", "dwell", or None (visited)
+    dose_Jm2: float | None = None
+    focus_m: float = 0.0
+    beyond: tuple = ()  # the spec limits broken: ("ma", axis index, value, limit), ...
 
 
 class SiteTracker:
-    """Sites of a stream fed chunk by chunk (see the module docstring); ``sites`` lists the
-    finished ones in time order, ``close()`` finishes the last. Holds no samples.
+    """Sites of a run fed chunk by chunk (module docstring); ``sites`` lists the finished
+    ones in time order, ``close()`` finishes the last. Holds no samples.
 
-    window_m: the default settle window; windows: site index -> its own window (the
-    program's ``settle=``), which takes precedence for that site.
+    exposures: the stream's plan.exposure.Exposure rows; window_m: the x/y window of the
+    sites whose program gives none; period_s: the control period.
     """
 
-    def __init__(self, window_m: float, period_s: float, windows: dict | None = None):
-        self.window = float(window_m)
+    def __init__(self, exposures, window_m: float, period_s: float):
         self.T = float(period_s)
-        windows = windows or {}
-        self._wins = np.full(max(windows, default=-1) + 1, np.nan)
-        for k, w in windows.items():
-            self._wins[int(k)] = float(w)
+        self.window_m = float(window_m)
+        top = max((e.site for e in exposures), default=-1) + 1
+        self._win = np.full((top, 6), np.inf)
+        self._hold = np.zeros(top)
+        self.by_site = {e.site: e for e in exposures}
+        for e in exposures:
+            self._win[e.site] = e.window(window_m)
+            self._hold[e.site] = e.n_hold
         self.sites: list[SiteResult] = []
         self._st = np.zeros(_NST)
         self._st[_SITE] = -1.0
         self._out = np.empty((0, _NOUT))
 
-    def add(self, site: np.ndarray, line: np.ndarray, ref: np.ndarray, moving: np.ndarray, err: np.ndarray) -> None:
-        """site (n,) int, line (n,), ref (n, 6) setpoint, moving (n,) bool, err (n, 6)."""
+    def add(self, site, line, phase, ref, err, meas_err, g0: int) -> None:
+        """site, line, phase (n,) int; ref, err, meas_err (n, 6); g0: run sample of row 0."""
         n = len(site)
         if n == 0:
             return
         if len(self._out) < n + 1:
             self._out = np.empty((n + 1, _NOUT))
-        k = _site_pass(np.asarray(site), np.asarray(line), ref, np.asarray(moving, dtype=np.bool_), err,
-                       self.window, self._wins, 1.0 / self.T, self._st, self._out)
+        k = _site_pass(np.asarray(site), np.asarray(line), np.asarray(phase, dtype=np.int8), ref, err, meas_err,
+                       int(g0), self._win, self._hold, self._st, self._out)
         self._collect(k)
 
+    @property
+    def open_count(self) -> int:
+        """Periods in a row inside the window of the open site's in-position test so far."""
+        return int(self._st[_COUNT])
+
     def close(self) -> None:
-        """Finish the open site, if any (the stream ended inside it)."""
+        """Finish the open site, if any (the run ended inside it)."""
         if self._st[_SITE] >= 0:
             if not len(self._out):
                 self._out = np.empty((1, _NOUT))
-            _finish(self._st, 1.0 / self.T, self._out, 0)
+            _finish(self._st, self._out, 0)
             self._collect(1)
         self._st[:] = 0.0
         self._st[_SITE] = -1.0
 
     def _collect(self, k: int) -> None:
-        rate = 1.0 / self.T
+        rate = 1.0 / self.T  # durations as counts over the rate: 3500 / 5000 = 0.7 exactly
         for row in self._out[:k]:
-            settle = None if math.isnan(row[_O_SETTLE]) else float(row[_O_SETTLE])
-            move, nd, ma, msd = float(row[_O_MOVE]), float(row[_O_NDWELL]), float(row[_O_MA]), float(row[_O_MSD])
-            if nd < MIN_DWELL_SAMPLES:  # no dwell: the program's last sample at rest is not one
-                move, nd, settle, ma, msd = (round(move * rate) + nd) / rate, 0.0, None, math.nan, math.nan
-            self.sites.append(SiteResult(int(row[_O_SITE]), float(row[_O_REFX]), float(row[_O_REFY]),
-                                         int(row[_O_LINE]), move, settle, nd / rate, ma, msd, float(row[_O_WIN])))
+            s = int(row[_O_SITE])
+            e = self.by_site.get(s)
+            n_exp = int(row[_O_NEXP])
+            if e is None:
+                status, mode = "visited", None
+            else:
+                mode = "dwell" if e.fixed else "expose"
+                status = "timeout" if n_exp == 0 else "exposed"
+            ma = msd = None
+            beyond = []
+            if n_exp:
+                ma = tuple(float(v) for v in row[_O_MA:_O_MA + 6])
+                msd = tuple(float(v) for v in row[_O_MSD:_O_MSD + 6])
+                for i in range(6):
+                    if abs(ma[i]) > e.spec_ma[i]:
+                        beyond.append(("ma", i, ma[i], e.spec_ma[i]))
+                    if msd[i] > e.spec_msd[i]:
+                        beyond.append(("msd", i, msd[i], e.spec_msd[i]))
+                if beyond:
+                    status = "out_of_spec"
+            n_settle = int(row[_O_NSETTLE])
+            self.sites.append(SiteResult(
+                index=s, line=int(row[_O_LINE]),
+                x_m=e.x_m if e is not None else float(row[_O_REFX]),
+                y_m=e.y_m if e is not None else float(row[_O_REFY]),
+                move_s=row[_O_NMOVE] / rate,
+                settle_s=n_settle / rate if n_exp else None,
+                wait_s=n_settle / rate,
+                expose_start_s=row[_O_START] / rate if n_exp else None,
+                expose_s=n_exp / rate, status=status, ma=ma, msd=msd,
+                window_m=float(self._win[s, 0]) if e is not None else math.nan, mode=mode,
+                dose_Jm2=None if e is None or math.isnan(e.dose_Jm2) else e.dose_Jm2,
+                focus_m=e.focus_m if e is not None else 0.0, beyond=tuple(beyond)))
+
+
+def phases(site: np.ndarray, plan_index: np.ndarray, exposures, n_sites: int) -> np.ndarray:
+    """(n,) int8 phase of plan samples: MOVE for a site's samples before its exposure, EXPOSE
+    or DWELL inside it, NONE outside sites and after an exposure (the stream's last sample)."""
+    start = np.full(n_sites + 1, np.iinfo(np.int64).max, np.int64)
+    end = np.full(n_sites + 1, np.iinfo(np.int64).max, np.int64)
+    kind = np.full(n_sites + 1, EXPOSE, np.int8)
+    for e in exposures:
+        start[e.site], end[e.site] = e.sample, e.end
+        kind[e.site] = DWELL if e.fixed else EXPOSE
+    s = np.where(site >= 0, site, n_sites)
+    out = np.where(site >= 0, MOVE, NONE).astype(np.int8)
+    inside = (plan_index >= start[s]) & (site >= 0)
+    out[inside] = kind[s][inside]
+    out[(plan_index >= end[s]) & (site >= 0)] = NONE
+    return out

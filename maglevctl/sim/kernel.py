@@ -33,6 +33,11 @@ One control period T (200 us) at global sample g, true state x = [q - home, q'] 
    recording arrays t, control, phase currents and motor power may have no rows: then they
    are not written (Simulator(record="pose")); measured, true and power always are.
 
+In-position stop (a stepper's wait before an exposure, run/runner.py): with ips[0] = H > 0,
+each period counts in ips[1] the periods in a row whose measured error |ref - m| is inside
+ipw (6,) on every axis; the period that brings the count to H is completed and the loop
+stops after it (ips[2] = 1). The count carries over from one call to the next.
+
 Arithmetic: fastmath='contract' lets LLVM fuse a*b + c into one rounding (FMA); nothing is
 reordered, so results stay deterministic on a given machine, and the only change from plain
 IEEE evaluation is the one rounding fewer per fused pair. It made the loop about 14 % faster
@@ -155,7 +160,7 @@ def command_phases(w, pose, sc, Tinv, mxy, latx, Cinv, slot):
 def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, Cinv, Pcl,
         Ad, Bd, home,
         xs, ce, cu, dbuf, cm, satc, step, nzs,
-        r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault):
+        r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault, ipw, ips):
     """Advance the loop over ref (n, 6) (acc (n, 6) or (1, 6) when fl[F_FF] == 0).
 
     State arrays (xs (12,), ce/cu (6, 2) controller e/u history, dbuf (D+1, 18) delay ring,
@@ -164,7 +169,9 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     advanced in place. nzs (n, 6) is the measurement noise of each period in pose space
     (noise.draw_block; not read when fl[F_NOISE] == 0, and may then have no rows). Recording arrays r_* have
     one row per recorded sample; summ (N_SUMM,) accumulates; fault (N_FAULT,) is filled on a
-    fault. Returns the number of periods completed (== n unless a fault stopped the run).
+    fault. ipw (6,) and ips (3,) int64: the in-position stop (module docstring; ips[0] = 0:
+    off). Returns the number of periods completed (== n unless a fault or the in-position
+    stop ended the run).
     """
     n = ref.shape[0]
     # the parameter matrices as flat views (shapes fixed by params.pack): each access is a
@@ -231,6 +238,8 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
     rslot = (g + 1) % nslot  # slot read: written D periods ago
     dcnt = g % dec  # record when 0
     anchor = g % 256  # exact commutation trig when 0
+    ip_hold = ips[0]
+    ip_count = ips[1]
     ri = 0
     done = 0
     for n_i in range(n):
@@ -301,6 +310,12 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
             fault[4] = rd[vfault]
             fault[5] = sc[S_VHI] if rd[vfault] > sc[S_VHI] else sc[S_VLO]
             break
+        if ip_hold > 0:  # in position: the measured error inside the window on every axis
+            inside = True
+            for i in range(6):
+                if not abs(ref[n_i, i] - meas[i]) <= ipw[i]:
+                    inside = False
+            ip_count = ip_count + 1 if inside else 0
         # ---- 2. controllers + hover bias + feedforward ---------------------------------------
         for i in range(6):
             ei = ref[n_i, i] - meas[i]
@@ -501,5 +516,9 @@ def run(ref, acc, sc, fl, bq, Tm, Tinv, Mm, mxy, latx, Sl, Sl_inv, Sv, Sv_inv, C
         rslot = rslot + 1 if rslot + 1 < nslot else 0
         dcnt = dcnt + 1 if dcnt + 1 < dec else 0
         anchor = anchor + 1 if anchor < 255 else 0
+        if ip_hold > 0 and ip_count >= ip_hold:
+            ips[2] = 1
+            break
     step[0] = g
+    ips[1] = ip_count
     return done

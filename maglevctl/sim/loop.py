@@ -18,6 +18,32 @@ from maglevctl.stage.description import AXES, MOTORS, Stage
 
 
 _NO_NOISE = np.zeros((0, 6))  # the kernel reads no noise rows when the noise is off
+_NO_WINDOW = np.full(6, np.inf)
+
+
+class InPosition:
+    """An in-position test for ``Simulator.advance``: stop after the period in which the
+    measured error |ref - measured| has been inside ``window`` (6,) (m, rad; inf: that axis
+    is not tested) for ``hold`` periods in a row. The count carries over between calls with
+    the same object, so a wait may run in pieces; ``reached`` says whether it stopped so."""
+
+    def __init__(self, window, hold: int):
+        w = np.array(window, dtype=float)
+        if w.shape != (6,) or np.any(np.isnan(w)) or np.any(w <= 0):
+            raise ValueError(f"window must be 6 positive values (inf: not tested), got {window!r}")
+        if int(hold) != hold or hold < 1:
+            raise ValueError(f"hold must be a whole number of periods >= 1, got {hold!r}")
+        self.window = w
+        self.state = np.array([int(hold), 0, 0], dtype=np.int64)  # hold, count, reached
+
+    @property
+    def reached(self) -> bool:
+        return bool(self.state[2])
+
+    @property
+    def count(self) -> int:
+        """Periods in a row inside the window so far."""
+        return int(self.state[1])
 
 
 class SimulatorHalted(RuntimeError):
@@ -153,9 +179,10 @@ class Simulator:
                 raise ValueError(f"noise must be a C-contiguous float64 ({n}, 6) block from draw_noise, got {nzs.shape}")
         return ref, acc, nzs
 
-    def advance(self, inputs: tuple) -> SimResult:
+    def advance(self, inputs: tuple, in_position: InPosition | None = None) -> SimResult:
         """Advance by the stretch ``inputs`` (from ``inputs``; the noise blocks in the order
-        drawn)."""
+        drawn). With ``in_position``, stop early once the stage is in position (InPosition);
+        the result then has fewer than len(ref) steps and ``in_position.reached`` is set."""
         if self.fault is not None:
             raise SimulatorHalted(f"the simulator stopped on a fault: {self.fault.message()}")
         ref, acc, nzs = inputs
@@ -167,8 +194,12 @@ class Simulator:
         r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw = self._buffers(n_rec)
         summ = np.zeros(K.N_SUMM)
         fault = np.zeros(K.N_FAULT)
+        if in_position is None:
+            ipw, ips = _NO_WINDOW, np.zeros(3, dtype=np.int64)
+        else:
+            ipw, ips = in_position.window, in_position.state
         done = K.run(ref, acc, *self.params.args(), *self.state.args(),
-                     nzs, r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault)
+                     nzs, r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault, ipw, ips)
         faults = []
         if fault[0] != 0:
             f = self._fault(fault)
