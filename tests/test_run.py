@@ -79,7 +79,7 @@ def test_overlapped_loop_gives_the_serial_report(stage, feedforward):
     serial = execute(stage, sp, threads=False, **kw)
     overlapped = execute(stage, sp, threads=True, **kw)
     assert json.dumps(to_json(serial), default=float) == json.dumps(to_json(overlapped), default=float)
-    assert len(serial.sites) > 0 and serial.n_run == len(sp)
+    assert len(serial.sites) > 0 and serial.n_run > len(sp)  # the plan plus the waits for in-position
     for k in serial.trace:
         assert np.array_equal(serial.trace[k], overlapped.trace[k]), k
 

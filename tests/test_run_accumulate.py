@@ -59,7 +59,7 @@ def test_site_tracker_opens_the_shutter_after_the_hold(chunk):
     tr = SiteTracker(exps, 50e-9, 2e-4)
     for a in range(0, 1000, chunk):
         b = a + chunk
-        tr.add(site[a:b], np.full(len(site[a:b]), 3), phase[a:b], ref[a:b], err[a:b], meas[a:b], a)
+        tr.add(site[a:b], np.full(len(site[a:b]), 3), ref[a:b], err[a:b], meas[a:b], a, phase=phase[a:b])
     tr.close()
     assert [s.index for s in tr.sites] == [0, 1]
     # 1 um * exp(-k/50) <= 50 nm  <=>  k >= 50 ln 20 = 149.8: inside from dwell sample 150 on;
@@ -87,7 +87,7 @@ def test_a_site_never_in_position_is_a_timeout_with_no_figures():
     meas[100::4, 0] = 30e-9  # every fourth sample outside 20 nm: never five in a row
     phase = np.r_[np.full(100, MOVE), np.full(500, DWELL)].astype(np.int8)
     tr = SiteTracker((_exposure(0, 100, 500, True, window=20e-9),), 20e-9, 2e-4)
-    tr.add(np.zeros(n, int), np.zeros(n, int), phase, np.zeros((n, 6)), meas, meas, 0)
+    tr.add(np.zeros(n, int), np.zeros(n, int), np.zeros((n, 6)), meas, meas, 0, phase=phase)
     tr.close()
     s = tr.sites[0]
     assert s.status == "timeout" and s.settle_s is None and s.ma is None and s.wait_s == pytest.approx(500 * 2e-4)
@@ -104,7 +104,7 @@ def test_exposures_beyond_the_spec_are_out_of_spec():
         tr = SiteTracker((_exposure(0, 100, 180, False, hold=1, ma=lim),), 50e-9, 2e-4)
         meas = np.zeros((n, 6))
         meas[100:119, 0] = 1e-6  # outside until the last wait sample
-        tr.add(np.zeros(n, int), np.zeros(n, int), phase, np.zeros((n, 6)), err, meas, 0)
+        tr.add(np.zeros(n, int), np.zeros(n, int), np.zeros((n, 6)), err, meas, 0, phase=phase)
         tr.close()
         s = tr.sites[0]
         assert s.status == want and s.settle_s == pytest.approx(20 * 2e-4) and s.ma[1] == pytest.approx(12e-9)

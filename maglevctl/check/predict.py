@@ -164,18 +164,18 @@ class Prediction:
 def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9) -> Prediction:
     """Run the stream ``sp`` (Setpoints or LazySetpoints) on the linear loop of ``stage``,
     its sites waiting for in-position as in ``maglevctl run``."""
-    from maglevctl.run.sites import WAIT, SiteTracker, phases
+    from maglevctl.run.sites import SiteTracker
     from maglevctl.sim.loop import InPosition
 
     N = len(sp)
     T = sp.sample_period_s
     loop = LinearLoop.of(stage)
-    exposures = tuple(getattr(sp, "exposures", ()) or ())
+    exposures = tuple(e for e in getattr(sp, "exposures", ()) or () if e.sample < N)
     n_sites = max((e.site for e in exposures), default=-1) + 1
     if N:
         n_sites = max(n_sites, int(sp.chunk(N - 1, N).site.max(initial=-1)) + 1)
     state = LinearState(loop, sp.chunk(0, 1).pos[0] if N else loop.home)
-    tracker = SiteTracker(exposures, settle_m, T)
+    tracker = SiteTracker(exposures, settle_m, T, n_sites)
     schedule = Schedule(N, exposures, CHUNK)
     out = np.empty((min(max(N, 1), CHUNK), 6))
     waited = 0
@@ -195,7 +195,7 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9) ->
             n = state.advance(ref, acc, out)
             true = out[:n]
             err = true - ref
-            tracker.add(c.site, c.line, phases(c.site, np.arange(a, b), exposures, n_sites), ref, err, err, g0)
+            tracker.add(c.site, c.line, ref, err, err, g0, a)
             continue
         e = item[1]
         test = InPosition(e.window(settle_m), e.n_hold)
@@ -207,7 +207,7 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9) ->
             k = state.advance(ref, _NO_ACC if not feedforward else np.zeros((n, 6)), out, test.window, test.state)
             err = out[:k] - ref[:k]
             rep = (lambda v: np.repeat(v, k))
-            tracker.add(rep(c.site), rep(c.line), np.full(k, WAIT, np.int8), ref[:k], err, err, g0 + got)
+            tracker.add(rep(c.site), rep(c.line), ref[:k], err, err, g0 + got)
             got += k
         waited += got
         if not test.reached:

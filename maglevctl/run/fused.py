@@ -77,17 +77,20 @@ def _first_plus_rest(a, lo, hi, square):
 
 @njit(cache=True, nogil=True)
 def _reduce(true, meas, ref, vel, stmt, iteration, approach, power, n_iter,
-            err, meas_err, moving, r_start, r_key, r_s2, r_max, r_sp, r_mp, bad_vel):
+            err, meas_err, moving, r_start, r_key, r_s2, r_max, r_sp, r_mp, bad_vel, planar):
     """Fill err, meas_err (n, 6), moving (n,) and the per-run arrays; return the run count.
 
     A run is a stretch of equal key = ((stmt + 1) * n_iter + iteration + 1) * 2 + approach.
     r_start (n,), r_key (n,), r_s2 / r_max (n, 6), r_sp / r_mp (n,): one row per run.
     bad_vel (2,) int64 gets the first (sample, axis) of a non-finite velocity (else -1, -1).
+    planar (2,) gets the largest planar error e_x^2 + e_y^2 and its sample (for the zoom).
     """
     n = true.shape[0]
     use_app = approach.shape[0] > 0
     nr = -1
     prev = np.int64(-1)
+    pmax = -1.0
+    pk = 0
     for k in range(n):
         key = ((np.int64(stmt[k]) + 1) * n_iter + (np.int64(iteration[k]) + 1)) * 2
         if use_app and approach[k]:
@@ -118,6 +121,12 @@ def _reduce(true, meas, ref, vel, stmt, iteration, approach, power, n_iter,
                 bad_vel[0] = k
                 bad_vel[1] = i
         moving[k] = mv
+        ep = err[k, 0] * err[k, 0] + err[k, 1] * err[k, 1]
+        if ep > pmax:
+            pmax = ep
+            pk = k
+    planar[0] = pmax
+    planar[1] = pk
     nr += 1
     for j in range(nr):
         lo = r_start[j]
@@ -140,7 +149,8 @@ class ChunkReduction:
 
     err, meas_err (n, 6): true and measured pose minus setpoint; moving (n,) bool: the
     setpoint velocity is non-zero on some axis. Runs of equal key in time order: keys (r,)
-    int64, counts (r,), sum_e2 / max_e (r, 6), sum_p / max_p (r,) W.
+    int64, counts (r,), sum_e2 / max_e (r, 6), sum_p / max_p (r,) W. planar_max: the largest
+    planar error |(e_x, e_y)| and planar_at its sample.
     """
 
     err: np.ndarray
@@ -152,6 +162,8 @@ class ChunkReduction:
     max_e: np.ndarray
     sum_p: np.ndarray
     max_p: np.ndarray
+    planar_max: float = 0.0
+    planar_at: int = 0
 
 
 class ChunkReducer:
@@ -182,9 +194,11 @@ class ChunkReducer:
         err, meas_err, moving, start, key, s2, mx, sp, mp = self._buffers(n)
         app = np.zeros(0, bool) if approach is None else approach
         bad = np.full(2, -1, np.int64)
+        planar = np.zeros(2)
         nr = _reduce(true, meas, ref, vel, stmt, iteration, app, np.ascontiguousarray(power),
-                     self.n_iter, err, meas_err, moving, start, key, s2, mx, sp, mp, bad)
+                     self.n_iter, err, meas_err, moving, start, key, s2, mx, sp, mp, bad, planar)
         if bad[0] >= 0:  # the check Simulator.run makes of ref_vel, folded into this pass
             raise ValueError(f"ref_vel is not finite at sample {bad[0]}, axis {AXES[bad[1]]}")
-        counts = np.diff(np.r_[start[:nr], n])
-        return ChunkReduction(err, meas_err, moving, key[:nr], counts, s2[:nr], mx[:nr], sp[:nr], mp[:nr])
+        counts = np.diff(np.append(start[:nr], n))
+        return ChunkReduction(err, meas_err, moving, key[:nr], counts, s2[:nr], mx[:nr], sp[:nr], mp[:nr],
+                              float(np.sqrt(planar[0])), int(planar[1]))

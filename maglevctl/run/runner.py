@@ -32,7 +32,7 @@ import numpy as np
 from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats
-from maglevctl.run.overlap import Chunk, LoopThread, Serial
+from maglevctl.run.overlap import LoopThread, Machine, NoiseFeed, PlanJob, Serial, Step, WaitJob
 from maglevctl.stage.description import MOTORS, Stage
 
 DEFAULT_SETTLE_M = 50e-9
@@ -70,72 +70,6 @@ class RunResult:
     extra: dict = field(default_factory=dict)
 
 
-class NoiseStream:
-    """The measurement noise of the run as one sequence over run samples, drawn in blocks.
-
-    The noise does not depend on the loop, so it is drawn apart from it (noise.draw_block),
-    but how many samples a wait for in-position uses is only known once it ran: ``take(n)``
-    hands out the next n rows and ``give_back(k)`` returns the last k of them unused, so the
-    noise at run sample g is the same however the run is cut. Blocks, once drawn, are never
-    written again (views handed to the loop thread stay valid); at most three are held.
-    """
-
-    def __init__(self, sim, block: int):
-        self.sim = sim
-        self.block = max(1, int(block))
-        self.on = bool(sim._noise_on)
-        self._blocks: list[tuple[int, np.ndarray]] = []  # (first run sample, (B, 6) rows)
-        self.cursor = 0  # next run sample to hand out
-        self._drawn = 0
-        self._zeros = np.zeros((0, 6))
-
-    def _ensure(self, upto: int) -> None:
-        while self._drawn < upto:
-            self._blocks.append((self._drawn, self.sim.draw_noise(self.block)))
-            self._drawn += self.block
-        while len(self._blocks) > 3 and self._blocks[1][0] <= self.cursor:
-            self._blocks.pop(0)
-
-    def take(self, n: int) -> np.ndarray:
-        """(n, 6) rows for run samples [cursor, cursor + n); C-contiguous."""
-        g0 = self.cursor
-        self.cursor += n
-        if not self.on:  # the loop reads no noise rows; Simulator.inputs wants the shape
-            if len(self._zeros) < n:
-                self._zeros = np.zeros((max(n, self.block), 6))
-            return self._zeros[:n]
-        self._ensure(g0 + n)
-        for b0, rows in self._blocks:
-            if b0 <= g0 and g0 + n <= b0 + len(rows):
-                return rows[g0 - b0: g0 - b0 + n]
-        parts = [rows[max(g0, b0) - b0: min(g0 + n, b0 + len(rows)) - b0]
-                 for b0, rows in self._blocks if b0 < g0 + n and g0 < b0 + len(rows)]
-        return np.ascontiguousarray(np.concatenate(parts))
-
-    def give_back(self, k: int) -> None:
-        self.cursor -= k
-
-    def prefetch(self, n: int) -> None:
-        """Draw ahead so that the next ``n`` rows are ready (while the loop runs)."""
-        if self.on:
-            self._ensure(self.cursor + n)
-
-
-@dataclass
-class _Job:
-    """One call of the loop: plan samples [a, b) (``wait`` None), or a piece of the wait for
-    in-position before exposure ``wait`` (``n`` periods at most)."""
-
-    a: int
-    b: int
-    wait: object = None  # plan.exposure.Exposure
-    n: int = 0
-    block: Setpoints | None = None  # the samples as run (run-time t), tags for the reducers
-    ref: np.ndarray | None = None  # (n, 6) C-contiguous
-    ff: np.ndarray | None = None  # (n, 6) aligned acceleration feedforward, or None
-    in_position: object = None
-
-
 def execute(
     stage: Stage,
     sp: Setpoints,
@@ -164,31 +98,32 @@ def execute(
     from maglevctl.plan.compile import MAX_SAMPLES
     from maglevctl.plan.exposure import Schedule
     from maglevctl.run.fused import ChunkReducer  # numba: imported when a run starts, as the kernel is
-    from maglevctl.run.sites import WAIT, SiteTracker, phases
+    from maglevctl.run.sites import SiteTracker
     from maglevctl.sim import Simulator
-    from maglevctl.sim.loop import InPosition, _as_stream
+    from maglevctl.sim.loop import _as_stream
 
     seed = stage.noise.seed if seed is None else int(seed)
     cap = MAX_SAMPLES if max_samples is None else int(max_samples)
     N = len(sp)
     delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
-    exposures = tuple(getattr(sp, "exposures", ()) or ())
+    # a stream cut short (Setpoints.chunk keeps the whole table) holds only its own sites' waits
+    exposures = tuple(e for e in getattr(sp, "exposures", ()) or () if e.sample < N)
     schedule = Schedule(N, exposures, chunk_samples)
     n_sites = max((e.site for e in exposures), default=-1) + 1
     n_sites = max(n_sites, int(sp.chunk(N - 1, N).site.max(initial=-1)) + 1 if N else 0)
+    ahead = 2  # steps the loop may run ahead of the reductions
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
-                    # two buffer sets: chunk k is reduced (what is kept, copied) while k + 1 runs
-                    reuse_buffers=2,
+                    # a step is reduced (what is kept, copied) while up to `ahead` more wait and one runs
+                    reuse_buffers=ahead + 2,
                     # sized for the longest chunk to come, and at least 4 MiB so it gets huge pages
                     buffer_samples=max(RECORD_HUGE_SAMPLES, min(N, chunk_samples)),
                     record="all" if save_every else "pose",  # the rest comes from the kernel's summary
                     error_summary=False)  # the reducer takes the error per statement from the records
-    noise = NoiseStream(sim, min(max(N, 1), chunk_samples))
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
-    sites = SiteTracker(exposures, settle_m, T)
+    sites = SiteTracker(exposures, settle_m, T, n_sites)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
     weight = stage.mass.weight_N
@@ -203,62 +138,51 @@ def execute(
     p_done = 0  # plan samples done
     disagree = []  # sites where the loop's in-position stop and the tracker's rule differ
 
-    def prepare_plan(a: int, b: int, s1: int) -> _Job:
-        """Plan samples [a, b) of the stretch that ends at s1 (a wait, or the stream's end):
-        setpoints and the feedforward, which looks ahead only inside the stretch (what follows
-        a wait depends on when the stage settles; at a wait it rests: zero acceleration)."""
+    def prepare(item):
+        """A schedule item as a job: plan samples [a, b) of the stretch that ends at s1 (a
+        wait, or the stream's end), with setpoints and the feedforward, which looks ahead
+        only inside the stretch (what follows a wait depends on when the stage settles; at a
+        wait it rests: zero acceleration); or a wait."""
+        if item[0] == "wait":
+            e = item[1]
+            c = sp.chunk(e.sample, e.sample + 1)
+            return WaitJob(e, np.array(c.pos[0], dtype=float), e.window(settle_m), c)
+        _, a, b, s1 = item
         c = sp.chunk(a, b)
         ff = None
         if feedforward:
-            look = sp.chunk(a, min(b + delay + 1, s1))
-            acc = look.acc
+            acc = sp.chunk(a, min(b + delay + 1, s1)).acc
             if s1 < N and len(acc) < b - a + delay + 1:  # a wait follows: at rest there
                 acc = np.vstack([acc, np.zeros((b - a + delay + 1 - len(acc), 6))])
             ff = _as_stream("ref_acc", aligned_feedforward(acc, delay, end=N - a)[: b - a], b - a)
         # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not
         # in the worker. ref_vel is unused by the loop; reducer.reduce checks it
         ref = _as_stream("ref_pos", np.ascontiguousarray(c.pos, dtype=float), None)
-        return _Job(a, b, block=c, ref=ref, ff=ff)
+        return PlanJob(a, b, c, ref, ff)
 
-    def prepare_wait(e, n: int, test) -> _Job:
-        """Up to n periods at rest at the site before exposure ``e``."""
-        c = sp.chunk(e.sample, e.sample + 1)
-        pos = np.ascontiguousarray(np.repeat(c.pos, n, axis=0))
-        z = np.zeros((n, 6))
-        rep = (lambda a: np.repeat(a, n)) if n else (lambda a: a[:0])
-        block = Setpoints(np.zeros(n), pos, z, z, z, rep(c.stmt), rep(c.line), rep(c.iteration), rep(c.site),
-                          sp.statements, T, np.zeros(n, bool), exposures)
-        return _Job(e.sample, e.sample, wait=e, n=n, block=block, ref=pos, ff=z if feedforward else None,
-                    in_position=test)
-
-    def send(job: _Job) -> None:
-        n = len(job.ref)
-        nz = noise.take(n)
-        acc = job.ff if job.ff is not None else _NO_FF
-        worker.send(Chunk(job.a, job.b, None, job.block, (job.ref, acc, nz), job.in_position))
-        noise.prefetch(noise.block)
-
-    def reduce(job: _Job, res, g0: int) -> None:
+    def reduce(step: Step, g0: int) -> None:
+        """Fold one step of the loop into the accumulators; g0 is its first run sample."""
         nonlocal best_still, run_still, zoom
+        res, job = step.result, step.job
         n = res.n_steps
-        c = job.block.chunk(0, n)
-        if n < len(job.ref) and job.wait is None:  # a fault: the reducer sees only the samples run
-            _as_stream("ref_vel", job.block.vel, None)
+        if isinstance(job, WaitJob):
+            c = _rest_block(job.block, n, exposures)
+        else:
+            c = job.block.chunk(step.offset, len(job.block))
+            if n < len(step.ref):  # a fault: the reducer sees only the samples run
+                _as_stream("ref_vel", c.vel, None)
+            c = c.chunk(0, n)
         if not n:
             return
         t = (g0 + np.arange(n)) * T  # run time: the waits so far shift the plan
         p = res.power[:n]
-        ref = job.ref[:n]
+        ref = step.ref[:n]
         r = reducer.reduce(res.true[:n], res.measured[:n], ref, np.ascontiguousarray(c.vel), c.stmt,
                            c.iteration, c.approach, p)
         err, meas_err, moving = r.err, r.meas_err, r.moving
         for j, key in enumerate(r.keys.tolist()):
             stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
-        if job.wait is not None:
-            ph = np.full(n, WAIT, np.int8)
-        else:
-            ph = phases(c.site, np.arange(job.a, job.a + n), exposures, n_sites)
-        sites.add(c.site, c.line, ph, ref, err, meas_err, g0)
+        sites.add(c.site, c.line, ref, err, meas_err, g0, -1 if isinstance(job, WaitJob) else job.a + step.offset)
         summ = res.summary  # the kernel's own reductions over every sample of the chunk
         acc_p["sum"] += summ.power_mean_W * summ.n
         acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
@@ -272,94 +196,51 @@ def execute(
             series.add(t=t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
                        control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
         best_still, run_still = _track_standstill(best_still, run_still, g0, moving, meas_err, c, T)
-        zoom = _track_zoom(zoom, g0, err, c.pos, res.true[:n])
+        zoom = _track_zoom(zoom, g0, r.planar_max, r.planar_at, c.pos, res.true[:n])
 
     use_threads = (os.cpu_count() or 1) > 1 if threads is None else bool(threads)
-    worker = LoopThread(sim) if use_threads and N > chunk_samples // 10 else Serial(sim)
-    todo = iter(schedule)
-    pending: list = []  # prepared jobs not yet sent, in run order
-    inflight: list[_Job] = []  # sent, in run order
-
-    def upcoming():
-        """The next job: a prepared _Job, an Exposure (a wait to begin), or None at the end."""
-        if pending:
-            return pending.pop(0)
-        item = next(todo, None)
-        if item is None or item[0] == "wait":
-            return None if item is None else item[1]
-        return prepare_plan(*item[1:])
-
-    def skip(to: int) -> None:
-        """After a timeout: the exposure's samples are not run; drop or trim the plan pieces
-        already prepared below ``to``."""
-        schedule.skip(to)
-        kept = []
-        for j in pending:
-            if isinstance(j, _Job) and j.wait is None and j.a < to:
-                if j.b <= to:
-                    continue
-                k = to - j.a
-                j = _Job(to, j.b, block=j.block.chunk(k, len(j.block)), ref=j.ref[k:],
-                         ff=None if j.ff is None else j.ff[k:])
-            kept.append(j)
-        pending[:] = kept
-
-    wait = None  # (exposure, InPosition, periods waited so far) of the wait under way
-    job = upcoming()
-    stop = False
+    threaded = use_threads and N > chunk_samples // 10
+    block = min(max(N, 1), chunk_samples)
+    machine = Machine(sim, block, cap, feedforward, NoiseFeed(sim, block) if threaded else None)
+    worker = LoopThread(machine, ahead) if threaded else Serial(machine)
+    items = iter(schedule)
+    outstanding = 0  # jobs sent whose last step has not come back
     try:
-        while not stop and (job is not None or inflight):
-            # send while the run's next samples are known: at most two jobs in flight, and
-            # nothing after a wait until it has ended (what follows depends on when)
-            while job is not None and len(inflight) < 2 and not (inflight and inflight[-1].wait is not None):
-                if not isinstance(job, _Job):  # an exposure: its wait for in-position begins
-                    wait = (job, InPosition(job.window(settle_m), job.n_hold), 0)
-                    job = prepare_wait(job, min(job.n_timeout, chunk_samples), wait[1])
-                if sim.step + sum(len(j.ref) for j in inflight) + len(job.ref) > cap:
-                    faults.append(_cap_fault(cap, T, job.block))
-                    stop, job = True, None
+        while True:
+            # keep the machine fed: it runs ahead while this thread reduces
+            while outstanding < ahead + 1:
+                item = next(items, None)
+                if item is None:
                     break
-                send(job)
-                inflight.append(job)
-                job = upcoming() if job.wait is None else None
-                if job is None and inflight[-1].wait is not None:
-                    nxt = upcoming()  # prepared while the wait runs, as if it settles (skip() trims it)
-                    if nxt is not None:
-                        pending.insert(0, nxt)
-            if not inflight:
+                worker.send(prepare(item))
+                outstanding += 1
+            if not outstanding:
                 break
-            cur = inflight.pop(0)
-            res = worker.receive()
-            n, g0 = res.n_steps, g_done
-            if cur.wait is not None:
-                noise.give_back(len(cur.ref) - n)
-            reduce(cur, res, g0)
+            step = worker.receive()
+            outstanding -= step.final
+            if step.capped:
+                faults.append(_cap_fault(cap, T, step.job.block))
+                break
+            if step.result is None:  # skipped: inside a timed-out site's exposure
+                continue
+            g0, n = g_done, step.result.n_steps
             g_done += n
-            if cur.wait is None:
-                p_done = cur.a + n
-            for f in res.faults:
-                i = min(max(int(f.sample) - g0, 0), max(len(cur.block) - 1, 0))
+            reduce(step, g0)
+            if isinstance(step.job, PlanJob):
+                p_done = step.job.a + step.offset + n
+            elif step.reached and sites.open_count < step.job.exposure.n_hold:  # the tracker's rule agrees?
+                disagree.append(step.job.exposure.site)
+            for f in step.result.faults:
+                i = min(max(int(f.sample) - g0, 0), max(n - 1, 0))
+                line = step.job.block.line
                 faults.append({"t_s": _secs(int(f.sample), T), "what": f.what, "axis": f.axis, "motor": f.motor,
                                "value": float(f.value), "limit": float(f.limit),
-                               "line": int(cur.block.line[i]) if len(cur.block) else -1})
-            if res.faults or (cur.wait is None and n < len(cur.ref)):
-                stop = True
+                               "line": int(line[min(step.offset + i, len(line) - 1)] if isinstance(step.job, PlanJob)
+                                           else line[0]) if len(line) else -1})
+            if step.stopped:
                 break
             if progress:
                 progress(p_done, N)
-            if cur.wait is not None:
-                e, test, done_before = wait
-                waited = done_before + n
-                if test.reached:
-                    if sites.open_count < e.n_hold:  # the tracker's rule must agree with the loop's
-                        disagree.append(e.site)
-                    wait, job = None, upcoming()
-                elif waited >= e.n_timeout:  # never in position: nothing exposed, move on
-                    skip(e.end)
-                    wait, job = None, upcoming()
-                else:  # the wait goes on in another piece
-                    wait = (e, test, waited)
-                    job = prepare_wait(e, min(e.n_timeout - waited, chunk_samples), test)
     finally:
         worker.close()
     best_still, _ = _track_standstill(best_still, run_still, g_done, np.ones(1, bool), None, None, T, flush=True)
@@ -407,7 +288,13 @@ def execute(
     )
 
 
-_NO_FF = np.zeros((1, 6))  # what the loop reads without feedforward (Simulator.inputs)
+def _rest_block(site_block: Setpoints, n: int, exposures) -> Setpoints:
+    """n samples at rest with the tags of ``site_block``'s one sample (a wait for in-position)."""
+    c = site_block
+    pos = np.repeat(c.pos, n, axis=0)
+    z = np.zeros((n, 6))
+    return Setpoints(np.zeros(n), pos, z, z, z, np.repeat(c.stmt, n), np.repeat(c.line, n), np.repeat(c.iteration, n),
+                     np.repeat(c.site, n), c.statements, c.sample_period_s, np.zeros(n, bool), exposures)
 
 
 def _secs(n: int, T: float) -> float:
@@ -424,18 +311,15 @@ ZOOM_HALF = 500
 """Samples kept either side of the largest planar error (0.1 s at 5 kHz) for the plot's zoom."""
 
 
-def _track_zoom(best: dict | None, offset: int, err, ref, true) -> dict | None:
-    """Keep the full-rate setpoint and actual (x, y) around the largest planar error so far:
-    {"emax", "sample", "k" (its row), "ref", "true" ((m, 2) m)}. The decimated trace is too
-    sparse at speed (a point every few ms) to show the error vector itself."""
-    if not len(err):
+def _track_zoom(best: dict | None, offset: int, emax: float, k: int, ref, true) -> dict | None:
+    """Keep the full-rate setpoint and actual (x, y) around the largest planar error so far
+    (``emax`` at row ``k`` of this chunk): {"emax", "sample", "k" (its row), "ref", "true"
+    ((m, 2) m)}. The decimated trace is too sparse at speed (a point every few ms) to show
+    the error vector itself."""
+    if not len(ref) or (best is not None and not emax > best["emax"]):
         return best
-    ep = np.hypot(err[:, 0], err[:, 1])
-    k = int(np.argmax(ep))
-    if best is not None and not ep[k] > best["emax"]:
-        return best
-    lo, hi = max(0, k - ZOOM_HALF), min(len(ep), k + ZOOM_HALF + 1)
-    return {"emax": float(ep[k]), "sample": offset + k, "k": k - lo,
+    lo, hi = max(0, k - ZOOM_HALF), min(len(ref), k + ZOOM_HALF + 1)
+    return {"emax": emax, "sample": offset + k, "k": k - lo,
             "ref": np.array(ref[lo:hi, :2]), "true": np.array(true[lo:hi, :2])}
 
 
@@ -459,7 +343,7 @@ def _track_standstill(best, run, offset, moving, meas_err, block, T, flush=False
     if flush:
         return close(run, best), None
     still = ~moving
-    edges = np.flatnonzero(np.diff(np.r_[False, still, False].astype(np.int8)))
+    edges = np.flatnonzero(np.diff(np.concatenate(([False], still, [False])).astype(np.int8)))
     starts, ends = edges[::2], edges[1::2]
     if run is not None and (len(starts) == 0 or starts[0] > 0):
         best, run = close(run, best), None

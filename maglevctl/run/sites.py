@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 NONE, MOVE, WAIT, EXPOSE, DWELL = 0, 1, 2, 3, 4
+_NO_PHASE = np.zeros(0, np.int8)
 
 # state st[...] (float64) of the open site
 _SITE, _LINE, _NMOVE, _NSETTLE, _NEXP, _COUNT, _OPEN, _START, _REFX, _REFY = range(10)
@@ -58,12 +59,14 @@ def _finish(st, out, j):
 
 
 @njit(cache=True, nogil=True)
-def _site_pass(site, line, phase, ref, err, meas_err, g0, win, hold, st, out):
+def _site_pass(site, line, phase, a, ref, err, meas_err, g0, win, hold, pstart, pend, pkind, st, out):
     """Advance the open-site state ``st`` over one chunk; finished sites go to ``out`` rows,
-    returns how many. site, line, phase (n,) int; ref, err, meas_err (n, 6); g0 the run
-    sample of the chunk's first row; win (S, 6), hold (S,) per site index (the in-position
-    test)."""
+    returns how many. site, line (n,) int; ref, err, meas_err (n, 6); g0 the run sample of
+    the chunk's first row; win (S, 6), hold (S,) per site index (the in-position test). The
+    phase of row k is phase[k] when ``phase`` has rows; else WAIT when a < 0, else that of
+    plan sample a + k by the tables pstart, pend, pkind (S,) (Phases)."""
     n_out = 0
+    given = phase.shape[0] > 0
     for k in range(site.shape[0]):
         s = site[k]
         if s != st[_SITE]:
@@ -76,7 +79,16 @@ def _site_pass(site, line, phase, ref, err, meas_err, g0, win, hold, st, out):
             st[_START] = -1.0
         if s < 0:
             continue
-        ph = phase[k]
+        if given:
+            ph = phase[k]
+        elif a < 0:
+            ph = WAIT
+        elif a + k < pstart[s]:
+            ph = MOVE
+        elif a + k < pend[s]:
+            ph = pkind[s]
+        else:
+            ph = NONE
         st[_REFX] = ref[k, 0]
         st[_REFY] = ref[k, 1]
         if ph == MOVE:
@@ -146,10 +158,11 @@ class SiteTracker:
     sites whose program gives none; period_s: the control period.
     """
 
-    def __init__(self, exposures, window_m: float, period_s: float):
+    def __init__(self, exposures, window_m: float, period_s: float, n_sites: int = 0):
         self.T = float(period_s)
         self.window_m = float(window_m)
-        top = max((e.site for e in exposures), default=-1) + 1
+        top = max(max((e.site for e in exposures), default=-1) + 1, int(n_sites))
+        self.phases = Phases(exposures, top)
         self._win = np.full((top, 6), np.inf)
         self._hold = np.zeros(top)
         self.by_site = {e.site: e for e in exposures}
@@ -161,15 +174,19 @@ class SiteTracker:
         self._st[_SITE] = -1.0
         self._out = np.empty((0, _NOUT))
 
-    def add(self, site, line, phase, ref, err, meas_err, g0: int) -> None:
-        """site, line, phase (n,) int; ref, err, meas_err (n, 6); g0: run sample of row 0."""
+    def add(self, site, line, ref, err, meas_err, g0: int, plan_start: int = -1, phase=None) -> None:
+        """site, line (n,) int; ref, err, meas_err (n, 6); g0: the run sample of row 0. The rows
+        are plan samples plan_start, plan_start + 1, ... (their phases from the exposure table),
+        or with plan_start -1 a wait for in-position; ``phase`` (n,) gives them explicitly."""
         n = len(site)
         if n == 0:
             return
         if len(self._out) < n + 1:
             self._out = np.empty((n + 1, _NOUT))
-        k = _site_pass(np.asarray(site), np.asarray(line), np.asarray(phase, dtype=np.int8), ref, err, meas_err,
-                       int(g0), self._win, self._hold, self._st, self._out)
+        ph = _NO_PHASE if phase is None else np.asarray(phase, dtype=np.int8)
+        P = self.phases
+        k = _site_pass(np.asarray(site), np.asarray(line), ph, int(plan_start), ref, err, meas_err, int(g0),
+                       self._win, self._hold, P.start, P.end, P.kind, self._st, self._out)
         self._collect(k)
 
     @property
@@ -225,18 +242,28 @@ class SiteTracker:
                 focus_m=e.focus_m if e is not None else 0.0, beyond=tuple(beyond)))
 
 
-def phases(site: np.ndarray, plan_index: np.ndarray, exposures, n_sites: int) -> np.ndarray:
-    """(n,) int8 phase of plan samples: MOVE for a site's samples before its exposure, EXPOSE
-    or DWELL inside it, NONE outside sites and after an exposure (the stream's last sample)."""
-    start = np.full(n_sites + 1, np.iinfo(np.int64).max, np.int64)
-    end = np.full(n_sites + 1, np.iinfo(np.int64).max, np.int64)
-    kind = np.full(n_sites + 1, EXPOSE, np.int8)
-    for e in exposures:
-        start[e.site], end[e.site] = e.sample, e.end
-        kind[e.site] = DWELL if e.fixed else EXPOSE
-    s = np.where(site >= 0, site, n_sites)
-    out = np.where(site >= 0, MOVE, NONE).astype(np.int8)
-    inside = (plan_index >= start[s]) & (site >= 0)
-    out[inside] = kind[s][inside]
-    out[(plan_index >= end[s]) & (site >= 0)] = NONE
-    return out
+class Phases:
+    """The phase of plan samples (module docstring), from the exposure table, built once:
+    MOVE for a site's samples before its exposure, EXPOSE or DWELL inside it, NONE outside
+    sites and after an exposure (the stream's last sample)."""
+
+    def __init__(self, exposures, n_sites: int):
+        big = np.iinfo(np.int64).max
+        self.start = np.full(n_sites + 1, big, np.int64)
+        self.end = np.full(n_sites + 1, big, np.int64)
+        self.kind = np.full(n_sites + 1, EXPOSE, np.int64)
+        for e in exposures:
+            self.start[e.site], self.end[e.site] = e.sample, e.end
+            self.kind[e.site] = DWELL if e.fixed else EXPOSE
+        self.none = n_sites
+
+    def of(self, site: np.ndarray, a: int) -> np.ndarray:
+        """(n,) int8 phases of plan samples a .. a + n - 1 whose site indices are ``site``."""
+        k = np.arange(a, a + len(site))
+        on = site >= 0
+        s = np.where(on, site, self.none)
+        out = on.astype(np.int8)  # MOVE == 1
+        inside = on & (k >= self.start[s])
+        out[inside] = self.kind[s[inside]].astype(np.int8)
+        out[on & (k >= self.end[s])] = NONE
+        return out
