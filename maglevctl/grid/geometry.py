@@ -128,10 +128,15 @@ def complete_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
     return ok
 
 
+def reaches_radius(cx, cy, w: float, h: float, radius: float) -> np.ndarray:
+    """True where the w x h rectangle centred at (cx, cy) comes closer than ``radius`` to the centre."""
+    return _point_rect_distance(0.0, 0.0, cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h) < radius
+
+
 def touches_wafer_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
     """True where the field touches the wafer (disc above the flat; the notch is ignored)."""
-    x0, x1, y0, y1 = cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h
-    ok = _point_rect_distance(0.0, 0.0, x0, x1, y0, y1) < wafer.radius_m
+    y1 = cy + 0.5 * h
+    ok = reaches_radius(cx, cy, w, h, wafer.radius_m)
     if wafer.flat_y_m is not None:
         ok &= y1 > wafer.flat_y_m
     return ok

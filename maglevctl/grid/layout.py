@@ -21,6 +21,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from maglevctl.grid.dies import PARTIAL_POLICIES, DieGrid, complete_dies, die_grid, exposed_die_counts
 from maglevctl.grid.geometry import (  # noqa: F401  (re-exported: the layout's public names)
     NOTCH_DEPTH_M,
     GridError,
@@ -43,29 +44,39 @@ _NOMINAL_TOL_M = 0.5e-3  # a diameter within 0.5 mm of a nominal size takes that
 OFFSET_MODES = ("auto", "center", "half", "half-x", "half-y")
 ORDERS = ("raster", "serpentine", "fastest")
 _FINE_STEPS = 32  # --offset auto also tries a 32 x 32 grid of offsets over one pitch cell, then refines
+_SEARCH_DIE_TESTS = 4e7
+"""Die tests an ``--offset auto`` search with dies may make (a few seconds): a field of many dies
+searches a coarser grid (:func:`search_steps`) rather than for minutes."""
 
 
 @dataclass(frozen=True, slots=True)
 class Site:
-    """One exposure site: cell index and centre position (m, stage coordinates)."""
+    """One field: cell index, centre position (m, stage coordinates), whether it is partial
+    (touches the wafer without being complete) and how many complete dies it holds."""
 
     col: int
     row: int
     x_m: float
     y_m: float
+    partial: bool = False
+    dies: int = 1
 
 
 @dataclass(slots=True)
 class WaferLayout:
-    """A planned wafer: complete fields in exposure order and the numbers that go with them.
+    """A planned wafer: exposed fields in exposure order and the numbers that go with them.
 
-    ``sites`` are the reachable complete fields in exposure order (stage coordinates);
-    ``unreachable`` the complete fields whose position lies outside the stage travel, in
-    raster order: they are in no exposure order and in no move time. ``count`` is every
-    complete field, reachable or not. ``partial`` are the fields that touch the wafer without
-    being complete. ``move_time_s`` is the total of the compiler's move times between
-    consecutive sites of ``order``; ``move_times_s`` holds the same total for every order that
-    was evaluated, so the orders can be compared.
+    The *exposed* fields are the complete ones and, with ``partial_policy == "expose"``, the
+    partial fields that hold at least one complete die. ``sites`` are the reachable exposed
+    fields in exposure order (stage coordinates); ``unreachable`` the exposed fields whose
+    position lies outside the stage travel, in raster order: they are in no exposure order and
+    in no move time. ``partial`` are all the fields that touch the wafer without being
+    complete, exposed or not, each with its complete dies (``Site.dies``). ``count`` is every
+    complete field, reachable or not; ``die_count`` every complete die on an exposed field.
+    ``move_time_s`` is the total of the compiler's move times between consecutive sites of
+    ``order``; ``move_times_s`` holds the same total for every order that was evaluated, so
+    the orders can be compared. ``offset_counts`` are complete fields per offset tried, or
+    complete dies on exposed fields when dies are given (``offset_metric``).
     """
 
     wafer: Wafer
@@ -74,7 +85,7 @@ class WaferLayout:
     pitch_m: tuple[float, float]
     offset_m: tuple[float, float]
     offset_mode: str  # "center", "half-x", "half-y", "half", "search" or "given"
-    offset_counts: dict[str, int]  # complete-field count of each offset tried
+    offset_counts: dict[str, int]  # complete fields (or dies, see offset_metric) of each offset tried
     wafer_offset_m: tuple[float, float]
     sites: list[Site]
     partial: list[Site]
@@ -84,12 +95,32 @@ class WaferLayout:
     move_times_s: dict[str, float]
     dpw_estimate: float
     travel_m: tuple[tuple[float, float], tuple[float, float]]  # ((xmin, xmax), (ymin, ymax))
+    dies: DieGrid  # the dies in a field; DieGrid.of_field when no die size was given
+    partial_policy: str  # "skip" or "expose"
+    offset_metric: str  # what offset_counts count: "fields" or "dies"
+    offset_steps: int  # grid steps per axis of the auto search (32, fewer for many dies), 0 without a search
+    dpw_pitch_m: tuple[float, float]  # the pitch whose area the DPW estimate divides by
     solver: str = ""  # how the order was found (for fastest: the solver and whether it improved)
 
     @property
+    def exposed(self) -> list[Site]:
+        """Every exposed field: the ordered sites, then the unreachable ones."""
+        return self.sites + self.unreachable
+
+    @property
     def count(self) -> int:
-        """Complete fields: the ordered sites plus the unreachable ones."""
-        return len(self.sites) + len(self.unreachable)
+        """Complete fields, reachable or not."""
+        return sum(not s.partial for s in self.exposed)
+
+    @property
+    def die_count(self) -> int:
+        """Complete dies on the exposed fields, reachable or not."""
+        return sum(s.dies for s in self.exposed)
+
+    @property
+    def exposed_partial(self) -> list[Site]:
+        """The partial fields that are exposed, in the order of ``exposed``."""
+        return [s for s in self.exposed if s.partial]
 
     def require_reachable(self) -> None:
         """Raise GridError when any site lies outside the stage travel."""
@@ -103,7 +134,8 @@ def unreachable_message(layout: WaferLayout) -> str:
     fits = layout.wafer.diameter_m <= min(x1 - x0, y1 - y0)
     what = "wafer placed off the stage" if fits else "wafer too big for the stage"
     return (
-        f"{what}: {len(layout.unreachable)} of {layout.count} complete fields "
+        f"{what}: {len(layout.unreachable)} of {len(layout.exposed)} "
+        f"{'complete' if layout.partial_policy == 'skip' else 'exposed'} fields "
         f"lie outside the stage travel x [{x0 * 1e3:g}, {x1 * 1e3:g}] mm, y [{y0 * 1e3:g}, {y1 * 1e3:g}] mm "
         f"(wafer centre at {layout.wafer_offset_m[0] * 1e3:g}, {layout.wafer_offset_m[1] * 1e3:g} mm)"
     )
@@ -137,8 +169,12 @@ _COUNT_BLOCK = 1 << 21
 """Offsets x cells evaluated at once by count_complete (2 M: about 16 MB per temporary)."""
 
 
-def count_complete(wafer: Wafer, offsets: np.ndarray, pitch, field_wh) -> np.ndarray:
+def count_complete(wafer: Wafer, offsets: np.ndarray, pitch, field_wh, dies: DieGrid | None = None,
+                   partial: str = "skip") -> np.ndarray:
     """Complete-field count for each (dx, dy) row of ``offsets`` (k, 2), all in [0, pitch).
+
+    With ``dies`` it is the count of complete dies on the fields that ``partial`` exposes
+    (:func:`maglevctl.grid.dies.exposed_die_counts`), which ``--offset auto`` then maximises.
 
     Offsets go in blocks of at most _COUNT_BLOCK offset-cell pairs: all 1024 search offsets
     against the 1e5 cells of a narrow field at once would need gigabytes.
@@ -151,7 +187,10 @@ def count_complete(wafer: Wafer, offsets: np.ndarray, pitch, field_wh) -> np.nda
         o = offsets[a:a + step]
         cx = o[:, :1] + c[None, :] * pitch[0]
         cy = o[:, 1:] + r[None, :] * pitch[1]
-        out[a:a + step] = complete_mask(wafer, cx, cy, *field_wh).sum(axis=1)
+        if dies is None:
+            out[a:a + step] = complete_mask(wafer, cx, cy, *field_wh).sum(axis=1)
+        else:
+            out[a:a + step] = exposed_die_counts(wafer, cx, cy, field_wh, dies, partial)
     return out
 
 
@@ -222,31 +261,56 @@ def _mm(v) -> str:
     return f"{f * 1e3:g} mm" if math.isfinite(f) else repr(v)
 
 
-def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, float], str, dict[str, int]]:
+def search_steps(wafer: Wafer, pitch, dies: DieGrid | None, partial: str) -> int:
+    """Grid steps per axis for ``--offset auto``: 32, or fewer (down to 4) when each offset costs
+    many die tests (partial fields exposed, many dies per field), so the search stays bounded.
+
+    The partial fields near the usable circle are a band about two cells wide along it:
+    roughly 2 pi R_usable (1/px + 1/py) cells, each tested die by die; one search with n steps
+    counts n^2 + n^2 + 4 offsets (grid, refinement, the four standard ones).
+    """
+    if dies is None or dies.is_field or partial != "expose":
+        return _FINE_STEPS
+    band = 2.0 * math.pi * wafer.usable_radius_m * (1.0 / pitch[0] + 1.0 / pitch[1])
+    per_offset = max(1.0, band * dies.per_field)
+    n = _FINE_STEPS
+    while n > 4 and (2 * n * n + 4) * per_offset > _SEARCH_DIE_TESTS:
+        n //= 2
+    return n
+
+
+def choose_offset(wafer: Wafer, pitch, field_wh, offset, dies: DieGrid | None = None,
+                  partial: str = "skip", steps: int = _FINE_STEPS) -> tuple[tuple[float, float], str, dict[str, int]]:
     """The grid offset (m), the name of the candidate it came from, and the counts tried.
 
     ``auto`` counts the four standard candidates, then a 32 x 32 grid over one pitch cell and
-    a 16 x 16 refinement around its four best offsets;
+    a 16 x 16 refinement around its four best offsets (``steps`` x ``steps`` and half that when
+    ``steps`` is below 32);
     a searched offset replaces the best standard one only when it gives strictly more fields
     (ties keep the first standard candidate in the order centre, half-x, half-y, half).
+    With ``dies`` every count is of complete dies on the exposed fields (``count_complete``).
     """
     std = _standard_offsets(pitch)
+
+    def count(offsets):
+        return count_complete(wafer, offsets, pitch, field_wh, dies, partial)
+
     if isinstance(offset, str):
         if offset not in OFFSET_MODES:
             raise GridError(f"offset must be one of {', '.join(OFFSET_MODES)} or (dx, dy), got {offset!r}")
         if offset != "auto":
-            n = int(count_complete(wafer, np.array([std[offset]]), pitch, field_wh)[0])
+            n = int(count(np.array([std[offset]]))[0])
             return std[offset], offset, {offset: n}
         names = list(std)
-        counts = count_complete(wafer, np.array([std[k] for k in names]), pitch, field_wh)
+        counts = count(np.array([std[k] for k in names]))
         tried = {k: int(n) for k, n in zip(names, counts)}
         best = names[int(np.argmax(counts))]  # argmax keeps the first of equals
-        f = (np.arange(_FINE_STEPS) + 0.5) / _FINE_STEPS
+        f = (np.arange(steps) + 0.5) / steps
         grid = np.stack(np.meshgrid(f * pitch[0], f * pitch[1], indexing="xy"), axis=-1).reshape(-1, 2)
-        fine = count_complete(wafer, grid, pitch, field_wh)
+        fine = count(grid)
         # among the best offsets take one inside its plateau: the count must hold on the
         # 8 neighbouring grid offsets too (periodic), so a tiny shift loses no field
-        g = fine.reshape(_FINE_STEPS, _FINE_STEPS)
+        g = fine.reshape(steps, steps)
         worst = g.copy()
         for sy in (-1, 0, 1):
             for sx in (-1, 0, 1):
@@ -255,11 +319,12 @@ def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, f
         found, n_found = (float(grid[k, 0]), float(grid[k, 1])), int(fine[k])
         # refine: a plateau of more fields can be narrower than one grid step, so search a
         # finer 16 x 16 grid over +-1 step around the best few grid offsets
-        step = np.array([pitch[0], pitch[1]]) / _FINE_STEPS
-        loc = np.stack(np.meshgrid(np.linspace(-1, 1, 16), np.linspace(-1, 1, 16), indexing="xy"), axis=-1).reshape(-1, 2)
+        step = np.array([pitch[0], pitch[1]]) / steps
+        nr = 16 if steps >= _FINE_STEPS else max(2, steps // 2)
+        loc = np.stack(np.meshgrid(np.linspace(-1, 1, nr), np.linspace(-1, 1, nr), indexing="xy"), axis=-1).reshape(-1, 2)
         for c in np.argsort(-fine, kind="stable")[:4]:
             pts = np.mod(grid[c] + loc * step, [pitch[0], pitch[1]])
-            n = count_complete(wafer, pts, pitch, field_wh)
+            n = count(pts)
             j = int(np.argmax(n))
             if n[j] > n_found:
                 found, n_found = (float(pts[j, 0]), float(pts[j, 1])), int(n[j])
@@ -275,23 +340,34 @@ def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, f
         raise GridError(f"offset must be finite, got {offset!r}")
     # counted through the same path as the candidates: reduce into [0, pitch) first
     red = np.array([[dx % pitch[0], dy % pitch[1]]])
-    return (dx, dy), "given", {"given": int(count_complete(wafer, red, pitch, field_wh)[0])}
+    return (dx, dy), "given", {"given": int(count(red)[0])}
 
 
-def layout_cells(wafer: Wafer, pitch, field_wh, offset) -> tuple[list[tuple[int, int, float, float]], list[tuple[int, int, float, float]]]:
-    """(complete, partial) cells as (col, row, cx, cy) in wafer coordinates, row-major from the
-    bottom row, left to right."""
+Cell = tuple[int, int, float, float, int]
+"""(col, row, cx, cy, complete dies): a cell of the layout, centre in wafer coordinates (m)."""
+
+
+def layout_cells(wafer: Wafer, pitch, field_wh, offset, dies: DieGrid) -> tuple[list[Cell], list[Cell]]:
+    """(complete, partial) cells, row-major from the bottom row, left to right, each with the
+    number of complete dies it holds (``dies.per_field`` for a complete field)."""
     c, r = _cells(wafer, offset, pitch, field_wh)
     cx = offset[0] + c * pitch[0]
     cy = offset[1] + r * pitch[1]
     comp = complete_mask(wafer, cx, cy, *field_wh)
     touch = touches_wafer_mask(wafer, cx, cy, *field_wh) & ~comp
-    pick = lambda m: [(int(c[i]), int(r[i]), float(cx[i]), float(cy[i])) for i in np.flatnonzero(m)]
+    held = np.zeros(len(c), dtype=np.int64)
+    held[comp] = dies.per_field
+    if not dies.is_field:  # a field that is its own die holds none unless complete
+        held[touch] = complete_dies(wafer, cx[touch], cy[touch], dies)
+    pick = lambda m: [(int(c[i]), int(r[i]), float(cx[i]), float(cy[i]), int(held[i])) for i in np.flatnonzero(m)]
     return pick(comp), pick(touch)
 
 
 MAX_CELLS = 300_000
 """Cap on the grid cells a layout examines (about a 300 mm wafer with 0.55 mm fields), so memory stays small."""
+MAX_DIES = 2_000_000
+"""Cap on the dies of those cells (cells x dies per field): the E142 die map and the die list
+stay tens of MB."""
 
 
 def plan_wafer(
@@ -306,6 +382,9 @@ def plan_wafer(
     order: str = "raster",
     wafer_offset_m: Sequence[float] = (0.0, 0.0),
     *,
+    die_m=None,
+    die_scribe_m: float = 0.0,
+    partial: str = "skip",
     compare: bool = False,
     cost: Callable[[Site, Site], float] | None = None,
     time_limit_s: float = 2.0,
@@ -316,7 +395,11 @@ def plan_wafer(
     flat for 50-150 mm wafers, a notch for 200 and 300 mm, none otherwise), "none" or a chord
     length (m). ``offset`` is "auto", "center", "half", "half-x", "half-y" or (dx, dy) (m),
     the centre of cell (0, 0) relative to the wafer centre. ``wafer_offset_m`` places the
-    wafer centre on the stage. ``cost`` is the pair move time (Site, Site) -> s; by default
+    wafer centre on the stage. ``die_m`` ((w, h), one length or None: the field is one die)
+    and ``die_scribe_m`` lay out the dies in the field (:mod:`maglevctl.grid.dies`);
+    ``partial`` is the partial-field policy, "skip" or "expose" (a partial field holding at
+    least one complete die is exposed). With dies, ``offset="auto"`` maximises the complete
+    dies on the exposed fields. ``cost`` is the pair move time (Site, Site) -> s; by default
     the compiler's own jerk-limited line move (``maglevctl.plan.ptp.line_move_duration``).
     With ``compare`` the move time of every order is computed (``fastest`` runs a fixed
     routing search capped at ``time_limit_s``), otherwise only raster, serpentine and ``order``.
@@ -341,21 +424,33 @@ def plan_wafer(
         wox, woy = (float(v) for v in wafer_offset_m)
     except (TypeError, ValueError):
         raise GridError(f"wafer offset must be a (dx, dy) pair, got {wafer_offset_m!r}") from None
+    if partial not in PARTIAL_POLICIES:
+        raise GridError(f"partial must be one of {', '.join(PARTIAL_POLICIES)}, got {partial!r}")
+    dies = die_grid((w, h), die_m, die_scribe_m)
 
     pitch = (w + scribe_m, h + scribe_m)
     cells = (diameter_m / pitch[0] + 2) * (diameter_m / pitch[1] + 2)
     if cells > MAX_CELLS:
         raise GridError(f"a {w * 1e3:g} x {h * 1e3:g} mm field on a {diameter_m * 1e3:g} mm wafer gives about "
                         f"{cells:.3g} cells; at most {MAX_CELLS:,} are laid out (fields of a few mm and up are usual)")
-    off, mode, tried = choose_offset(wafer, pitch, (w, h), offset)
-    complete, partial = layout_cells(wafer, pitch, (w, h), off)
-    if not complete:
+    if cells * dies.per_field > MAX_DIES:
+        raise GridError(f"{dies.per_field:,} dies per field on about {cells:.3g} cells give about "
+                        f"{cells * dies.per_field:.3g} dies; at most {MAX_DIES:,} are laid out")
+    by_die = None if dies.is_field else dies
+    steps = search_steps(wafer, pitch, by_die, partial)
+    off, mode, tried = choose_offset(wafer, pitch, (w, h), offset, by_die, partial, steps)
+    complete, partial_cells = layout_cells(wafer, pitch, (w, h), off, dies)
+    to_site = lambda t, p: Site(t[0], t[1], t[2] + wox, t[3] + woy, p, t[4])
+    edge = [to_site(t, True) for t in partial_cells]
+    sites = [to_site(t, False) for t in complete]
+    if partial == "expose":
+        sites += [s for s in edge if s.dies > 0]
+    if not sites:
+        held = "" if partial == "skip" or dies.is_field else " and no partial field holds a complete die"
         raise GridError(
             f"no complete {w * 1e3:g} x {h * 1e3:g} mm field fits on the {wafer.diameter_m * 1e3:g} mm wafer "
-            f"with {wafer.edge_m * 1e3:g} mm edge exclusion (usable radius {wafer.usable_radius_m * 1e3:g} mm)"
+            f"with {wafer.edge_m * 1e3:g} mm edge exclusion (usable radius {wafer.usable_radius_m * 1e3:g} mm){held}"
         )
-    to_site = lambda t: Site(t[0], t[1], t[2] + wox, t[3] + woy)
-    sites = [to_site(t) for t in complete]
     lim = stage.limits
     travel = ((lim.x.min, lim.x.max), (lim.y.min, lim.y.max))
     tol = 1e-12  # 1 pm: a site on the travel limit stays reachable despite float rounding
@@ -374,6 +469,7 @@ def plan_wafer(
     orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))
     result = ordering.order_sites(reachable, orders, cost, time_limit_s=time_limit_s)
     path = result.paths[order]
+    dpw_pitch = pitch if dies.is_field else dies.pitch_m  # gross dies: the die pitch, when there are dies
     return WaferLayout(
         wafer=wafer,
         field_m=(w, h),
@@ -384,12 +480,17 @@ def plan_wafer(
         offset_counts=tried,
         wafer_offset_m=(wox, woy),
         sites=path,
-        partial=[to_site(t) for t in partial],
+        partial=edge,
         unreachable=unreachable,
         order=order,
         move_time_s=result.times_s[order],
         move_times_s=dict(result.times_s),
-        dpw_estimate=dpw_estimate(2.0 * wafer.usable_radius_m, pitch[0] * pitch[1]),
+        dpw_estimate=dpw_estimate(2.0 * wafer.usable_radius_m, dpw_pitch[0] * dpw_pitch[1]),
         travel_m=travel,
+        dies=dies,
+        partial_policy=partial,
+        offset_metric="fields" if dies.is_field else "dies",
+        offset_steps=steps if offset == "auto" else 0,
+        dpw_pitch_m=dpw_pitch,
         solver=result.solver,
     )
