@@ -190,3 +190,35 @@ def test_many_dies_search_a_coarser_grid_and_stay_exact(stage):
 def test_too_many_dies_are_refused(stage):
     with pytest.raises(GridError, match=r"2,500 dies per field .* at most 2,000,000 are laid out"):
         plan_wafer(stage, 300 * mm, 10 * mm, die_m=0.2 * mm)
+
+
+def _mask_count(wafer, offsets, pitch, field_wh):
+    """The complete-field count by the full mask over every cell (the reference of the row counter)."""
+    from maglevctl.grid.count import _cells
+    from maglevctl.grid.geometry import complete_mask
+
+    c, r = _cells(wafer, (0.0, 0.0), pitch, field_wh)
+    cx = offsets[:, :1] + c[None, :] * pitch[0]
+    cy = offsets[:, 1:] + r[None, :] * pitch[1]
+    return complete_mask(wafer, cx, cy, *field_wh).sum(axis=1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(D=st.sampled_from([50, 75, 100, 150, 200, 300]), edge=st.sampled_from([0.0, 0.5, 3.0, 5.0]),
+       shape=st.sampled_from(["none", "auto", "notch"]), fw=st.floats(1.0, 30.0), fh=st.floats(1.0, 30.0),
+       scribe=st.sampled_from([0.0, 0.1, 0.25]), seed=st.integers(0, 2**16))
+def test_row_counter_equals_the_full_mask(D, edge, shape, fw, fh, scribe, seed):
+    """count_complete counts fields row by row; it must agree with the mask on every cell,
+    including the round offsets (centre, half) where corners land exactly on the circle."""
+    import numpy as np
+
+    from maglevctl.grid.count import count_complete
+    from maglevctl.grid.layout import resolve_wafer
+
+    wafer = resolve_wafer(D * mm, edge * mm, "none" if shape == "notch" else shape, shape == "notch")
+    pitch = ((fw + scribe) * mm, (fh + scribe) * mm)
+    rng = np.random.default_rng(seed)
+    offs = np.vstack([[[0.0, 0.0], [pitch[0] / 2, 0.0], [0.0, pitch[1] / 2], [pitch[0] / 2, pitch[1] / 2]],
+                      rng.uniform(0, 1, size=(12, 2)) * pitch])
+    field = (fw * mm, fh * mm)
+    assert count_complete(wafer, offs, pitch, field).tolist() == _mask_count(wafer, offs, pitch, field).tolist()

@@ -122,10 +122,11 @@ def test_a_narrow_field_grid_runs_in_bounded_memory():
 
 
 def test_blocked_offset_counts_equal_one_block(stage, monkeypatch):
+    from maglevctl.grid import count as C
     from maglevctl.grid import layout as L
 
     wafer = L.resolve_wafer(100 * mm, 3 * mm, "auto", False)
     offs = np.array([[0.0, 0.0], [1 * mm, 2 * mm], [5 * mm, 5 * mm], [9.9 * mm, 0.1 * mm]])
     whole = L.count_complete(wafer, offs, (10 * mm, 10 * mm), (10 * mm, 10 * mm))
-    monkeypatch.setattr(L, "_COUNT_BLOCK", 1)  # one offset per block
+    monkeypatch.setattr(C, "_COUNT_BLOCK", 1)  # one offset per block
     assert np.array_equal(L.count_complete(wafer, offs, (10 * mm, 10 * mm), (10 * mm, 10 * mm)), whole)

@@ -21,7 +21,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from maglevctl.grid.dies import PARTIAL_POLICIES, DieGrid, complete_dies, die_grid, exposed_die_counts
+from maglevctl.grid.count import _cells, count_complete  # noqa: F401  (count_complete: re-exported)
+from maglevctl.grid.dies import PARTIAL_POLICIES, DieGrid, complete_dies, die_grid
 from maglevctl.grid.geometry import (  # noqa: F401  (re-exported: the layout's public names)
     NOTCH_DEPTH_M,
     GridError,
@@ -151,49 +152,6 @@ def dpw_estimate(usable_diameter_m: float, pitch_area_m2: float) -> float:
     return math.pi * d * d / (4.0 * s) - math.pi * d / math.sqrt(2.0 * s)
 
 
-def _cell_range(radius: float, offset: float, pitch: float, size: float) -> np.ndarray:
-    """Every cell index whose field could touch [-radius, radius] along one axis."""
-    lo = math.floor((-radius - 0.5 * size - offset) / pitch) - 1
-    hi = math.ceil((radius + 0.5 * size - offset) / pitch) + 1
-    return np.arange(lo, hi + 1)
-
-
-def _cells(wafer: Wafer, offset, pitch, field_wh):
-    cols = _cell_range(wafer.radius_m, offset[0], pitch[0], field_wh[0])
-    rows = _cell_range(wafer.radius_m, offset[1], pitch[1], field_wh[1])
-    c, r = np.meshgrid(cols, rows, indexing="xy")
-    return c.ravel(), r.ravel()
-
-
-_COUNT_BLOCK = 1 << 21
-"""Offsets x cells evaluated at once by count_complete (2 M: about 16 MB per temporary)."""
-
-
-def count_complete(wafer: Wafer, offsets: np.ndarray, pitch, field_wh, dies: DieGrid | None = None,
-                   partial: str = "skip") -> np.ndarray:
-    """Complete-field count for each (dx, dy) row of ``offsets`` (k, 2), all in [0, pitch).
-
-    With ``dies`` it is the count of complete dies on the fields that ``partial`` exposes
-    (:func:`maglevctl.grid.dies.exposed_die_counts`), which ``--offset auto`` then maximises.
-
-    Offsets go in blocks of at most _COUNT_BLOCK offset-cell pairs: all 1024 search offsets
-    against the 1e5 cells of a narrow field at once would need gigabytes.
-    """
-    # one cell range that covers every offset in [0, pitch)
-    c, r = _cells(wafer, (0.0, 0.0), pitch, field_wh)
-    out = np.empty(len(offsets), dtype=np.int64)
-    step = max(1, _COUNT_BLOCK // max(1, len(c)))
-    for a in range(0, len(offsets), step):
-        o = offsets[a:a + step]
-        cx = o[:, :1] + c[None, :] * pitch[0]
-        cy = o[:, 1:] + r[None, :] * pitch[1]
-        if dies is None:
-            out[a:a + step] = complete_mask(wafer, cx, cy, *field_wh).sum(axis=1)
-        else:
-            out[a:a + step] = exposed_die_counts(wafer, cx, cy, field_wh, dies, partial)
-    return out
-
-
 # --- input checks -------------------------------------------------------------------------
 
 
@@ -265,14 +223,16 @@ def search_steps(wafer: Wafer, pitch, dies: DieGrid | None, partial: str) -> int
     """Grid steps per axis for ``--offset auto``: 32, or fewer (down to 4) when each offset costs
     many die tests (partial fields exposed, many dies per field), so the search stays bounded.
 
-    The partial fields near the usable circle are a band about two cells wide along it:
-    roughly 2 pi R_usable (1/px + 1/py) cells, each tested die by die; one search with n steps
-    counts n^2 + n^2 + 4 offsets (grid, refinement, the four standard ones).
+    Each offset costs a test of every cell, and of every die of the partial fields near the
+    usable circle: a band about two cells wide along it, roughly 2 pi R_usable (1/px + 1/py)
+    cells. One search with n steps counts n^2 + n^2 + 4 offsets (grid, refinement, the four
+    standard ones). Fields alone are counted row by row (:mod:`maglevctl.grid.count`), cheaply.
     """
     if dies is None or dies.is_field or partial != "expose":
         return _FINE_STEPS
     band = 2.0 * math.pi * wafer.usable_radius_m * (1.0 / pitch[0] + 1.0 / pitch[1])
-    per_offset = max(1.0, band * dies.per_field)
+    cells = (wafer.diameter_m / pitch[0] + 4) * (wafer.diameter_m / pitch[1] + 4)
+    per_offset = cells + band * dies.per_field
     n = _FINE_STEPS
     while n > 4 and (2 * n * n + 4) * per_offset > _SEARCH_DIE_TESTS:
         n //= 2
