@@ -70,7 +70,8 @@ def test_g85_header(lay):
 
     dev = ET.fromstring(to_g85(lay)).find("Map/Device")
     assert dev.get("WaferSize") == "100" and dev.get("Orientation") == "0" and dev.get("OriginLocation") == "2"
-    assert dev.get("DeviceSizeX") == "10100" and dev.get("DeviceSizeY") == "12100"  # pitch in um
+    assert dev.get("DeviceSizeX") == "10000" and dev.get("DeviceSizeY") == "12000"  # field in um
+    assert dev.get("StepSizeX") == "10100" and dev.get("StepSizeY") == "12100"  # pitch in um
     rows = dev.findall("Data/Row")
     assert len(rows) == int(dev.get("Rows"))
     assert all(len(r.text.split()) == int(dev.get("Columns")) for r in rows)
