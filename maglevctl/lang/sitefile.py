@@ -1,4 +1,8 @@
-"""Site lists for the ``sites`` statement: a CSV with header ``col,row,x_mm,y_mm``.
+"""Site lists for the ``sites`` statement: a CSV with header ``col,row,x_mm,y_mm``, or a wafer map.
+
+A file whose name ends in ``.xml`` is a SEMI G85 or E142 map: its sites are the cells with a
+``Pass`` bin, placed by the map's reference device (``maglevctl.grid.maps``; positions from the
+wafer centre, so the wafer sits at the stage origin), each spanning the XML line of its row.
 
 Plain comma-separated values, one site per line, no quoting. ``x_mm`` and ``y_mm`` are
 required; ``col`` and ``row`` are optional integers; other columns are ignored. Blank lines
@@ -68,6 +72,8 @@ def read_sites(path: Path, display: str) -> SiteFile:
         bad("E-file", f"cannot read site file '{display}': {exc.strerror or exc}")
         return out
     out.text = text
+    if path.suffix.lower() == ".xml":
+        return _read_map(text, display, out)
     header: dict[str, int] | None = None
     ncols = 0
     for lineno, line in enumerate(text.splitlines(), start=1):
@@ -132,3 +138,20 @@ def _split(line: str) -> tuple[list[str], list[int]]:
         starts.append(pos)
         pos += len(f) + 1
     return fields, starts
+
+
+def _read_map(text: str, display: str, out: SiteFile) -> SiteFile:
+    """The sites of a G85 or E142 map (``maglevctl.grid.maps``) as rows spanning their XML lines."""
+    from maglevctl.grid.maps import MapError, read_map_text
+
+    lines = text.splitlines()
+    span = lambda line: Span(display, line, 1, line, len(lines[line - 1]) + 1 if 0 < line <= len(lines) else 2)
+    try:
+        site_map = read_map_text(text)
+    except MapError as exc:
+        out.diagnostics.append(Diagnostic("error", "E-file", f"map '{display}': {exc}",
+                                          span(exc.line) if exc.line else None))
+        return out
+    for s in site_map.sites:
+        out.rows.append(SiteRow(s.x_m, s.y_m, span(s.line or 1), s.col, s.row))
+    return out
