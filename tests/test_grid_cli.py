@@ -136,3 +136,103 @@ def test_prog_output_always_passes_check(tmp_path):
     assert not out.exists()
     r = CliRunner().invoke(cli, ["grid", "--wafer", "100mm", "--field", "10mm", "--dwell", "1.23456789ms", "--format", "prog", "-o", str(out)])
     assert r.exit_code == 0 and "dwell=1.23456789ms" in out.read_text()
+
+
+DIES = ["--wafer", "100mm", "--field", "10mm", "--die", "4.95mm", "--die-scribe", "0.1mm"]
+
+
+def test_json_gains_dies_and_partial_fields():
+    from maglevctl.grid import plan_wafer
+    from maglevctl.stage import load_stage
+
+    lay = plan_wafer(load_stage(), 0.1, 0.01, edge_m=3e-3, die_m=4.95e-3, die_scribe_m=0.1e-3, partial="expose",
+                     order="serpentine")
+    r = run(*DIES, "--partial", "expose", "--format", "json")
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert (d["die_count"], d["dies_per_field"], d["dies_xy"]) == (lay.die_count, 4, [2, 2])
+    assert d["partial_policy"] == "expose" and d["exposed"] == len(lay.exposed) == len(d["sites"])
+    assert d["offset_metric"] == "dies" and max(d["offset_counts"].values()) == d["die_count"]
+    assert sum(s["dies"] for s in d["sites"]) == d["die_count"]
+    part = {(p["col"], p["row"]): p for p in d["partial_sites"]}
+    assert len(part) == len(lay.partial) and all(p["exposed"] == (p["dies"] > 0) for p in part.values())
+    assert {(s["col"], s["row"]) for s in d["sites"] if s["partial"]} == {k for k, p in part.items() if p["exposed"]}
+    assert f"complete dies on the exposed fields: {d['die_count']}" in r.stderr
+    assert "partial fields:  " in r.stderr and "complete dies (exposed)" in r.stderr
+
+
+def test_csv_lists_dies_and_marks(tmp_path):
+    r = run(*DIES, "--list", "dies")
+    assert r.exit_code == 0, r.output
+    rows = r.stdout.splitlines()
+    assert rows[0] == "col,row,die_i,die_j,x_mm,y_mm"
+    d = json.loads(run(*DIES, "--format", "json").stdout)
+    assert len(rows) - 1 == d["die_count"]  # every exposed field is reachable here
+    centre = {(s["col"], s["row"]): (s["x_mm"], s["y_mm"]) for s in d["sites"]}
+    for line in rows[1:]:
+        c, r_, i, j, x, y = line.split(",")
+        cx, cy = centre[(int(c), int(r_))]
+        assert abs(float(x) - cx) == pytest.approx(2.525) and abs(float(y) - cy) == pytest.approx(2.525)
+    r = run(*DIES, "--marks", "L=-4.9mm,0mm;R=4.9mm,0mm@global", "--list", "marks", "-o", str(tmp_path / "m.csv"))
+    assert r.exit_code == 0, r.output
+    marks = (tmp_path / "m.csv").read_text().splitlines()
+    assert marks[0] == "mark,col,row,x_mm,y_mm" and len(marks) == 1 + 8
+    assert "wrote " in r.stdout and "(csv, 8 marks)" in r.stdout
+
+
+def test_fem_in_csv_and_json():
+    fem = ["--wafer", "100mm", "--field", "10mm", "--fem-dose", "20mJ/cm^2:2mJ/cm^2", "--fem-focus=-0.3um:0.1um",
+           "--irradiance", "400mW/cm^2"]
+    d = json.loads(run(*fem, "--format", "json").stdout)
+    assert d["fem"]["dose_start_mJcm2"] == 20 and d["fem"]["focus_step_m"] == pytest.approx(1e-7)
+    assert d["irradiance_mWcm2"] == 400
+    col0 = min(s["col"] for s in d["sites"])
+    for s in d["sites"]:
+        assert s["dose_mJcm2"] == pytest.approx(20 + 2 * (s["col"] - col0))
+        assert s["expose_s"] == pytest.approx(s["dose_mJcm2"] / 400)
+    rows = run(*fem).stdout.splitlines()
+    assert rows[0] == "col,row,x_mm,y_mm,partial,dies,dose_mJcm2,focus_um,expose_ms"
+    assert len(rows) - 1 == len(d["sites"])
+    r = run(*fem)
+    assert "focus-energy matrix: " in r.stderr and "at 400 mW/cm^2" in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--die-scribe", "0.1mm"], "a die scribe needs a die size"),
+        (["--die", "12mm"], "die 12 x 12 mm does not fit in the 10 x 10 mm field"),
+        (["--die", "5ss"], "unknown unit 'ss'"),
+        (["--expose", "50ms", "--dwell", "1s"], "give --expose"),
+        (["--expose", "0ms"], "the shutter must open"),
+        (["--dwell", "-1s"], "must be zero or a positive finite time"),
+        (["--dwell", "1s", "--fem-focus=0um:0.1um"], "a fixed dwell has no exposure"),
+        (["--fem-dose", "20mJ:2mJ"], "'20mJ' is not an energy per area"),
+        (["--fem-dose", "20mJ/cm^2"], "give START:STEP, e.g. 20mJ/cm^2:2mJ/cm^2"),
+        (["--fem-dose", "0mJ/cm^2:1mJ/cm^2"], "the starting dose must be positive"),
+        (["--fem-dose", "20mJ/cm^2:-5mJ/cm^2"], "the FEM dose is 0 mJ/cm^2 in column 4"),
+        (["--fem-focus=-0.3um"], "give START:STEP, e.g. -0.3um:0.1um"),
+        (["--fem-focus=-60um:1um"], "outside the stage's vertical travel"),
+        (["--irradiance", "400mW"], "is not a power per area"),
+        (["--irradiance", "400mW/cm^2", "--fem-dose", "20mJ/cm^2:1mJ/cm^2", "--expose", "1s"], "drop --expose"),
+        (["--marks", "9mm,0mm"], "mark M1 at 9, 0 mm from the field centre lies outside the 10 x 10 mm field"),
+        (["--marks", "1mm,0mm@7:7"], "the mark field col 7 row 7 is not exposed"),
+        (["--marks", "1mm,0mm@left"], "the fields after @ are all, global or COL:ROW cells"),
+        (["--marks", "1mm@all"], "a mark position must be two lengths separated by ','"),
+        (["--list", "dies", "--format", "json"], "--list picks what a csv lists"),
+        (["--list", "marks"], "--list marks needs --marks"),
+        (["--partial", "some"], "'some' is not one of 'skip', 'expose'"),
+    ],
+)
+def test_bad_job_options_are_usage_errors(args, needle):
+    r = run("--wafer", "100mm", "--field", "10mm", *args)
+    assert r.exit_code == 2, r.output
+    assert needle in r.output and "Traceback" not in r.output
+
+
+def test_layout_options_need_wafer_and_field_or_a_map(tmp_path):
+    r = run("--field", "10mm")
+    assert r.exit_code == 2 and "give --wafer and --field" in r.output
+    r = run("--from", str(tmp_path / "m.xml"), "--field", "10mm")
+    assert r.exit_code == 2 and "the map gives the layout; drop --field" in r.output
+

@@ -1,9 +1,12 @@
 """Maps read back as site lists: G85 -> sites and E142 -> sites give the layout's sites; the
-`sites "map.xml"` statement; maps written by other tools."""
+`sites "map.xml"` statement and `grid --from`; maps written by other tools."""
 
+import json
 
 import pytest
+from click.testing import CliRunner
 
+from maglevctl.cli import cli
 from maglevctl.diagnostics import DiagnosticError
 from maglevctl.grid import order as ordering
 from maglevctl.grid.e142 import to_e142
@@ -122,3 +125,34 @@ def test_a_g85_map_with_its_origin_at_the_lower_left():
     # and the second lies one step (2 mm) above it
     assert map_sites(read_map_text(text)) == [(0, 0, 0.0, 0.0, False), (1, 1, 1.0, 2.0, False)]
 
+
+def grid(*args):
+    return CliRunner().invoke(cli, ["grid", *args])
+
+
+def test_grid_from_a_map_orders_its_sites(tmp_path):
+    src = ["--wafer", "100mm", "--field", "10mm", "--die", "4.95mm", "--partial", "expose", "--order", "fastest"]
+    for fmt in ("e142", "g85"):
+        m = tmp_path / f"m.{fmt}.xml"
+        assert grid(*src, "--format", fmt, "-o", str(m)).exit_code == 0
+        want = json.loads(grid(*src, "--format", "json").stdout)
+        r = grid("--from", str(m), "--order", "fastest", "--format", "json")
+        assert r.exit_code == 0, r.output
+        got = json.loads(r.stdout)
+        key = lambda s: (s["col"], s["row"], s["x_mm"], s["y_mm"], s["partial"])
+        assert sorted(map(key, got["sites"])) == sorted(map(key, want["sites"]))
+        assert got["move_time_s"] == pytest.approx(want["move_time_s"], abs=1e-6)  # the same sites, the same order
+        if fmt == "e142":
+            assert got["die_count"] == want["die_count"] and got["dies_per_field"] == 4
+        assert "the centre of the map's reference device" in r.stderr
+    r = grid("--from", str(tmp_path / "m.e142.xml"), "--wafer-offset", "3mm,0mm", "--format", "json")
+    shifted = json.loads(r.stdout)["sites"]
+    assert min(s["x_mm"] for s in shifted) == pytest.approx(min(s["x_mm"] for s in want["sites"]) + 3.0)
+
+
+def test_grid_from_a_bad_or_missing_map(tmp_path):
+    r = grid("--from", str(tmp_path / "none.xml"))
+    assert r.exit_code == 2 and "cannot read map" in r.output
+    (tmp_path / "bad.xml").write_text("<Maps/>")
+    r = grid("--from", str(tmp_path / "bad.xml"))
+    assert r.exit_code == 1 and "no Map/Device element" in r.output and "Traceback" not in r.output

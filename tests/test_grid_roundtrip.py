@@ -75,16 +75,18 @@ def test_offset_search_finds_narrow_plateaus(stage):
     assert given.count == 146
 
 
-def test_default_dwell_lets_the_paper_loop_settle(tmp_path):
-    """`grid --format prog` with no --dwell, run as a user would (noise on, feedback only,
-    run's default +-50 nm window): every site settles within its dwell. The 20 ms default of
-    before reported 'never' for every site."""
+def test_the_800ms_dwell_lets_the_paper_loop_settle(tmp_path):
+    """`grid --format prog --dwell 800ms` (the measured dwell of DEFAULT_DWELL_S), run as a user
+    would (noise on, feedback only, run's default +-50 nm window): every site settles within
+    its dwell. A 20 ms dwell reported 'never' for every site."""
     from maglevctl.grid.formats import DEFAULT_DWELL_S
 
     prog = tmp_path / "g.prog"
-    r = CliRunner().invoke(cli, ["grid", "--wafer", "50mm", "--field", "10mm", "--format", "prog", "-o", str(prog)])
+    dwell = f"{DEFAULT_DWELL_S * 1e3:g}ms"
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "50mm", "--field", "10mm", "--format", "prog", "--dwell", dwell,
+                                 "-o", str(prog)])
     assert r.exit_code == 0, r.output
-    assert f"dwell={DEFAULT_DWELL_S * 1e3:g}ms" in prog.read_text()  # the CLI default is the library's
+    assert f"dwell={dwell}" in prog.read_text()
     r = CliRunner().invoke(cli, ["run", str(prog), "--json"])
     assert r.exit_code == 0, r.output
     sites = json.loads(r.stdout)["sites"]
@@ -94,3 +96,44 @@ def test_default_dwell_lets_the_paper_loop_settle(tmp_path):
         assert s["settle_s"] is not None, s
         # the margin the default promises: some of the dwell is left settled for the exposure
         assert s["settle_s"] < s["dwell_s"] - 0.1, s
+
+
+NEEDS_ISSUE_9 = pytest.mark.xfail(strict=True, reason="needs site expose=/focus=/dose= from issue 9")
+
+
+@NEEDS_ISSUE_9
+def test_default_prog_exposes_every_site_in_spec(tmp_path):
+    """`grid --format prog` with no --expose or --dwell writes exposure semantics (expose=50ms);
+    `check` accepts it and `run` exposes every site (the stage waits until it is in position)."""
+    prog = tmp_path / "g.prog"
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "50mm", "--field", "10mm", "--format", "prog", "-o", str(prog)])
+    assert r.exit_code == 0, r.output
+    assert "expose=50ms" in prog.read_text()
+    assert CliRunner().invoke(cli, ["check", str(prog)]).exit_code == 0
+    r = CliRunner().invoke(cli, ["run", str(prog), "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.stdout)
+    assert len(out["sites"]) == 9 and all(s["status"] == "exposed" for s in out["sites"])
+    assert all(s["expose_s"] == pytest.approx(0.05, abs=2.01e-4) for s in out["sites"])
+
+
+@NEEDS_ISSUE_9
+def test_fem_job_on_100mm_compiles_checks_runs_and_reports_dose_and_focus(tmp_path):
+    """Issue 15's done-when: a FEM job on a 100 mm wafer compiles, checks and runs, and `run`
+    reports each site's dose and focus (sites[i].dose_mJcm2, sites[i].focus_m)."""
+    prog, lay = tmp_path / "fem.prog", tmp_path / "fem.json"
+    fem = ["grid", "--wafer", "100mm", "--field", "10mm", "--fem-dose", "20mJ/cm^2:2mJ/cm^2",
+           "--fem-focus=-0.3um:0.1um", "--irradiance", "400mW/cm^2"]
+    r = CliRunner().invoke(cli, [*fem, "--format", "prog", "-o", str(prog)])
+    assert r.exit_code == 0, r.output
+    assert CliRunner().invoke(cli, [*fem, "--format", "json", "-o", str(lay)]).exit_code == 0
+    want = json.loads(lay.read_text())["sites"]
+    assert CliRunner().invoke(cli, ["compile", str(prog), "-o", str(tmp_path / "fem.npz")]).exit_code == 0
+    assert CliRunner().invoke(cli, ["check", str(prog)]).exit_code == 0
+    r = CliRunner().invoke(cli, ["run", str(prog), "--json"])
+    assert r.exit_code == 0, r.output
+    got = json.loads(r.stdout)["sites"]
+    assert len(got) == len(want) > 0
+    for g, w in zip(got, want):
+        assert g["dose_mJcm2"] == pytest.approx(w["dose_mJcm2"]) and g["focus_m"] == pytest.approx(w["focus_m"])
+        assert g["expose_s"] == pytest.approx(w["expose_s"], abs=2.01e-4)

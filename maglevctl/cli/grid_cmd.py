@@ -5,21 +5,24 @@ from __future__ import annotations
 import sys
 
 import click
+from click.core import ParameterSource
 
 from maglevctl.cli.common import LengthParam, load_stage_or_exit, stage_option
 
-FORMATS = ("csv", "json", "prog", "g85")
-UNREACHABLE_LISTED = 10  # the summary names this many unreachable sites; json lists them all
-
+FORMATS = ("csv", "json", "prog", "g85", "e142", "asml")
+LISTS = ("fields", "dies", "marks")
+# the layout options a map replaces (grid --from): giving one with --from is a usage error
+LAYOUT_OPTIONS = ("wafer", "field", "die", "die_scribe", "scribe", "edge", "flat", "notch", "offset", "partial")
 
 LENGTH = LengthParam()  # signs and sizes are checked by the layout, whose messages name them
 
 
-def _field(ctx, param, value):
+def _pair_or_square(ctx, param, value):
+    """W or WxH (lengths) -> (w, h) in m; None stays None."""
     if value is None:
         return None
     if "x" in value.lower():  # no length unit contains an x
-        return LENGTH.parse_pair(value.lower(), "x", "--field", param, ctx)
+        return LENGTH.parse_pair(value.lower(), "x", "--" + param.name.replace("_", "-"), param, ctx)
     w = LENGTH.parse(value, param, ctx)
     return (w, w)
 
@@ -42,163 +45,304 @@ def _wafer_offset(ctx, param, value):
     return LENGTH.parse_pair(value, ",", "--wafer-offset", param, ctx)
 
 
-def _dwell(ctx, param, value):
+def _time(ctx, param, value):
+    if value is None:
+        return None
     from maglevctl.units import TIME, UnitError, parse_quantity
 
     try:
         v = parse_quantity(value, TIME)
     except UnitError as exc:
         raise click.BadParameter(str(exc)) from None
-    if v < 0:
-        raise click.BadParameter(f"dwell must not be negative, got '{value}'")
+    if v < 0 or v != v or v == float("inf"):
+        raise click.BadParameter(f"must be zero or a positive finite time, got '{value}'")
+    if param.name == "expose" and v == 0:
+        raise click.BadParameter(f"the shutter must open: give a positive time, got '{value}'")
     return v
 
 
-def summary_text(layout) -> str:
-    """The human report: counts, estimate, offset, move time of each order, reachability."""
-    wf = layout.wafer
-    mm = 1e3
-    shape = f"{wf.flat_m * mm:g} mm flat" if wf.flat_m else ("notch" if wf.notch else "no flat")
-    d_use = 2 * wf.usable_radius_m * mm
-    s = layout.pitch_m[0] * layout.pitch_m[1] * mm * mm
-    tried = ", ".join(f"{k} {v}" for k, v in layout.offset_counts.items())
-    lines = [
-        f"wafer {wf.diameter_m * mm:g} mm ({shape}), edge exclusion {wf.edge_m * mm:g} mm; "
-        f"field {layout.field_m[0] * mm:g} x {layout.field_m[1] * mm:g} mm, scribe {layout.scribe_m * mm:g} mm, "
-        f"pitch {layout.pitch_m[0] * mm:g} x {layout.pitch_m[1] * mm:g} mm",
-        f"complete fields: {layout.count}  (gross-die estimate {layout.dpw_estimate:.1f} = "
-        f"pi d^2/4S - pi d/sqrt(2S), d = {d_use:g} mm usable, S = {s:g} mm^2 incl. scribe)",
-        f"partial fields:  {len(layout.partial)}",
-        f"grid offset:     {layout.offset_m[0] * mm:.4f}, {layout.offset_m[1] * mm:.4f} mm "
-        f"({layout.offset_mode}; complete fields per offset: {tried})",
-    ]
-    serp = layout.move_times_s.get("serpentine")
-    for name, t in layout.move_times_s.items():
-        mark = "  <- chosen" if name == layout.order else ""
-        gain = f"  ({100.0 * (t - serp) / serp:+.1f} % vs serpentine)" if serp and name != "serpentine" else ""
-        lines.append(f"move time {name + ':':12s}{t:9.4f} s{gain}{mark}")
-    if layout.solver:
-        lines.append(f"fastest order:   {layout.solver}")
-    (x0, x1), (y0, y1) = layout.travel_m
-    lines.append(
-        f"unreachable:     {len(layout.unreachable)} of {layout.count} "
-        f"(stage travel x [{x0 * mm:g}, {x1 * mm:g}] mm, y [{y0 * mm:g}, {y1 * mm:g}] mm, "
-        f"wafer centre at {layout.wafer_offset_m[0] * mm:g}, {layout.wafer_offset_m[1] * mm:g} mm)"
-        + ("; not in the order or the move times" if layout.unreachable else "")
-    )
-    shown = layout.unreachable[:UNREACHABLE_LISTED]
-    for u in shown:
-        lines.append(f"  unreachable col {u.col:>3} row {u.row:>3} at x {u.x_m * mm:9.4f} mm, y {u.y_m * mm:9.4f} mm")
-    if len(layout.unreachable) > len(shown):
-        lines.append(f"  ... and {len(layout.unreachable) - len(shown)} more (all of them in --format json, "
-                     "'unreachable_sites')")
-    return "\n".join(lines)
+def _ramp(ctx, param, value):
+    """START:STEP -> fem.Ramp in SI (dose in J/m^2, focus in m)."""
+    if value is None:
+        return None
+    from maglevctl.grid.fem import Ramp
+    from maglevctl.grid.quantities import parse_dose
+    from maglevctl.units import UnitError
+
+    parts = value.split(":")
+    example = "20mJ/cm^2:2mJ/cm^2" if param.name == "fem_dose" else "-0.3um:0.1um"
+    if len(parts) != 2:
+        raise click.BadParameter(f"give START:STEP, e.g. {example}; got '{value}'")
+    if param.name == "fem_dose":
+        try:
+            start, step = (parse_dose(p) for p in parts)
+        except UnitError as exc:
+            raise click.BadParameter(str(exc)) from None
+        if not start > 0:
+            raise click.BadParameter(f"the starting dose must be positive, got '{parts[0]}'")
+    else:
+        start, step = (LENGTH.parse(p, param, ctx) for p in parts)
+    return Ramp(start, step)
+
+
+def _irradiance(ctx, param, value):
+    if value is None:
+        return None
+    from maglevctl.grid.quantities import parse_irradiance
+    from maglevctl.units import UnitError
+
+    try:
+        v = parse_irradiance(value)
+    except UnitError as exc:
+        raise click.BadParameter(str(exc)) from None
+    if not v > 0:
+        raise click.BadParameter(f"must be positive, got '{value}'")
+    return v
+
+
+def _marks(ctx, param, value):
+    """[NAME=]DX,DY[;...][@all|global|COL:ROW,...] -> marks.MarkSpec."""
+    if value is None:
+        return None
+    from maglevctl.grid.marks import SELECTIONS, Mark, MarkSpec
+
+    spots, _, where = value.partition("@")
+    marks = []
+    for k, spot in enumerate(s for s in spots.split(";") if s.strip()):
+        name, eq, at = spot.rpartition("=")
+        dx, dy = LENGTH.parse_pair(at, ",", "a mark position", param, ctx)
+        marks.append(Mark(name.strip() if eq else f"M{k + 1}", dx, dy))
+    if not marks:
+        raise click.BadParameter(f"give at least one mark position DX,DY, e.g. -4.8mm,0mm@global; got '{value}'")
+    where = where.strip() or "all"
+    if where in SELECTIONS:
+        return MarkSpec(tuple(marks), where)
+    cells = []
+    for cell in where.split(","):
+        c, colon, r = cell.partition(":")
+        try:
+            if not colon:
+                raise ValueError
+            cells.append((int(c), int(r)))
+        except ValueError:
+            raise click.BadParameter(f"the fields after @ are all, global or COL:ROW cells separated by ',' "
+                                     f"(e.g. @-3:0,3:0); got '{cell}'") from None
+    return MarkSpec(tuple(marks), tuple(cells))
+
+
+def _usage(ctx, message: str, hint: str | None = None):
+    raise click.BadParameter(message, ctx=ctx, param_hint=hint)
+
+
+def _check_combinations(ctx, p) -> None:
+    """Options that exclude or need each other: a usage error (exit 2) naming them."""
+    given = lambda name: ctx.get_parameter_source(name) != ParameterSource.DEFAULT
+    if p["map_path"]:
+        clash = [n for n in LAYOUT_OPTIONS if given(n)]
+        if clash:
+            _usage(ctx, f"the map gives the layout; drop {', '.join('--' + n.replace('_', '-') for n in clash)}",
+                   "--from")
+    elif p["wafer"] is None or p["field"] is None:
+        _usage(ctx, "give --wafer and --field (e.g. --wafer 100mm --field 10mm), or --from MAP.xml",
+               "--wafer" if p["wafer"] is None else "--field")
+    if given("die_scribe") and p["die"] is None:
+        _usage(ctx, "a die scribe needs a die size (--die WxH)", "--die-scribe")
+    if p["expose"] is not None and p["dwell"] is not None:
+        _usage(ctx, "give --expose (the shutter time after the stage is in position) or --dwell (a fixed "
+                    "dwell), not both", "--dwell")
+    if p["dwell"] is not None and (p["fem_dose"] or p["fem_focus"] or p["irradiance"]):
+        _usage(ctx, "a fixed dwell has no exposure to carry a dose or focus; drop --dwell", "--dwell")
+    if p["expose"] is not None and p["irradiance"] and p["fem_dose"]:
+        _usage(ctx, "with --irradiance each FEM dose sets its own exposure time; drop --expose", "--expose")
+    if p["list_"] is not None and p["fmt"] != "csv":
+        _usage(ctx, f"--list picks what a csv lists; it does not apply to --format {p['fmt']}", "--list")
+    if p["list_"] == "marks" and p["marks"] is None:
+        _usage(ctx, "--list marks needs --marks", "--list")
 
 
 @click.command("grid")
-@click.option("--wafer", "wafer", required=True, metavar="LEN", type=LENGTH, help="Wafer diameter, e.g. 100mm.")
-@click.option("--field", "field", required=True, metavar="W[xH]", callback=_field, help="Field size, e.g. 10mm or 10mmx12mm.")
+@click.option("--wafer", "wafer", default=None, metavar="LEN", type=LENGTH, help="Wafer diameter, e.g. 100mm.")
+@click.option("--field", "field", default=None, metavar="W[xH]", callback=_pair_or_square,
+              help="Field (reticle image) size, e.g. 10mm or 10mmx12mm.")
+@click.option("--die", "die", default=None, metavar="W[xH]", callback=_pair_or_square,
+              help="Die size inside the field, e.g. 4.95mm; as many as fit, centred in the field.")
+@click.option("--die-scribe", default="0mm", show_default=True, metavar="LEN", type=LENGTH,
+              help="Scribe lane between the dies of a field.")
 @click.option("--scribe", default="0mm", show_default=True, metavar="LEN", type=LENGTH, help="Scribe lane: pitch = field + scribe.")
 @click.option("--edge", default="3mm", show_default=True, metavar="LEN", type=LENGTH, help="Edge exclusion.")
 @click.option("--flat", default="auto", show_default=True, metavar="auto|none|LEN", callback=_flat,
               help="Primary flat length; auto = SEMI M1 (50-150 mm wafers), a notch for 200/300 mm, else none.")
 @click.option("--notch", is_flag=True, help="Orientation notch (1 mm deep, 90 deg) instead of a flat.")
 @click.option("--offset", default="auto", show_default=True, metavar="MODE|DX,DY", callback=_offset,
-              help="Grid offset: auto (most complete fields), center, half, half-x, half-y, or DX,DY of cell (0,0).")
+              help="Grid offset: auto (most complete dies, or fields without --die), center, half, half-x, half-y, "
+                   "or DX,DY of cell (0,0).")
+@click.option("--partial", type=click.Choice(["skip", "expose"]), default="skip", show_default=True,
+              help="Partial fields at the edge: skip them, or expose every one that holds a complete die.")
 @click.option("--order", type=click.Choice(["raster", "serpentine", "fastest"]), default="serpentine", show_default=True,
               help="Exposure order; fastest minimises the compiler's total move time.")
 @click.option("--wafer-offset", default="0mm,0mm", show_default=True, metavar="DX,DY", callback=_wafer_offset,
               help="Wafer centre on the stage (stage coordinates).")
+@click.option("--fem-dose", default=None, metavar="START:STEP", callback=_ramp,
+              help="Focus-energy matrix: dose of the first column and the step per column, e.g. 20mJ/cm^2:2mJ/cm^2.")
+@click.option("--fem-focus", default=None, metavar="START:STEP", callback=_ramp,
+              help="Focus of the bottom row and the step per row (a z offset), e.g. --fem-focus=-0.3um:0.1um.")
+@click.option("--irradiance", default=None, metavar="P/AREA", callback=_irradiance,
+              help="Irradiance at the wafer, e.g. 400mW/cm^2: exposure time = dose / irradiance.")
+# the default is maglevctl.grid.fem.DEFAULT_EXPOSE_S (not imported here: --help stays light)
+@click.option("--expose", default=None, metavar="TIME", callback=_time,
+              help="Shutter time per site after the stage is in position [default: 50ms].")
+@click.option("--dwell", default=None, metavar="TIME", callback=_time,
+              help="Instead of --expose: a fixed dwell per site in prog output (settling plus exposure), e.g. 800ms.")
+@click.option("--marks", default=None, metavar="SPEC", callback=_marks,
+              help="Alignment marks: [NAME=]DX,DY[;...] from the field centre, then @all (default), @global "
+                   "or @COL:ROW,..., e.g. 'L=-4.9mm,0mm;R=4.9mm,0mm@global'.")
+@click.option("--from", "map_path", default=None, metavar="MAP.xml", type=click.Path(dir_okay=False),
+              help="Take the sites from a SEMI G85 or E142 map (its exposed fields) instead of laying them out.")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="csv", show_default=True, help="Output format.")
-# the default is maglevctl.grid.formats.DEFAULT_DWELL_S (not imported here: --help stays light)
-@click.option("--dwell", default="800ms", show_default=True, metavar="TIME", callback=_dwell,
-              help="Dwell per site in prog output (settling plus exposure), e.g. 300ms.")
+@click.option("--list", "list_", type=click.Choice(LISTS), default=None,
+              help="What --format csv lists: the sites (fields, the default), the complete dies on them, or the marks.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, writable=True), default=None, metavar="FILE",
               help="Write the output here (atomically); the summary then goes to stdout.")
 @click.option("--plot", type=click.Path(dir_okay=False, writable=True), default=None, metavar="PNG",
-              help="Also draw the wafer map (fields, flat/notch, edge exclusion, exposure order).")
+              help="Also draw the wafer map (fields, dies, partial fields, marks, FEM values, exposure order).")
 @stage_option
-def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, fmt, dwell, output, plot, stage_path):
-    """Lay out the complete exposure fields of a wafer and order them for the stage.
+@click.pass_context
+def grid(ctx, **p):
+    """Lay out the exposure fields of a wafer, with their dies, and order them for the stage.
 
     A field is complete when it lies wholly inside the usable wafer (radius D/2 - edge,
-    above the flat moved in by the edge, clear of the notch by the edge). The origin is the
-    wafer centre, +y away from the flat or notch (SEMI G85); sites are printed in stage
-    coordinates and exposure order. The summary gives the count beside the gross-die
-    estimate and the compiler's total move time of every order. A site outside the stage
-    travel is listed as unreachable and left out of the order and the move times; in prog
-    output it is an error (exit 1).
+    above the flat moved in by the edge, clear of the notch by the edge); a die likewise.
+    With --partial expose every partial field holding a complete die is exposed too. The
+    origin is the wafer centre, +y away from the flat or notch (SEMI G85); sites are printed
+    in stage coordinates and exposure order. The summary gives the counts beside the
+    gross-die estimate and the compiler's total move time of every order. A site outside the
+    stage travel is listed as unreachable and left out of the order and the move times; in
+    prog output it is an error (exit 1).
 
-    The default --dwell of 800 ms is the paper loop's settle time plus margin, measured by
-    `maglevctl grid --wafer 100mm --field 10mm --format prog -o g.prog` and
-    `maglevctl run g.prog --seed 0|1|2`: all 54 sites settle into run's default +-50 nm
-    window in 0.61-0.67 s (feedback only, as in the paper; under 0.3 s with --feedforward,
-    where a shorter --dwell will do).
+    Prog output exposes each site: the stage waits until it is in position, then the shutter
+    opens for --expose (default 50 ms: 20 mJ/cm^2 at 400 mW/cm^2), or per site with
+    --fem-dose and --irradiance. --dwell writes the fixed dwell of before instead.
 
     \b
     Example:
       maglevctl grid --wafer 100mm --field 10mm --order fastest
-      maglevctl grid --wafer 100mm --field 10mmx12mm --scribe 0.1mm --format prog -o wafer.prog
-      maglevctl grid --wafer 75mm --field 5mm --notch --format g85 -o map.xml --plot wafer.png
+      maglevctl grid --wafer 100mm --field 10mm --die 4.95mm --die-scribe 0.1mm --partial expose --format json
+      maglevctl grid --wafer 100mm --field 10mm --fem-dose 20mJ/cm^2:2mJ/cm^2 --fem-focus=-0.3um:0.1um \\
+          --irradiance 400mW/cm^2 --format prog -o fem.prog
+      maglevctl grid --wafer 75mm --field 5mm --notch --format e142 -o map.xml --plot wafer.png
+      maglevctl grid --from map.xml --order fastest --format prog -o wafer.prog
     """
-    from maglevctl.grid import formats
-    from maglevctl.grid.layout import GridError, plan_wafer
-    from maglevctl.io import check_writable, write_text_atomic
+    _check_combinations(ctx, p)
+    from maglevctl.io import check_writable
 
-    for opt, path in (("-o", output), ("--plot", plot)):
+    for opt, path in (("-o", p["output"]), ("--plot", p["plot"])):
         problem = path and check_writable(path)
         if problem:
             raise click.BadParameter(problem, param_hint=opt)
-    stage = load_stage_or_exit(stage_path)
+    stage = load_stage_or_exit(p["stage_path"])
+    job = _job_or_exit(stage, p)
+    text = _render_or_exit(job, p, stage)
+    _write(job, text, p)
+
+
+def _job_or_exit(stage, p):
+    """The stepper job of the options; a bad value of the layout, FEM or marks is a usage error."""
+    from maglevctl.grid.fem import DEFAULT_EXPOSE_S
+    from maglevctl.grid.job import make_job
+    from maglevctl.grid.layout import GridError, plan_wafer
+
     try:
-        layout = plan_wafer(stage, wafer, field, scribe_m=scribe, edge_m=edge, flat=flat, notch=notch,
-                            offset=offset, order=order, wafer_offset_m=wafer_offset, compare=True)
+        if p["map_path"]:
+            from maglevctl.cli.common import readable_file_or_exit
+            from maglevctl.grid.maps import MapError, layout_from_map, read_map
+
+            readable_file_or_exit(p["map_path"], "map")
+            try:
+                site_map = read_map(p["map_path"])
+            except MapError as exc:
+                click.echo(f"error: {p['map_path']}: {exc}", err=True)
+                sys.exit(1)
+            layout = layout_from_map(stage, site_map, order=p["order"], wafer_offset_m=p["wafer_offset"],
+                                     compare=True)
+        else:
+            layout = plan_wafer(stage, p["wafer"], p["field"], scribe_m=p["scribe"], edge_m=p["edge"], flat=p["flat"],
+                                notch=p["notch"], offset=p["offset"], order=p["order"],
+                                wafer_offset_m=p["wafer_offset"], die_m=p["die"], die_scribe_m=p["die_scribe"],
+                                partial=p["partial"], compare=True)
+        return make_job(layout, expose_s=p["expose"] or DEFAULT_EXPOSE_S, dose=p["fem_dose"], focus=p["fem_focus"],
+                        irradiance_Wm2=p["irradiance"], marks=p["marks"], stage=stage)
     except GridError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)
 
-    report = summary_text(layout)
-    if fmt == "prog" and layout.unreachable:
+
+def _render_or_exit(job, p, stage) -> str:
+    from maglevctl.grid import formats
+    from maglevctl.grid.summary import summary_text
+
+    fmt, layout = p["fmt"], job.layout
+    if fmt == "csv":
+        return formats.to_csv(job, p["list_"] or "fields")
+    if fmt == "json":
+        return formats.to_json(job)
+    if fmt == "g85":
+        from maglevctl.grid.g85 import to_g85
+
+        return to_g85(job)
+    if fmt == "e142":
+        from maglevctl.grid.e142 import to_e142
+
+        return to_e142(job)
+    if fmt == "asml":
+        from maglevctl.grid.asml import to_asml
+
+        return to_asml(job)
+    report = summary_text(job, p["dwell"])
+    if layout.unreachable:
         click.echo(report, err=True)
         click.echo(f"error: {formats.unreachable_message(layout)}; no program written", err=True)
         sys.exit(1)
-    if fmt == "csv":
-        text = formats.to_csv(layout)
-    elif fmt == "json":
-        text = formats.to_json(layout)
-    elif fmt == "prog":
-        text = formats.to_prog(layout, dwell_s=dwell)
-        # what is written must pass `check`: the language's caps (ops, 4000 s) apply to it too
-        from maglevctl.diagnostics import DiagnosticError
-        from maglevctl.lang import compile_text
+    text = formats.to_prog(job, dwell_s=p["dwell"])
+    # what is written must pass `check`: the language's caps (ops, 4000 s) apply to it too
+    from maglevctl.diagnostics import DiagnosticError
+    from maglevctl.lang import compile_text
 
-        try:
-            compile_text(text, output or "<grid>", stage)
-            errors = []
-        except DiagnosticError as err:
-            errors = [d for d in err.diagnostics if d.severity == "error"]
-        if errors:
-            click.echo(report, err=True)
-            more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-            click.echo(f"error: the program would not pass check: {errors[0].message}{more}; no program written",
-                       err=True)
-            sys.exit(1)
-    else:
-        from maglevctl.grid.g85 import to_g85
+    try:
+        compile_text(text, p["output"] or "<grid>", stage)
+        errors = []
+    except DiagnosticError as err:
+        errors = [d for d in err.diagnostics if d.severity == "error"]
+    if errors:
+        click.echo(report, err=True)
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        click.echo(f"error: the program would not pass check: {errors[0].message}{more}; no program written",
+                   err=True)
+        sys.exit(1)
+    return text
 
-        text = to_g85(layout)
 
-    if plot:
+def _write(job, text: str, p) -> None:
+    from maglevctl.grid import formats
+    from maglevctl.grid.summary import summary_text
+    from maglevctl.io import atomic_path, write_text_atomic
+
+    layout, fmt, out = job.layout, p["fmt"], p["output"]
+    report = summary_text(job, p["dwell"] if fmt == "prog" else None)
+    if p["plot"]:
         from maglevctl.grid.plot import plot_layout
-        from maglevctl.io import atomic_path
 
-        with atomic_path(plot, suffix=".png") as tmp:
-            plot_layout(layout, tmp)
-    if output:
-        write_text_atomic(output, text)
+        with atomic_path(p["plot"], suffix=".png") as tmp:
+            plot_layout(job, tmp)
+    if out:
+        write_text_atomic(out, text)
         click.echo(report)
-        n = f"{layout.count} fields" if fmt == "g85" else f"{len(layout.sites)} sites"
-        click.echo(f"wrote {output} ({fmt}, {n})" + (f" and {plot}" if plot else ""))
+        if fmt == "csv" and p["list_"] in ("dies", "marks"):
+            n = f"{text.count(chr(10)) - 1} {p['list_']}"
+        elif fmt in ("g85", "e142", "asml"):
+            n = f"{len(layout.exposed)} exposed fields"
+        else:
+            n = f"{len(layout.sites)} sites"
+        click.echo(f"wrote {out} ({fmt}, {n})" + (f" and {p['plot']}" if p["plot"] else ""))
     else:
         click.echo(text, nl=False)
         click.echo(report, err=True)
