@@ -323,6 +323,33 @@ def layout_cells(wafer: Wafer, pitch, field_wh, offset, dies: DieGrid) -> tuple[
     return pick(comp), pick(touch)
 
 
+def order_for_stage(stage, sites: list[Site], order: str, *, compare: bool = False, cost=None,
+                    time_limit_s: float = 2.0):
+    """(travel, unreachable, OrderResult): the sites outside the stage travel apart in raster
+    order, and ``order`` (with raster and serpentine, or every order with ``compare``) of the
+    reachable ones under ``cost`` (default: the compiler's move times). Raises GridError when
+    ``fastest`` is asked of more sites than it searches."""
+    from maglevctl.grid import order as ordering
+
+    if order not in ORDERS:
+        raise GridError(f"order must be one of {', '.join(ORDERS)}, got {order!r}")
+    lim = stage.limits
+    travel = ((lim.x.min, lim.x.max), (lim.y.min, lim.y.max))
+    tol = 1e-12  # 1 pm: a site on the travel limit stays reachable despite float rounding
+    inside = lambda s: (travel[0][0] - tol <= s.x_m <= travel[0][1] + tol
+                        and travel[1][0] - tol <= s.y_m <= travel[1][1] + tol)
+    # a site the stage cannot reach is never visited: order and time only the others
+    reachable = [s for s in sites if inside(s)]
+    unreachable = ordering.raster([s for s in sites if not inside(s)])
+    if order == "fastest" and len(reachable) > ordering.FASTEST_MAX_SITES:
+        raise GridError(f"order fastest searches at most {ordering.FASTEST_MAX_SITES} sites; this layout has "
+                        f"{len(reachable)} reachable sites (use serpentine or raster)")
+    if cost is None:
+        cost = ordering.compiler_cost(stage)
+    orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))
+    return travel, unreachable, ordering.order_sites(reachable, orders, cost, time_limit_s=time_limit_s)
+
+
 MAX_CELLS = 300_000
 """Cap on the grid cells a layout examines (about a 300 mm wafer with 0.55 mm fields), so memory stays small."""
 MAX_DIES = 2_000_000
@@ -368,8 +395,6 @@ def plan_wafer(
     the orders and the move times and listed in ``.unreachable`` (call
     ``require_reachable()`` where they must not occur).
     """
-    from maglevctl.grid import order as ordering
-
     w, h = _field_pair(field_m)
     if not isinstance(scribe_m, (int, float)) or not math.isfinite(scribe_m) or scribe_m < 0.0:
         raise GridError(f"scribe must be zero or a positive length, got {_mm(scribe_m)}")
@@ -411,23 +436,8 @@ def plan_wafer(
             f"no complete {w * 1e3:g} x {h * 1e3:g} mm field fits on the {wafer.diameter_m * 1e3:g} mm wafer "
             f"with {wafer.edge_m * 1e3:g} mm edge exclusion (usable radius {wafer.usable_radius_m * 1e3:g} mm){held}"
         )
-    lim = stage.limits
-    travel = ((lim.x.min, lim.x.max), (lim.y.min, lim.y.max))
-    tol = 1e-12  # 1 pm: a site on the travel limit stays reachable despite float rounding
-    inside = lambda s: (travel[0][0] - tol <= s.x_m <= travel[0][1] + tol
-                        and travel[1][0] - tol <= s.y_m <= travel[1][1] + tol)
-
-    # a site the stage cannot reach is never visited: order and time only the others
-    reachable = [s for s in sites if inside(s)]
-    unreachable = ordering.raster([s for s in sites if not inside(s)])
-
-    if order == "fastest" and len(reachable) > ordering.FASTEST_MAX_SITES:
-        raise GridError(f"order fastest searches at most {ordering.FASTEST_MAX_SITES} sites; this layout has "
-                        f"{len(reachable)} reachable sites (use serpentine or raster)")
-    if cost is None:
-        cost = ordering.compiler_cost(stage)
-    orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))
-    result = ordering.order_sites(reachable, orders, cost, time_limit_s=time_limit_s)
+    travel, unreachable, result = order_for_stage(stage, sites, order, compare=compare, cost=cost,
+                                                  time_limit_s=time_limit_s)
     path = result.paths[order]
     dpw_pitch = pitch if dies.is_field else dies.pitch_m  # gross dies: the die pitch, when there are dies
     return WaferLayout(

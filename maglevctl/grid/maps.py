@@ -361,12 +361,9 @@ def layout_from_map(stage, site_map: SiteMap, order: str = "serpentine", wafer_o
     The map states no edge exclusion, flat or partial fields that are not sites: the wafer is a
     plain disc with no edge exclusion, and ``partial`` holds only the sites the map marks partial.
     """
-    from maglevctl.grid import order as ordering
     from maglevctl.grid.dies import DieGrid
-    from maglevctl.grid.layout import ORDERS, GridError, Site, Wafer, WaferLayout, dpw_estimate
+    from maglevctl.grid.layout import Site, Wafer, WaferLayout, dpw_estimate, order_for_stage
 
-    if order not in ORDERS:
-        raise GridError(f"order must be one of {', '.join(ORDERS)}, got {order!r}")
     wox, woy = (float(v) for v in wafer_offset_m)
     field = site_map.field_m or site_map.pitch_m
     if site_map.dies_xy and site_map.die_m:
@@ -379,23 +376,14 @@ def layout_from_map(stage, site_map: SiteMap, order: str = "serpentine", wafer_o
                   s.dies if s.dies is not None else (0 if s.partial else dies.per_field)) for s in site_map.sites]
     far = max(math.hypot(s.x_m - wox, s.y_m - woy) + math.hypot(*field) / 2 for s in sites)
     dia = site_map.diameter_m or 2 * far
-    lim = stage.limits
-    travel = ((lim.x.min, lim.x.max), (lim.y.min, lim.y.max))
-    tol = 1e-12
-    inside = lambda s: (travel[0][0] - tol <= s.x_m <= travel[0][1] + tol and travel[1][0] - tol <= s.y_m <= travel[1][1] + tol)
-    reachable = [s for s in sites if inside(s)]
-    if order == "fastest" and len(reachable) > ordering.FASTEST_MAX_SITES:
-        raise GridError(f"order fastest searches at most {ordering.FASTEST_MAX_SITES} sites; this map has "
-                        f"{len(reachable)} reachable sites (use serpentine or raster)")
-    cost = cost or ordering.compiler_cost(stage)
-    orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))
-    result = ordering.order_sites(reachable, orders, cost, time_limit_s=time_limit_s)
+    travel, unreachable, result = order_for_stage(stage, sites, order, compare=compare, cost=cost,
+                                                  time_limit_s=time_limit_s)
     pitch = dies.pitch_m if not dies.is_field else site_map.pitch_m
     return WaferLayout(
         wafer=Wafer(dia, 0.0, None, False), field_m=field, scribe_m=max(0.0, site_map.pitch_m[0] - field[0]),
         pitch_m=site_map.pitch_m, offset_m=site_map.offset_m, offset_mode="map", offset_counts={},
         wafer_offset_m=(wox, woy), sites=result.paths[order], partial=[s for s in sites if s.partial],
-        unreachable=ordering.raster([s for s in sites if not inside(s)]), order=order,
+        unreachable=unreachable, order=order,
         move_time_s=result.times_s[order], move_times_s=dict(result.times_s),
         dpw_estimate=dpw_estimate(dia, pitch[0] * pitch[1]), travel_m=travel, dies=dies, partial_policy="map",
         offset_metric="fields", offset_steps=0, dpw_pitch_m=pitch, solver=result.solver)
