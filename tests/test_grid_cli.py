@@ -236,3 +236,17 @@ def test_layout_options_need_wafer_and_field_or_a_map(tmp_path):
     r = run("--from", str(tmp_path / "m.xml"), "--field", "10mm")
     assert r.exit_code == 2 and "the map gives the layout; drop --field" in r.output
 
+
+
+def test_help_shows_the_library_default_exposure():
+    from maglevctl.grid.fem import DEFAULT_EXPOSE_S
+
+    assert f"[default: {DEFAULT_EXPOSE_S * 1e3:g}ms]" in " ".join(run("--help").output.split())
+
+
+def test_bare_ramp_starts_take_the_unit_of_the_step():
+    a = json.loads(run("--wafer", "100mm", "--field", "10mm", "--fem-dose", "20:2mJ/cm^2", "--fem-focus=-0.3:0.1um",
+                       "--format", "json").stdout)
+    b = json.loads(run("--wafer", "100mm", "--field", "10mm", "--fem-dose", "20mJ/cm^2:2mJ/cm^2",
+                       "--fem-focus=-0.3um:0.1um", "--format", "json").stdout)
+    assert a["sites"] == b["sites"] and a["fem"]["focus_start_m"] == pytest.approx(-3e-7)

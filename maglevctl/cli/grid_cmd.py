@@ -65,8 +65,10 @@ def _ramp(ctx, param, value):
     """START:STEP -> fem.Ramp in SI (dose in J/m^2, focus in m)."""
     if value is None:
         return None
+    import re
+
     from maglevctl.grid.fem import Ramp
-    from maglevctl.grid.quantities import parse_dose
+    from maglevctl.grid.quantities import parse_dose, unit_of
     from maglevctl.units import UnitError
 
     parts = value.split(":")
@@ -74,6 +76,9 @@ def _ramp(ctx, param, value):
     if len(parts) != 2:
         raise click.BadParameter(f"give START:STEP, e.g. {example}; got '{value}'")
     if param.name == "fem_dose":
+        # a bare START takes the unit of STEP, as in --field 10x12mm: 20:2mJ/cm^2
+        if re.fullmatch(r"\s*[-+]?[0-9.]+(?:[eE][-+]?[0-9]+)?\s*", parts[0]) and unit_of(parts[1]):
+            parts[0] = parts[0].strip() + unit_of(parts[1])
         try:
             start, step = (parse_dose(p) for p in parts)
         except UnitError as exc:
@@ -81,7 +86,7 @@ def _ramp(ctx, param, value):
         if not start > 0:
             raise click.BadParameter(f"the starting dose must be positive, got '{parts[0]}'")
     else:
-        start, step = (LENGTH.parse(p, param, ctx) for p in parts)
+        start, step = LENGTH.parse_pair(value, ":", "--fem-focus", param, ctx)
     return Ramp(start, step)
 
 

@@ -79,7 +79,7 @@ def die_grid(field_wh, die_m=None, scribe_m: float = 0.0) -> DieGrid:
     scribe without a die, or a die that does not fit in the field.
     """
     if not isinstance(scribe_m, (int, float)) or not math.isfinite(scribe_m) or scribe_m < 0.0:
-        raise GridError(f"die scribe must be zero or a positive length, got {scribe_m!r}")
+        raise GridError(f"die scribe must be zero or a positive length, got {_mm(scribe_m)}")
     if die_m is None:
         if scribe_m > 0.0:
             raise GridError(f"a die scribe ({_mm(scribe_m)}) needs a die size")
@@ -92,7 +92,7 @@ def die_grid(field_wh, die_m=None, scribe_m: float = 0.0) -> DieGrid:
         raise GridError(f"die must be a length or a (width, height) pair, got {die_m!r}") from None
     for name, v in (("die width", dw), ("die height", dh)):
         if not math.isfinite(v) or v <= 0.0:
-            raise GridError(f"{name} must be a positive length, got {v!r}")
+            raise GridError(f"{name} must be a positive length, got {_mm(v)}")
     w, h = field_wh
     nx = math.floor((w + scribe_m) / (dw + scribe_m) * (1 + _FIT_TOL))
     ny = math.floor((h + scribe_m) / (dh + scribe_m) * (1 + _FIT_TOL))

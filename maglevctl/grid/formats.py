@@ -265,7 +265,7 @@ def to_prog(layout: WaferLayout | StepperJob, dwell_s: float | None = None) -> s
     for i, s in enumerate(lay.sites):
         note = f"   # {i}: col {s.col} row {s.row}"
         if s.partial:
-            note += f", partial field, {s.dies} complete dies"
+            note += f", partial field, {s.dies} complete die{'s' if s.dies != 1 else ''}"
         marks = job.marks_of(s)
         if marks:
             note += ", marks " + " ".join(m.name for m in marks)

@@ -24,10 +24,17 @@ def _parse(text: str, base: str, what: str, example: str) -> float:
         num, top, area = m.groups()
         if top.endswith(base) and top[: -len(base)] in _PREFIX and area in _AREA:
             v = float(num) * _PREFIX[top[: -len(base)]] / _AREA[area]
-            if math.isfinite(v):
-                return v
+            if not math.isfinite(v):
+                raise UnitError(f"'{text}' is not finite")
+            return v
     raise UnitError(f"'{text}' is not {what}: use a value with a unit such as {example} "
                     f"({base} with an optional k, m or u prefix, per m^2, cm^2 or mm^2)")
+
+
+def unit_of(text: str) -> str | None:
+    """The unit of a dose or irradiance text ('2mJ/cm^2' -> 'mJ/cm^2'), or None."""
+    m = re.search(r"[A-Za-zµμ]+/[A-Za-z]+\^2\s*$", text)
+    return m.group(0).strip() if m else None
 
 
 def parse_dose(text: str) -> float:

@@ -9,6 +9,11 @@ from maglevctl.grid.job import StepperJob
 LISTED = 10  # the report names this many unreachable and partial fields; json lists them all
 
 
+def _n(k: int, word: str) -> str:
+    """'1 column', '3 columns'."""
+    return f"{k} {word}" if k == 1 else f"{k} {word}s"
+
+
 def _span(values, fmt) -> str:
     lo, hi = min(values), max(values)
     return fmt(lo) if lo == hi else f"{fmt(lo)} to {fmt(hi)}"
@@ -60,7 +65,7 @@ def summary_text(job: StepperJob, dwell_s: float | None = None) -> str:
     for p in held[:LISTED]:
         state = "exposed" if (p.col, p.row) in exposed else "skipped"
         lines.append(f"  partial col {p.col:>3} row {p.row:>3} at x {p.x_m * mm:9.4f} mm, y {p.y_m * mm:9.4f} mm: "
-                     f"{p.dies} complete dies ({state})")
+                     f"{_n(p.dies, 'complete die')} ({state})")
     lines += _more(min(LISTED, len(held)), len(held), "partial_sites")
     how = (f"{layout.offset_mode}; {per} per offset: {tried}{steps}" if layout.offset_mode != "map"
            else "the centre of the map's reference device, cell 0, 0")
@@ -104,7 +109,7 @@ def _exposure_lines(job: StepperJob) -> list[str]:
     if job.fem:
         cols = 1 + max(e.fem_col or 0 for e in ex)
         rows = 1 + max(e.fem_row or 0 for e in ex)
-        parts = [f"{cols} columns x {rows} rows"]
+        parts = [f"{_n(cols, 'column')} x {_n(rows, 'row')}"]
         if job.dose:
             parts.append("dose " + _span([e.dose_Jm2 for e in ex], lambda v: f"{v / J_M2_PER_MJ_CM2:g}") + " mJ/cm^2")
         if job.focus:
