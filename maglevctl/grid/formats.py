@@ -137,6 +137,7 @@ def summary_dict(layout: WaferLayout | StepperJob) -> dict:
         "offset_mm": [_mm(layout.offset_m[0]), _mm(layout.offset_m[1])],
         "offset_mode": layout.offset_mode,
         "offset_metric": layout.offset_metric,
+        "offset_steps": layout.offset_steps,
         "offset_counts": dict(layout.offset_counts),
         "dpw_estimate": round(layout.dpw_estimate, 3),
         "dpw_formula": "pi d^2/(4 S) - pi d/sqrt(2 S), d = diameter - 2 edge, S = pitch_x * pitch_y"
