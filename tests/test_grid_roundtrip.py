@@ -47,6 +47,20 @@ def test_wafer_statement_expands_to_the_grid_command_sites(stage):
     assert len(dwells) == layout.count and all(d.fixed and d.window_xy_m == pytest.approx(20e-9) for d in dwells)
 
 
+def test_wafer_partial_expose_has_the_grid_commands_sites(stage):
+    """wafer ... die= partial=expose exposes the partial fields that hold a complete die, as
+    `maglevctl grid --die ... --partial expose` lays them out."""
+    text = "wafer diameter=100mm field=(10mm,10mm) edge=3mm die=(4.95mm,4.95mm) die_scribe=0.1mm partial=expose expose=50ms\n"
+    prog = compile_text(text, "w.prog", stage)
+    moves = [op.target[:2] for op in prog.ops if type(op).__name__ == "Move"]
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "100mm", "--field", "10mm", "--edge", "3mm", "--die", "4.95mm",
+                                 "--die-scribe", "0.1mm", "--partial", "expose", "--format", "json"])
+    lay = json.loads(r.stdout)
+    assert len(moves) == len(lay["sites"]) > lay["count"] == 54  # the 54 complete fields and the partial ones
+    assert [v for m in moves for v in m] == pytest.approx([v for s in lay["sites"] for v in (s["x_mm"] * 1e-3,
+                                                                                           s["y_mm"] * 1e-3)], abs=1e-12)
+
+
 def test_unreachable_wafer_is_an_error(stage):
     from maglevctl.diagnostics import DiagnosticError
 

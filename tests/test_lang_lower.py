@@ -213,7 +213,8 @@ def test_wafer_lowers_through_plan_wafer(monkeypatch, stage):
     p = compile_(stage, "wafer diameter=100mm field=(10mm,12mm) edge=3mm scribe=0.1mm order=raster dwell=20ms "
                         "settle=20nm flat=notch offset=(1mm,0mm)\n")
     assert calls == [dict(diameter_m=0.1, field_m=(0.01, 0.012), scribe_m=1e-4, edge_m=3e-3, flat="none", notch=True,
-                          offset=(1e-3, 0.0), order="raster", wafer_offset_m=(0.0, 0.0))]
+                          offset=(1e-3, 0.0), order="raster", wafer_offset_m=(0.0, 0.0), die_m=None, die_scribe_m=0.0,
+                          partial="skip")]
     assert [type(op).__name__ for op in p.ops] == ["Move", "Expose", "Move", "Expose"]
     assert p.ops[2].target[0] == 0.01 and p.ops[3].origin.site == 1
 

@@ -959,7 +959,8 @@ class _Lowerer:
             self._expand_sites([(r.x_m, r.y_m) for r in res.rows], req)
 
     def c_wafer(self, node: ast.Command) -> None:
-        b = self.bind(node, {"diameter", "field", "edge", "scribe", "flat", "offset", "order", "wafer_offset"}
+        b = self.bind(node, {"diameter", "field", "edge", "scribe", "flat", "offset", "order", "wafer_offset", "die",
+                             "die_scribe", "partial"}
                       | SITE_ARGS)
         have = self.require(node, b, ("diameter", "field", "edge"))
         dia = self.q(b.kw.get("diameter"), LENGTH, positive=True)
@@ -968,10 +969,17 @@ class _Lowerer:
         scribe = self.q(b.kw.get("scribe"), LENGTH, nonneg=True, default=0.0)
         order = self.word(b.kw.get("order"), ("raster", "serpentine", "fastest"), default="serpentine")
         woff = self.pair(b.kw.get("wafer_offset"), LENGTH, default=(0.0, 0.0))
+        die = self.pair(b.kw.get("die"), LENGTH, scalar_ok=True, positive=True)
+        die_scribe = self.q(b.kw.get("die_scribe"), LENGTH, nonneg=True, default=0.0)
+        partial = self.word(b.kw.get("partial"), ("skip", "expose"), default="skip")
         req, ok = self._exposure(node, b)
         flat, notch = self._flat(b.kw.get("flat"))
         offset = self._offset(b.kw.get("offset"))
-        if not have or None in (dia, field, edge, scribe, order, woff, flat, offset) or not ok:
+        if not have or None in (dia, field, edge, scribe, order, woff, flat, offset, die_scribe, partial) or not ok \
+                or ("die" in b.kw and die is None):
+            return
+        if "die_scribe" in b.kw and die is None:
+            self.err("E-conflict", "die_scribe= needs die= (the die size inside the field)", b.kw["die_scribe"].name_span)
             return
         if edge >= dia / 2:
             self.err("E-range", f"edge={fmt(edge, LENGTH)} leaves nothing of a {fmt(dia, LENGTH)} wafer "
@@ -995,7 +1003,8 @@ class _Lowerer:
             return
         try:
             plan = plan_wafer(self.stage, diameter_m=dia, field_m=field, scribe_m=scribe, edge_m=edge, flat=flat,
-                              notch=notch, offset=offset, order=order, wafer_offset_m=woff)
+                              notch=notch, offset=offset, order=order, wafer_offset_m=woff, die_m=die,
+                              die_scribe_m=die_scribe, partial=partial)
         except GridError as exc:
             self.err("E-grid", str(exc), node.span)
             return
