@@ -1,0 +1,51 @@
+"""The reports of every shipped program, against saved ones: a restructuring must not move a
+figure (issue 13). Regenerate deliberately with MAGLEVCTL_UPDATE_GOLDEN=1 when the behaviour
+changes on purpose, and say so in the commit.
+
+Each saved file holds ``check --json`` and ``run --json`` (seed 0, without the wall-clock
+keys) of one program, and for a few programs the same run with --feedforward or --ideal."""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from maglevctl.cli import cli
+
+ROOT = Path(__file__).resolve().parent.parent
+GOLDEN = Path(__file__).parent / "golden" / "reports"
+PROGRAMS = sorted(p.name for p in (ROOT / "programs").glob("*.prog"))
+VARIANTS = {"wafer.prog": (["--feedforward"],), "backforth.prog": (["--feedforward"],), "circle.prog": (["--ideal"],)}
+CLOCK = ("wall_s", "load_s")
+
+
+def _json(args):
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code in (0, 1), r.output
+    out = json.loads(r.stdout)
+    for k in CLOCK:
+        out.pop(k, None)
+    return out
+
+
+def reports(prog: str) -> dict:
+    path = str(ROOT / "programs" / prog)
+    out = {"check": _json(["check", path, "--json"]), "run": _json(["run", path, "--json", "--seed", "0"])}
+    for extra in VARIANTS.get(prog, ()):
+        out["run " + " ".join(extra)] = _json(["run", path, "--json", "--seed", "0", *extra])
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("prog", PROGRAMS)
+def test_reports_are_the_saved_ones(prog):
+    got = reports(prog)
+    # programs are named by their path; the saved files must not depend on where the repo lies
+    text = json.dumps(got, indent=1, sort_keys=True).replace(str(ROOT), "<repo>")
+    saved = GOLDEN / (prog + ".json")
+    if os.environ.get("MAGLEVCTL_UPDATE_GOLDEN"):
+        saved.write_text(text + "\n", encoding="utf-8")
+    assert saved.exists(), f"no saved report {saved.name}; run with MAGLEVCTL_UPDATE_GOLDEN=1"
+    assert text + "\n" == saved.read_text(encoding="utf-8")
