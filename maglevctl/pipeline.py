@@ -121,7 +121,7 @@ def timeout_warnings(pred, stream) -> tuple:
             f"{len(bad)} of {asked[k]} site{'s are' if asked[k] != 1 else ' is'} predicted not to get in position "
             f"(+-{bad[0].window_m * 1e9:.6g} nm for {e.n_hold * T * 1e3:.6g} ms) within {within}: nothing would be "
             f"exposed there (sites {site_list(s.index for s in bad)})", span,
-            ("predicted by the linear closed loop without noise (docs/model.md, 'The prediction of check'); "
+            ("predicted by the linear closed loop without noise (docs/exposure.md, 'What check predicts'); "
              "a longer dwell or timeout, or a wider settle=, lets them settle",)))
     return tuple(out)
 

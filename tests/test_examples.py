@@ -50,3 +50,20 @@ def test_readme_example_program_checks(tmp_path):
     p.write_text(prog)
     r = CliRunner().invoke(cli, ["check", str(p)])
     assert r.exit_code == 0, r.output
+
+
+def test_wafer_grid_writes_where_it_is_told(tmp_path):
+    out = run("wafer_grid.py", str(tmp_path / "o"), cwd=tmp_path)
+    assert "complete fields" in out and (tmp_path / "o" / "wafer_grid.prog").exists()
+    assert "expose=" in (tmp_path / "o" / "wafer_grid.prog").read_text()
+    assert not (ROOT / "wafer_grid.prog").exists()  # nothing lands in the repository
+
+
+@pytest.mark.slow
+def test_exposure_report_compares_the_prediction_with_the_runs():
+    out = run("exposure_report.py")
+    rows = [line for line in out.splitlines() if "feedback only" in line and "sites/h" not in line]
+    assert len(rows) == 3 and all(line.rstrip().endswith("81/81") for line in rows)
+    pred, ideal = rows[0].split(), rows[1].split()
+    # the linear prediction and the full model without noise agree to under 1 % feedback only
+    assert float(pred[-4]) == pytest.approx(float(ideal[-4]), rel=0.01)
