@@ -8,7 +8,12 @@
    Beside it, `maglevctl check` on the same program (the peer: everything but the
    simulation), and the ratio.
 2. The same steps timed one by one in this process, so the total can be read as a sum.
-3. With --hour: a one-hour step-and-repeat program run in a child process, its peak
+3. Exposures against fixed dwells, in this process, alternating: the program's sites wait
+   for in-position before they expose (an event-driven run: a wait and a piece of the plan
+   per site), against the same sites with a fixed dwell of the same mean length (the plan
+   alone, as every run was before exposure semantics). Both print their simulation speed;
+   the ratio is what the waits cost.
+4. With --hour: a one-hour step-and-repeat program run in a child process, its peak
    resident memory against a child that only imports the same modules.
 """
 
@@ -94,7 +99,7 @@ def main(argv=None) -> int:
     print(f"  {'total in process':40s} {time.perf_counter() - t0:6.3f} s")
     # issue 4: the simulation at >= 1000x real time, warm (numba loaded, as in a long run);
     # the peer is the same execute with the loop and the reductions one after another
-    stage_s = len(b.setpoints) * stage.sample_period_s
+    stage_s = r.n_run * stage.sample_period_s
     best = {}
     for threads in (True, False):
         walls, cpus = [], []
@@ -108,9 +113,42 @@ def main(argv=None) -> int:
               f"best of {len(walls)}: {min(walls):.3f} s wall, {min(cpus):.3f} s cpu for {stage_s:.1f} s of "
               f"stage time = {stage_s / min(walls):.0f}x real time")
     print(f"  overlapped / serial speed-up {best[False] / best[True]:.2f}x on {os.cpu_count()} cores")
+    exposure_peer(stage, b, args.repeat)
     if args.hour:
         hour_memory(env)
     return 0
+
+
+def exposure_peer(stage, b, repeat: int) -> None:
+    """Section 3: the sites' waits against fixed dwells of the same mean length."""
+    import re
+
+    from maglevctl.pipeline import build
+    from maglevctl.run.runner import execute
+
+    sp = b.setpoints
+    waits = [e for e in sp.exposures if not e.fixed]
+    if not waits:
+        print("exposures: the program has no expose= sites (nothing to compare)")
+        return
+    r = execute(stage, sp, seed=0)
+    mean_s = (r.n_run - len(sp)) / len(waits) * stage.sample_period_s + waits[0].n_expose * stage.sample_period_s
+    text = Path(b.program.statements[0].span.file).read_text(encoding="utf-8")
+    dwell_text = re.sub(r"expose=[^ \n]+", f"dwell={mean_s * 1e3:.1f}ms", text)
+    dwell_text = re.sub(r" (timeout|hold)=[^ \n]+", "", dwell_text)
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "dwell.prog"
+        p.write_text(dwell_text, encoding="utf-8")
+        peer = build(p, stage).setpoints
+    best = {"expose": 1e9, "dwell": 1e9}
+    for _ in range(max(1, repeat)):
+        for name, stream in (("expose", sp), ("dwell", peer)):
+            t = time.perf_counter()
+            res = execute(stage, stream, seed=0)
+            best[name] = min(best[name], (time.perf_counter() - t) / (res.n_run * stage.sample_period_s))
+    print(f"exposures: {len(waits)} sites waiting for in-position: {1 / best['expose']:.0f}x real time; the same sites "
+          f"with a fixed {mean_s * 1e3:.1f} ms dwell: {1 / best['dwell']:.0f}x; "
+          f"waits / dwells speed = {best['dwell'] / best['expose']:.2f}")
 
 
 def _child_peak_mb(code: str, env) -> tuple[float, str]:

@@ -86,7 +86,22 @@ def test_compile_npz_and_csv(tmp_path):
     assert lines[0].split(",") == csv_header() and lines[0].startswith("t_s,x_m,y_m,z_m,theta_rad")
     assert len(lines) == n + 1
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
-    assert np.array_equal(data[:, 1:7], z["pos"]) and np.array_equal(data[:, -1], z["line"])
+    assert np.array_equal(data[:, 1:7], z["pos"]) and np.array_equal(data[:, 25], z["line"])
+    assert np.all(data[:, 26] == -1) and np.all(data[:, 27] == 0)  # no sites, no exposures
+
+
+def test_csv_stream_marks_the_sites_and_their_exposures(tmp_path):
+    p = write(tmp_path, "site x=1mm y=0mm expose=10ms\nsite x=2mm y=0mm dwell=20ms\n")
+    csv, npz = tmp_path / "s.csv", tmp_path / "s.npz"
+    assert CliRunner().invoke(cli, ["compile", p, "-o", str(csv)]).exit_code == 0
+    assert CliRunner().invoke(cli, ["compile", p, "-o", str(npz)]).exit_code == 0
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    z = np.load(npz)
+    assert np.array_equal(data[:, 26], z["site"])
+    for code, site, n in ((1, 0, 50), (2, 1, 100)):  # 10 ms and 20 ms at 5 kHz
+        rows = np.flatnonzero(data[:, 27] == code)
+        assert len(rows) == n and np.all(data[rows, 26] == site) and np.all(np.diff(rows) == 1)
+        assert rows[0] == z["exposure_sample"][site]
 
 
 def test_compile_refuses_to_write_on_violation(tmp_path):
@@ -118,7 +133,7 @@ def test_compile_writes_long_streams_block_by_block(tmp_path, monkeypatch):
     c = tmp_path / "c.csv"
     export.write_stream(LazySetpoints(b.trajectory, stage), c)
     rows = np.loadtxt(c, delimiter=",", skiprows=1)
-    assert rows.shape == (len(full), 26)
+    assert rows.shape == (len(full), 28)
     assert np.array_equal(rows[:, 1:7], full.pos)
 
 

@@ -138,6 +138,10 @@ class LinearState:
         self.step = np.zeros(1, dtype=np.int64)
 
     def advance(self, ref, acc, out, ipw=None, ips=None) -> int:
+        """Run ref (n, 6) (acc: (n, 6) feedforward acceleration, or _NO_ACC); the true pose
+        of each period goes to out (at least n rows: the loop writes them unchecked)."""
+        if out.shape[0] < ref.shape[0] or out.shape[1] != 6 or (acc is not _NO_ACC and acc.shape != ref.shape):
+            raise ValueError(f"out must hold {ref.shape[0]} rows and acc match ref, got {out.shape}, {acc.shape}")
         L = self.loop
         if ipw is None:
             ipw, ips = _INF6, np.zeros(3, dtype=np.int64)
@@ -171,13 +175,11 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9) ->
     T = sp.sample_period_s
     loop = LinearLoop.of(stage)
     exposures = tuple(e for e in getattr(sp, "exposures", ()) or () if e.sample < N)
-    n_sites = max((e.site for e in exposures), default=-1) + 1
-    if N:
-        n_sites = max(n_sites, int(sp.chunk(N - 1, N).site.max(initial=-1)) + 1)
+    n_sites = max(max((e.site for e in exposures), default=-1) + 1, sp.n_sites)
     state = LinearState(loop, sp.chunk(0, 1).pos[0] if N else loop.home)
     tracker = SiteTracker(exposures, settle_m, T, n_sites)
     schedule = Schedule(N, exposures, CHUNK)
-    out = np.empty((min(max(N, 1), CHUNK), 6))
+    out = np.empty((CHUNK, 6))  # plan pieces and wait pieces are at most CHUNK long
     waited = 0
     D = loop.delay
     for item in schedule:

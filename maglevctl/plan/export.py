@@ -6,7 +6,11 @@
   stmt index, plain unicode arrays, so `maglevctl run` reports a stream by statement), and
   the exposure table (plan/exposure.py: where each site waits for in-position and exposes).
 * ``.csv``: header ``t_s, x_m, y_m, z_m, theta_rad, psi_rad, phi_rad, vx_mps, ...,
-  jphi_radps3, line``, then one row per sample (17 significant digits).
+  jphi_radps3, line, site, exposure``, then one row per sample (17 significant digits).
+  ``site`` is the exposure site index (-1 none); ``exposure`` is 1 on the samples of an
+  ``expose=`` exposure (the stage waits for in-position before the first of them, for as
+  long as it takes: the plan has no samples for that wait), 2 on those of a fixed ``dwell=``
+  (the shutter opens inside it), 0 elsewhere.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ def csv_header() -> list[str]:
     for prefix, unit_l, unit_a in (("", "m", "rad"), ("v", "mps", "radps"), ("a", "mps2", "radps2"),
                                    ("j", "mps3", "radps3")):
         cols += [f"{prefix}{a}_{unit_l if a in _LIN else unit_a}" for a in AXES]
-    return cols + ["line"]
+    return cols + ["line", "site", "exposure"]
 
 
 def statement_table(statements) -> dict[str, np.ndarray]:
@@ -55,6 +59,16 @@ def _block_arrays(c) -> dict[str, np.ndarray]:
     return {"t": c.t, "pos": c.pos, "vel": c.vel, "acc": c.acc, "jerk": c.jerk, "line": c.line, "stmt": c.stmt,
             "iteration": c.iteration, "site": c.site,
             "approach": c.approach if c.approach is not None else np.zeros(n, bool)}
+
+
+def _exposure_column(exposures, a: int, n: int) -> np.ndarray:
+    """(n,) the csv's ``exposure`` code of samples a .. a + n - 1 (module docstring)."""
+    out = np.zeros(n)
+    for e in exposures:
+        lo, hi = max(e.sample, a), min(e.end, a + n)
+        if lo < hi:
+            out[lo - a:hi - a] = 2.0 if e.fixed else 1.0
+    return out
 
 
 def write_stream(sp, path) -> None:
@@ -96,10 +110,11 @@ def write_stream(sp, path) -> None:
         with atomic_path(path) as tmp:
             with open(tmp, "w", encoding="utf-8", newline="") as fh:
                 fh.write(",".join(csv_header()) + "\n")
-                fmt = ",".join(["%.17g"] * 25) + ",%d"
+                fmt = ",".join(["%.17g"] * 25) + ",%d,%d,%d"
                 for a in range(0, N, BLOCK):
                     c = sp.chunk(a, a + BLOCK)
-                    full = np.column_stack([c.t, c.pos, c.vel, c.acc, c.jerk, c.line.astype(np.float64)])
+                    full = np.column_stack([c.t, c.pos, c.vel, c.acc, c.jerk, c.line.astype(np.float64),
+                                            c.site.astype(np.float64), _exposure_column(sp.exposures, a, len(c))])
                     np.savetxt(fh, full, fmt=fmt)
         return
     raise ValueError(f"unknown stream format '{path.suffix}' (use .npz or .csv)")

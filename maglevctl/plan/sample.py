@@ -41,6 +41,11 @@ class Setpoints:
     def __len__(self) -> int:
         return self.t.shape[0]
 
+    @property
+    def n_sites(self) -> int:
+        """Site indices run 0 .. n_sites - 1."""
+        return int(self.site.max(initial=-1)) + 1
+
     def chunk(self, start: int, stop: int) -> "Setpoints":
         """Samples start .. stop-1 as a Setpoints view (no copy)."""
         sl = slice(start, stop)
@@ -125,6 +130,11 @@ class LazySetpoints:
 
     def __len__(self) -> int:
         return self.n
+
+    @property
+    def n_sites(self) -> int:
+        """Site indices run 0 .. n_sites - 1 (from the segments: no sampling)."""
+        return int(self._tables[2].max(initial=-1)) + 1
 
     def chunk(self, start: int, stop: int) -> Setpoints:
         return sample_range(self.traj, self.sample_period_s, start, min(stop, self.n), self._tables)

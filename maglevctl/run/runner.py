@@ -110,8 +110,7 @@ def execute(
     # a stream cut short (Setpoints.chunk keeps the whole table) holds only its own sites' waits
     exposures = tuple(e for e in getattr(sp, "exposures", ()) or () if e.sample < N)
     schedule = Schedule(N, exposures, chunk_samples)
-    n_sites = max((e.site for e in exposures), default=-1) + 1
-    n_sites = max(n_sites, int(sp.chunk(N - 1, N).site.max(initial=-1)) + 1 if N else 0)
+    n_sites = max(max((e.site for e in exposures), default=-1) + 1, sp.n_sites)
     ahead = 2  # steps the loop may run ahead of the reductions
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
                     # a step is reduced (what is kept, copied) while up to `ahead` more wait and one runs

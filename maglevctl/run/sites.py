@@ -83,7 +83,7 @@ def _site_pass(site, line, phase, a, ref, err, meas_err, g0, win, hold, pstart, 
             ph = phase[k]
         elif a < 0:
             ph = WAIT
-        elif a + k < pstart[s]:
+        elif s >= pstart.shape[0] or a + k < pstart[s]:  # a site past the tables has no exposure
             ph = MOVE
         elif a + k < pend[s]:
             ph = pkind[s]
@@ -96,7 +96,7 @@ def _site_pass(site, line, phase, a, ref, err, meas_err, g0, win, hold, pstart, 
             continue
         if ph == NONE:
             continue
-        if (ph == WAIT or ph == DWELL) and st[_OPEN] == 0.0:
+        if (ph == WAIT or ph == DWELL) and st[_OPEN] == 0.0 and s < win.shape[0]:
             st[_NSETTLE] += 1.0
             inside = True
             for i in range(6):
