@@ -148,15 +148,54 @@ def parse_quantity(text: str, want: Dim | None = None) -> float:
     return value * factor
 
 
+SI_UNITS = {LENGTH: "m", ANGLE: "rad", TIME: "s", SPEED: "m/s", ACCEL: "m/s^2", JERK: "m/s^3",
+            ANG_SPEED: "rad/s", ANG_ACCEL: "rad/s^2", ANG_JERK: "rad/s^3"}
+"""The unit symbol a value of each dimension is printed in (others: ``Dim.si_unit()``)."""
+
+_AUTO_PREFIXES = (("m", 1e-3), ("µ", 1e-6), ("n", 1e-9))
+_FIXED_PREFIXES = {"": 1.0, "m": 1e3, "µ": 1e6, "n": 1e9}
+
+
+def fmt(v: float, dim: Dim = LENGTH, digits: int | None = None, *, scale: float | None = None,
+        prefix: str | None = None) -> str:
+    """A value in SI for a message, to ``digits`` significant digits (4 by default).
+
+    The prefix (none, m, µ, n) is the largest that keeps the number at 1 or above:
+    ``fmt(0.05, SPEED)`` -> '50 mm/s', ``fmt(2e-8)`` -> '20 nm'; zero is '0'. ``scale`` (SI)
+    chooses the prefix instead of ``v``, so that two values compared in one message share
+    their unit: ``fmt(0.5, ACCEL, scale=98.7)`` -> '0.5 m/s^2', not '500 mm/s^2'. ``prefix``
+    fixes it: ``fmt(0.0123, SPEED, 6, prefix="m")`` -> '12.3 mm/s'. A frequency is in Hz and a
+    plain number has no unit (6 digits by default).
+    """
+    g = digits or 4
+    if dim == FREQUENCY:
+        return f"{v:.{g}g} Hz"
+    if dim == DIMENSIONLESS:
+        return f"{v:.{digits or 6}g}"
+    unit = SI_UNITS.get(dim, dim.si_unit())
+    if prefix is not None:
+        # multiplied by the power of ten, as the fixed-unit messages always were ('v * 1e3')
+        return f"{v * _FIXED_PREFIXES[prefix]:.{g}g} {prefix}{unit}"
+    a = abs(v) if scale is None else abs(scale)
+    if v == 0:
+        return "0"
+    if not math.isfinite(v) or a >= 1:
+        return f"{v:.{g}g} {unit}"
+    for pre, f in _AUTO_PREFIXES:
+        if a >= f or pre == "n":
+            # divided by the prefix's factor, as the language's messages always were
+            return f"{v / f:.{g}g} {pre}{unit}"
+    return f"{v:.{g}g} {unit}"  # pragma: no cover
+
+
+def fmt_apart(v: float, limit: float, dim: Dim = LENGTH, *, scale: float | None = None) -> str:
+    """``fmt(v, dim, scale=scale)`` with the digits that keep it from reading as ``limit``."""
+    return apart(lambda x, digits: fmt(x, dim, digits, scale=scale), v, limit)
+
+
 def fmt_length(v_m: float, digits: int | None = None) -> str:
-    """Human length with a fitting unit: 2e-8 -> '20 nm' (4 significant digits by default)."""
-    a = abs(v_m)
-    if a == 0:
-        return "0 m"
-    for unit, f in (("m", 1.0), ("mm", 1e-3), ("µm", 1e-6), ("nm", 1e-9)):
-        if a >= f:
-            return f"{v_m / f:.{digits or 4}g} {unit}"
-    return f"{v_m / 1e-9:.{digits or 3}g} nm"
+    """``fmt(v_m, LENGTH, digits)``: a length with a fitting unit, 2e-8 -> '20 nm'."""
+    return fmt(v_m, LENGTH, digits)
 
 
 def apart(fmt, value: float, limit: float) -> str:

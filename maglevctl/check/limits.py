@@ -33,7 +33,7 @@ from maglevctl.check.report import AxisPeaks, CheckReport
 from maglevctl.diagnostics import Diagnostic
 from maglevctl.plan.trajectory import Trajectory
 from maglevctl.stage.description import AXES
-from maglevctl.units import apart, fmt_length
+from maglevctl.units import ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, JERK, LENGTH, SPEED, apart, fmt, fmt_length
 
 REL_TOL = 1e-9
 
@@ -43,13 +43,10 @@ _LINEAR = (0, 1, 2)
 
 def _fmt_value(axis: int, v: float, order: int, digits: int | None = None) -> str:
     """Human text for a value of an axis quantity: order 0 pos, 1 vel, 2 acc, 3 jerk."""
-    g = digits or 6
-    if order == 0:
-        return fmt_length(v, digits) if axis in _LINEAR else f"{v * 1e3:.{g}g} mrad"
-    unit = ("m" if axis in _LINEAR else "rad") + ("/s", "/s^2", "/s^3")[order - 1]
-    if order == 1 and axis in _LINEAR:
-        return f"{v * 1e3:.{g}g} mm/s"
-    return f"{v:.{g}g} {unit}"
+    if order == 0 and axis in _LINEAR:
+        return fmt(v, LENGTH, digits)
+    dim = ((LENGTH, SPEED, ACCEL, JERK) if axis in _LINEAR else (ANGLE, ANG_SPEED, ANG_ACCEL, ANG_JERK))[order]
+    return fmt(v, dim, digits or 6, prefix="m" if order == 0 or (order == 1 and axis in _LINEAR) else "")
 
 
 def _tol(limit: float, width: float = 0.0) -> float:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from maglevctl.grid.geometry import GridError, Wafer, complete_mask, reaches_radius
+from maglevctl.units import LENGTH, fmt
 
 PARTIAL_POLICIES = ("skip", "expose")
 """``skip``: only complete fields are exposed. ``expose``: also every partial field that holds
@@ -69,7 +70,7 @@ class DieGrid:
 
 
 def _mm(v: float) -> str:
-    return f"{v * 1e3:g} mm"
+    return fmt(v, LENGTH, 6, prefix="m")
 
 
 def die_grid(field_wh, die_m=None, scribe_m: float = 0.0) -> DieGrid:

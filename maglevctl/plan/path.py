@@ -45,13 +45,13 @@ import numpy as np
 from maglevctl import ir
 from maglevctl.plan.ptp import CYCLE_S, PlanError, plan_line, plan_unit
 from maglevctl.plan.trajectory import Arc, Line, Wave
-from maglevctl.units import fmt_length
+from maglevctl.units import LENGTH, SPEED, fmt
 
 J_BUDGET_KEEP = 0.5  # fraction of the xy jerk budget reserved for the tangential jerk
 
 
 def _fmt_speed(v: float) -> str:
-    return f"{v * 1e3:.6g} mm/s"
+    return fmt(v, SPEED, 6, prefix="m")
 
 
 def plan_circle(op: ir.Circle, base: np.ndarray, cycle_s: float = CYCLE_S) -> tuple[list, list[str]]:
@@ -88,7 +88,7 @@ def plan_circle(op: ir.Circle, base: np.ndarray, cycle_s: float = CYCLE_S) -> tu
     if a_n >= a_xy:
         errors.append(
             f"{kind} centripetal acceleration {a_n:.6g} m/s^2 (v^2/r at {_fmt_speed(v_req * c)}, "
-            f"r = {fmt_length(r)}) reaches the acceleration limit {a_xy:.6g} m/s^2")
+            f"r = {fmt(r, LENGTH)}) reaches the acceleration limit {a_xy:.6g} m/s^2")
         v = min(v, math.sqrt(0.9 * a_xy / kappa))
     a_t = math.sqrt(a_xy * a_xy - (kappa * v * v) ** 2) / c
     if zf > 0:
