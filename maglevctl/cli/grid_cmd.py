@@ -259,7 +259,8 @@ def _job_or_exit(stage, p):
     try:
         if p["map_path"]:
             from maglevctl.cli.common import readable_file_or_exit
-            from maglevctl.grid.maps import MapError, layout_from_map, read_map
+            from maglevctl.grid.layout import layout_from_map
+            from maglevctl.grid.maps import MapError, read_map
 
             readable_file_or_exit(p["map_path"], "map")
             try:

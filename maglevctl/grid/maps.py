@@ -15,7 +15,8 @@ Sites come in map order: from the top row down, left to right. Each carries the 
 XML row it came from, so a problem (a site outside the travel) points at that line.
 
 :func:`read_map` is what ``sites "map.xml"`` (through ``maglevctl.lang.sitefile``) and
-``grid --from`` use; :func:`layout_from_map` turns a map into a WaferLayout to order and write.
+``grid --from`` use; :func:`maglevctl.grid.layout.layout_from_map` turns a map into a WaferLayout
+to order and write (it is there, not here, so that reading a map needs no order or planner).
 """
 
 from __future__ import annotations
@@ -351,39 +352,3 @@ def read_map(path) -> SiteMap:
     except UnicodeDecodeError as exc:
         raise MapError(f"not UTF-8 text (byte {exc.start})") from None
     return read_map_text(text)
-
-
-def layout_from_map(stage, site_map: SiteMap, order: str = "serpentine", wafer_offset_m=(0.0, 0.0), *,
-                    compare: bool = False, cost=None, time_limit_s: float = 2.0):
-    """A WaferLayout of the map's sites (stage coordinates = wafer coordinates + wafer offset),
-    ordered and timed like :func:`~maglevctl.grid.layout.plan_wafer`'s.
-
-    The map states no edge exclusion, flat or partial fields that are not sites: the wafer is a
-    plain disc with no edge exclusion, and ``partial`` holds only the sites the map marks partial.
-    """
-    from maglevctl.grid.dies import DieGrid
-    from maglevctl.grid.layout import Site, Wafer, WaferLayout, dpw_estimate, order_for_stage
-
-    wox, woy = (float(v) for v in wafer_offset_m)
-    field = site_map.field_m or site_map.pitch_m
-    if site_map.dies_xy and site_map.die_m:
-        die_pitch = site_map.die_pitch_m or site_map.die_m
-        dies = DieGrid(site_map.die_m, max(0.0, die_pitch[0] - site_map.die_m[0]), *site_map.dies_xy,
-                       is_field=site_map.dies_xy == (1, 1) and site_map.die_m == field)
-    else:
-        dies = DieGrid.of_field(field)
-    sites = [Site(s.col, s.row, s.x_m + wox, s.y_m + woy, s.partial,
-                  s.dies if s.dies is not None else (0 if s.partial else dies.per_field)) for s in site_map.sites]
-    far = max(math.hypot(s.x_m - wox, s.y_m - woy) + math.hypot(*field) / 2 for s in sites)
-    dia = site_map.diameter_m or 2 * far
-    travel, unreachable, result = order_for_stage(stage, sites, order, compare=compare, cost=cost,
-                                                  time_limit_s=time_limit_s)
-    pitch = dies.pitch_m if not dies.is_field else site_map.pitch_m
-    return WaferLayout(
-        wafer=Wafer(dia, 0.0, None, False), field_m=field, scribe_m=max(0.0, site_map.pitch_m[0] - field[0]),
-        pitch_m=site_map.pitch_m, offset_m=site_map.offset_m, offset_mode="map", offset_counts={},
-        wafer_offset_m=(wox, woy), sites=result.paths[order], partial=[s for s in sites if s.partial],
-        unreachable=unreachable, order=order,
-        move_time_s=result.times_s[order], move_times_s=dict(result.times_s),
-        dpw_estimate=dpw_estimate(dia, pitch[0] * pitch[1]), travel_m=travel, dies=dies, partial_policy="map",
-        offset_metric="fields", offset_steps=0, dpw_pitch_m=pitch, solver=result.solver)

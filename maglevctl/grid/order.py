@@ -28,7 +28,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from maglevctl.grid.layout import Site
+from maglevctl.grid.fields import Site, raster, serpentine  # noqa: F401  (raster: re-exported)
+from maglevctl.grid.geometry import GridError
 
 Cost = Callable[[Site, Site], float]
 _US = 1e-6  # the routing solver works in integer microseconds
@@ -53,19 +54,6 @@ def compiler_cost(stage) -> Cost:
         return line_move_duration((a.x_m, a.y_m) + home[2:], (b.x_m, b.y_m) + home[2:], limits)
 
     return cost
-
-
-def raster(sites: Sequence[Site]) -> list[Site]:
-    return sorted(sites, key=lambda s: (-s.row, s.col))
-
-
-def serpentine(sites: Sequence[Site]) -> list[Site]:
-    rows = sorted({s.row for s in sites}, reverse=True)
-    out: list[Site] = []
-    for i, r in enumerate(rows):
-        row = sorted((s for s in sites if s.row == r), key=lambda s: s.col, reverse=bool(i % 2))
-        out.extend(row)
-    return out
 
 
 def cost_matrix(sites: Sequence[Site], cost: Cost) -> np.ndarray:
@@ -192,3 +180,23 @@ def order_sites(sites: Sequence[Site], orders: Sequence[str], cost: Cost, time_l
             paths["fastest"] = [sites[i] for i in path]
             times["fastest"] = path_time(path, m)
     return OrderResult({k: paths[k] for k in orders}, {k: times[k] for k in orders}, solver)
+
+
+def check_fastest(order: str, n_sites: int) -> None:
+    """Raise GridError when ``fastest`` is asked of more sites than it searches."""
+    if order == "fastest" and n_sites > FASTEST_MAX_SITES:
+        raise GridError(f"order fastest searches at most {FASTEST_MAX_SITES} sites; this layout has "
+                        f"{n_sites} reachable sites (use serpentine or raster)")
+
+
+def by_move_time(order: str, sites: Sequence[Site], cost: Cost, time_limit_s: float = 2.0) -> list[int]:
+    """The ordering pass for one set of sites: the path of ``order`` under ``cost``, as indices
+    into ``sites`` (the reachable exposed fields in layout order, as the lowering of a
+    ``wafer`` statement lists them). The same path as ``plan_wafer(..., order=order)``'s.
+    Raises GridError for a ``fastest`` of more than FASTEST_MAX_SITES sites."""
+    check_fastest(order, len(sites))
+    sites = list(sites)
+    path = order_sites(sites, (order,), cost, time_limit_s=time_limit_s).paths[order]
+    index = {(s.col, s.row): i for i, s in enumerate(sites)}
+    return [index[(s.col, s.row)] for s in path]
+
