@@ -4,6 +4,10 @@
       --plan.sample--> Setpoints (5 kHz) --check.check_trajectory--> CheckReport
       --check.predict--> the sites' predicted settling and the program's predicted length
 
+The lowering knows no move times: the sites of ``wafer order=fastest`` are ordered by a pass
+after it, ``grid.order.by_move_time`` on the compiler's move times, which :func:`load` wires
+in (:func:`site_orderer`).
+
 Used by the ``check``, ``compile`` and ``run`` commands and by library users.
 """
 
@@ -57,12 +61,11 @@ def build(path: str | Path, stage, *, predict: bool = False, feedforward: bool =
     holds the sites' predicted settling, and sites predicted to time out are warnings.
     """
     from maglevctl.check import check_trajectory
-    from maglevctl.lang import load_program
     from maglevctl.plan import plan
     from maglevctl.plan.sample import LazySetpoints
 
     try:
-        program = load_program(path, stage)
+        program = load(path, stage)
     except DiagnosticError as err:
         _check_prefix(err, stage)
         raise
@@ -83,6 +86,30 @@ def build(path: str | Path, stage, *, predict: bool = False, feedforward: bool =
     return Build(program, traj, stream, report)
 
 
+def load(path: str | Path, stage):
+    """The program at ``path`` lowered, with its sites ordered by move time where it asks for it
+    (``lang.load_program`` with the ordering pass of :func:`site_orderer`); raises DiagnosticError."""
+    from maglevctl.lang import load_program
+
+    return load_program(path, stage, order_sites=site_orderer(stage))
+
+
+def site_orderer(stage):
+    """The ordering pass for the front end: ``(order, sites) -> indices``, the path of ``order``
+    (``fastest``) under the compiler's own move times (``grid.order.compiler_cost``, ruckig line
+    moves at the stage limits), as ``maglevctl grid`` orders the same sites."""
+    cost = []
+
+    def order_sites(order: str, sites) -> list[int]:
+        from maglevctl.grid.order import by_move_time, compiler_cost
+
+        if not cost:  # built on first use: a program without such sites loads no planner here
+            cost.append(compiler_cost(stage))
+        return by_move_time(order, sites, cost[0])
+
+    return order_sites
+
+
 def with_prediction(report, stage, stream, feedforward: bool, settle_m: float | None):
     """``report`` with the linear loop's prediction and a W-timeout per statement whose sites
     are predicted not to get in position (check/predict.py)."""
@@ -98,6 +125,7 @@ def timeout_warnings(pred, stream) -> tuple:
     """One W-timeout per statement whose sites the linear loop predicts to time out."""
     from maglevctl.diagnostics import Diagnostic
     from maglevctl.run.exposure import site_list
+    from maglevctl.units import LENGTH, TIME, fmt
 
     by_stmt: dict[int, list] = {}
     asked: dict[int, int] = {}
@@ -114,12 +142,14 @@ def timeout_warnings(pred, stream) -> tuple:
     for k, bad in by_stmt.items():
         e = limit_of[bad[0].index]
         T = stream.sample_period_s
-        within = (f"its {e.n_expose * T * 1e3:.6g} ms dwell" if e.fixed else f"its {e.n_timeout * T * 1e3:.6g} ms timeout")
+        within = f"its {fmt(e.n_expose * T, TIME, 6, prefix='m')} dwell" if e.fixed else \
+            f"its {fmt(e.n_timeout * T, TIME, 6, prefix='m')} timeout"
         span = stream.statements[k].span if 0 <= k < len(stream.statements) else None
         out.append(Diagnostic(
             "warning", "W-timeout",
             f"{len(bad)} of {asked[k]} site{'s are' if asked[k] != 1 else ' is'} predicted not to get in position "
-            f"(+-{bad[0].window_m * 1e9:.6g} nm for {e.n_hold * T * 1e3:.6g} ms) within {within}: nothing would be "
+            f"(+-{fmt(bad[0].window_m, LENGTH, 6, prefix='n')} for {fmt(e.n_hold * T, TIME, 6, prefix='m')}) "
+            f"within {within}: nothing would be "
             f"exposed there (sites {site_list(s.index for s in bad)})", span,
             ("predicted by the linear closed loop without noise (docs/exposure.md, 'What check predicts'); "
              "a longer dwell or timeout, or a wider settle=, lets them settle",)))

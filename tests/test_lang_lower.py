@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-import types
-from dataclasses import dataclass
 
 import pytest
 
@@ -179,53 +175,89 @@ def test_missing_program_file_is_a_diagnostic(tmp_path, stage):
     assert ei.value.diagnostics[0].code == "E-file" and "none.prog" in ei.value.diagnostics[0].message
 
 
-@dataclass
-class _Site:
-    col: int
-    row: int
-    x_m: float
-    y_m: float
+def test_wafer_lowers_through_the_field_geometry(monkeypatch, stage):
+    """wafer passes its arguments, in SI, to grid.fields.lay_out_fields and visits what it gives."""
+    from maglevctl.grid import fields
 
-
-def _fake_grid(monkeypatch, sites, unreachable=(), error=None):
     calls = []
+    real = fields.lay_out_fields
 
-    class GridError(ValueError):
-        pass
+    def spy(*a, **kw):
+        calls.append((a, kw))
+        return real(*a, **kw)
 
-    def plan_wafer(stage, **kw):
-        calls.append(kw)
-        if error:
-            raise GridError(error)
-        return types.SimpleNamespace(sites=list(sites), unreachable=list(unreachable))
-
-    grid = types.ModuleType("maglevctl.grid")
-    layout = types.ModuleType("maglevctl.grid.layout")
-    layout.GridError, layout.plan_wafer = GridError, plan_wafer
-    grid.layout = layout
-    monkeypatch.setitem(sys.modules, "maglevctl.grid", grid)
-    monkeypatch.setitem(sys.modules, "maglevctl.grid.layout", layout)
-    return calls
-
-
-def test_wafer_lowers_through_plan_wafer(monkeypatch, stage):
-    calls = _fake_grid(monkeypatch, [_Site(0, 0, 0.0, 0.0), _Site(1, 0, 0.01, 0.0)])
+    monkeypatch.setattr(fields, "lay_out_fields", spy)
     p = compile_(stage, "wafer diameter=100mm field=(10mm,12mm) edge=3mm scribe=0.1mm order=raster dwell=20ms "
                         "settle=20nm flat=notch offset=(1mm,0mm)\n")
-    assert calls == [dict(diameter_m=0.1, field_m=(0.01, 0.012), scribe_m=1e-4, edge_m=3e-3, flat="none", notch=True,
-                          offset=(1e-3, 0.0), order="raster", wafer_offset_m=(0.0, 0.0), die_m=None, die_scribe_m=0.0,
-                          partial="skip")]
-    assert [type(op).__name__ for op in p.ops] == ["Move", "Expose", "Move", "Expose"]
-    assert p.ops[2].target[0] == 0.01 and p.ops[3].origin.site == 1
+    assert calls == [((0.1, (0.01, 0.012), 1e-4, 3e-3, "none", True, (1e-3, 0.0), (0.0, 0.0)),
+                      dict(die_m=None, die_scribe_m=0.0, partial="skip", order="raster"))]
+    lay = real(0.1, (0.01, 0.012), 1e-4, 3e-3, "none", True, (1e-3, 0.0))
+    moves = [op for op in p.ops if isinstance(op, ir.Move)]
+    assert [m.target[:2] for m in moves] == [(s.x_m, s.y_m) for s in fields.raster(lay.exposed)]
+    assert [op.origin.site for op in p.ops] == [i for i in range(len(moves)) for _ in (0, 1)]
 
 
-def test_wafer_errors_from_the_layout(monkeypatch, stage):
-    _fake_grid(monkeypatch, [_Site(0, 0, 0.0, 0.0)], unreachable=[_Site(7, 0, 0.07, 0.0)] * 3)
+def test_wafer_errors_from_the_layout(stage):
     with pytest.raises(DiagnosticError) as ei:
         compile_(stage, "wafer diameter=150mm field=10mm edge=3mm\n")
-    assert ei.value.diagnostics[0].code == "E-range" and "3 wafer sites" in ei.value.diagnostics[0].message
-    _fake_grid(monkeypatch, [], error="field larger than wafer")
-    assert codes(stage, "wafer diameter=100mm field=10mm edge=3mm\n") == ["E-grid"]
+    (d,) = ei.value.diagnostics
+    assert d.code == "E-range" and d.message == "6 wafer sites are outside the stage travel"
+    assert d.notes == ("e.g. site (col -7, row 1) at x = -65 mm, y = 10 mm",)  # the first in raster order
+    assert codes(stage, "wafer diameter=100mm field=10um edge=3mm\n") == ["E-grid"]  # the layout's cell cap
+
+
+FASTEST = "wafer diameter=50mm field=10mm edge=3mm order=fastest dwell=20ms\nmove rel x=1mm\n"
+
+
+def test_fastest_sites_are_ordered_by_the_pass_after_lowering(stage):
+    """The lowering lists the sites of order=fastest; the pass orders them; the statements after
+    them start where the ordered sites end."""
+    seen = []
+
+    def reverse(order, sites):  # an ordering pass that visits the sites backwards
+        seen.append((order, sites))
+        return list(range(len(sites)))[::-1]
+
+    p = compile_(stage, FASTEST, order_sites=reverse)
+    (order, sites), = seen
+    assert order == "fastest" and len(sites) == 9
+    moves = [op for op in p.ops if isinstance(op, ir.Move)]
+    assert [m.target[:2] for m in moves[:-1]] == [(s.x_m, s.y_m) for s in sites[::-1]]
+    assert [m.origin.site for m in moves[:-1]] == list(range(9))  # the exposure index follows the visit
+    assert moves[-1].target[0] == pytest.approx(sites[0].x_m + 1e-3)  # move rel from the last site visited
+    from maglevctl.grid import fields
+
+    unordered = compile_(stage, FASTEST)  # no pass: the serpentine, the order the pass starts from
+    assert [op.target[:2] for op in unordered.ops if isinstance(op, ir.Move)][:-1] == \
+        [(s.x_m, s.y_m) for s in fields.serpentine(sites)]
+
+
+def test_the_ordering_pass_runs_once_per_set_and_its_errors_are_diagnostics(stage):
+    from maglevctl.grid.geometry import GridError
+
+    calls = []
+
+    def refuse(order, sites):
+        calls.append(len(sites))
+        raise GridError("too many sites for this order")
+
+    text = "repeat 3 {\n  wafer diameter=50mm field=10mm edge=3mm order=fastest\n}\n"
+    with pytest.raises(DiagnosticError) as ei:
+        compile_(stage, text, order_sites=refuse)
+    assert calls == [9]  # three iterations, one set of sites
+    (d,) = ei.value.diagnostics
+    assert (d.code, d.message, d.span.line) == ("E-grid", "too many sites for this order", 2)
+    assert compile_(stage, "move x=1mm\n", order_sites=refuse).ops and calls == [9]  # no such sites: no pass
+
+
+def test_the_pipeline_orders_fastest_sites_as_grid_does(stage, tmp_path):
+    from maglevctl import pipeline
+    from maglevctl.grid import plan_wafer
+
+    (tmp_path / "w.prog").write_text(FASTEST, encoding="utf-8")
+    p = pipeline.load(tmp_path / "w.prog", stage)
+    lay = plan_wafer(stage, 0.05, 0.01, edge_m=3e-3, order="fastest")
+    assert [op.target[:2] for op in p.ops if isinstance(op, ir.Move)][:-1] == [(s.x_m, s.y_m) for s in lay.sites]
 
 
 def test_every_example_in_the_language_doc_compiles(stage):
@@ -238,8 +270,6 @@ def test_every_example_in_the_language_doc_compiles(stage):
     for block in blocks:
         if "error[" in block or block.lstrip().startswith("sites"):
             continue  # rendered output; needs a CSV file
-        if block.lstrip().startswith("wafer") and importlib.util.find_spec("maglevctl.grid") is None:
-            continue  # the layout library is integrated separately
         compile_(stage, block)
         checked += 1
     assert checked >= 11
