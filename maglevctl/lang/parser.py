@@ -1,7 +1,7 @@
 """Source text -> :class:`maglevctl.lang.ast.Program`, with a Span on every node.
 
 The language is line-oriented, so recovery is too: each physical line is parsed on its own
-by one LALR parser (``grammar.lark``; its tables are built once and cached, see ``_lark``). A bad line
+by one LALR parser (``grammar.lark``; its tables are built once and cached, see ``tables``). A bad line
 yields one diagnostic and is skipped, and parsing goes on, so every bad line is reported in
 one pass. Blocks (``repeat N {`` ... ``}``) are rebuilt from the lines with a stack, which is
 where unterminated blocks, stray braces and absurd nesting are caught.
@@ -12,16 +12,13 @@ parse error. Whether the dimension fits the argument is the lowering's job.
 
 from __future__ import annotations
 
-import hashlib
 import re
 from dataclasses import dataclass, field
 from functools import lru_cache
-from importlib import resources
-from pathlib import Path
 
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
-from maglevctl.io import atomic_path
 from maglevctl.lang import ast
+from maglevctl.lang.tables import line_parser
 from maglevctl.units import DIMENSIONLESS, UnitError, parse_unit
 
 MAX_DEPTH = 8
@@ -54,47 +51,6 @@ _FRIENDLY = {
 }
 _NOUN = {"QUANTITY": "number", "NAME": "name", "STRING": "string"}
 _VALUE_START = {"QUANTITY", "NAME", "MINUS", "STRING", "LPAR"}
-
-
-_LARK_OPTIONS = {"parser": "lalr", "start": "line", "lexer": "contextual", "maybe_placeholders": False}
-
-
-def _tables_path(text: str) -> Path:
-    """Where the parser's tables are cached: the package's __pycache__, beside the bytecode
-    (so it adds no file that is trusted less than a .pyc), named by what they depend on."""
-    import sys
-
-    import lark
-
-    key = hashlib.sha256(f"{text}{_LARK_OPTIONS}{lark.__version__}{sys.version}".encode()).hexdigest()[:16]
-    return Path(__file__).resolve().parent / "__pycache__" / f"grammar-{key}.lark-tables"
-
-
-@lru_cache(maxsize=1)
-def _lark():
-    """The LALR parser for one line, reused for the process (the grammar is constant).
-
-    Building its tables takes about 0.1 s, a tenth of a `check`; loading them takes 2 ms. So
-    they are built once and cached (``_tables_path``); a cache that is missing, unreadable or
-    not writable only costs the build.
-    """
-    from lark import Lark
-
-    text = resources.files("maglevctl.lang").joinpath("grammar.lark").read_text(encoding="utf-8")
-    path = _tables_path(text)
-    try:
-        with open(path, "rb") as fh:
-            return Lark.load(fh)
-    except Exception:  # noqa: BLE001 - no cache, or a damaged one: build the tables again
-        pass
-    parser = Lark(text, **_LARK_OPTIONS)
-    try:
-        path.parent.mkdir(exist_ok=True)
-        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            parser.save(fh)
-    except OSError:
-        pass  # a read-only install parses the same, only starts slower
-    return parser
 
 
 @dataclass
@@ -196,7 +152,7 @@ def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagno
     from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
     try:
-        tree = _lark().parse(line)
+        tree = line_parser().parse(line)
     except UnexpectedCharacters as exc:
         col = exc.column
         ch = line[col - 1] if 0 < col <= len(line) else ""
