@@ -132,21 +132,7 @@ def layout_figure(layout: WaferLayout | StepperJob):
         uy = [u.y_m * mm for u in layout.unreachable]
         ax.plot(ux, uy, ls="none", marker="x", ms=6, mew=1.4, color="#5a5a5a", zorder=6, gid=UNREACHABLE_GID)
     n_dies = _draw_dies(ax, layout, PolyCollection, mm)
-
-    xs = np.array([s.x_m for s in layout.sites]) * mm
-    ys = np.array([s.y_m for s in layout.sites]) * mm
-    if len(xs) > 1:
-        seg = np.stack([np.column_stack([xs[:-1], ys[:-1]]), np.column_stack([xs[1:], ys[1:]])], axis=1)
-        lc = LineCollection(seg, cmap="viridis", lw=1.6 if not many else 0.4, zorder=5)
-        lc.set_array(np.arange(len(seg)))
-        lc.set_gid(PATH_GID)
-        ax.add_collection(lc)
-    ax.plot(xs[:1], ys[:1], marker="o", ms=8, color="tab:green", mec="k", zorder=6, ls="none")
-    ax.plot(xs[-1:], ys[-1:], marker="s", ms=7, color="tab:red", mec="k", zorder=6, ls="none")
-    if len(xs) <= 150 and not job.fem:
-        fs = max(4.5, min(7.0, 0.9 * min(w, h) * mm * 60.0 / (layout.wafer.diameter_m * mm)))
-        for i, (x, y) in enumerate(zip(xs, ys)):
-            ax.text(x - 0.42 * w * mm, y + 0.42 * h * mm, str(i), fontsize=fs, ha="left", va="top", color="#17324d", zorder=7)
+    _draw_path(ax, job, many, LineCollection, mm)
     if job.marks:
         ax.plot([m.x_m * mm for m in job.marks], [m.y_m * mm for m in job.marks], ls="none", marker="+", ms=7,
                 mew=1.5, color="#c2185b", zorder=8, gid=MARKS_GID)
@@ -170,6 +156,26 @@ def layout_figure(layout: WaferLayout | StepperJob):
               ncol=4, fontsize=7.2, frameon=False)
     fig.tight_layout()
     return fig
+
+
+def _draw_path(ax, job, many: bool, LineCollection, mm) -> None:
+    """The exposure path through the sites, its start and end, and each site's index."""
+    layout = job.layout
+    w, h = layout.field_m
+    xs = np.array([s.x_m for s in layout.sites]) * mm
+    ys = np.array([s.y_m for s in layout.sites]) * mm
+    if len(xs) > 1:
+        seg = np.stack([np.column_stack([xs[:-1], ys[:-1]]), np.column_stack([xs[1:], ys[1:]])], axis=1)
+        lc = LineCollection(seg, cmap="viridis", lw=1.6 if not many else 0.4, zorder=5)
+        lc.set_array(np.arange(len(seg)))
+        lc.set_gid(PATH_GID)
+        ax.add_collection(lc)
+    ax.plot(xs[:1], ys[:1], marker="o", ms=8, color="tab:green", mec="k", zorder=6, ls="none")
+    ax.plot(xs[-1:], ys[-1:], marker="s", ms=7, color="tab:red", mec="k", zorder=6, ls="none")
+    if len(xs) <= 150 and not job.fem:
+        fs = max(4.5, min(7.0, 0.9 * min(w, h) * mm * 60.0 / (layout.wafer.diameter_m * mm)))
+        for i, (x, y) in enumerate(zip(xs, ys)):
+            ax.text(x - 0.42 * w * mm, y + 0.42 * h * mm, str(i), fontsize=fs, ha="left", va="top", color="#17324d", zorder=7)
 
 
 def _draw_dies(ax, layout, PolyCollection, mm) -> int:

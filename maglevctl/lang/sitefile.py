@@ -51,11 +51,7 @@ def read_sites(path: Path, display: str) -> SiteFile:
     the statement's file-name argument).
     """
     out = SiteFile()
-
-    def bad(code: str, msg: str, line: int | None = None, col: int = 1, end: int | None = None):
-        span = Span(display, line, col, line, end if end is not None else col + 1) if line else None
-        out.diagnostics.append(Diagnostic("error", code, msg, span))
-
+    bad = _reporter(out, display)
     try:
         if path.is_dir():
             bad("E-file", f"cannot read site file '{display}': it is a directory")
@@ -74,6 +70,20 @@ def read_sites(path: Path, display: str) -> SiteFile:
     out.text = text
     if path.suffix.lower() == ".xml":
         return _read_map(text, display, out)
+    return _read_csv(text, display, out)
+
+
+def _reporter(out: SiteFile, display: str):
+    def bad(code: str, msg: str, line: int | None = None, col: int = 1, end: int | None = None):
+        span = Span(display, line, col, line, end if end is not None else col + 1) if line else None
+        out.diagnostics.append(Diagnostic("error", code, msg, span))
+
+    return bad
+
+
+def _read_csv(text: str, display: str, out: SiteFile) -> SiteFile:
+    """The rows of a site CSV's text into ``out``, with a diagnostic for every bad one."""
+    bad = _reporter(out, display)
     header: dict[str, int] | None = None
     ncols = 0
     for lineno, line in enumerate(text.splitlines(), start=1):
@@ -99,28 +109,8 @@ def read_sites(path: Path, display: str) -> SiteFile:
             bad("E-file", f"this row has {len(fields)} field{'s' if len(fields) != 1 else ''}, the header has {ncols}",
                 lineno, 1, len(line) + 1)
             continue
-        vals: dict[str, float | int] = {}
-        ok = True
-        for name in REQUIRED + OPTIONAL:
-            if name not in header:
-                continue
-            i = header[name]
-            raw = fields[i].strip()
-            c0 = starts[i] + 1 + (len(fields[i]) - len(fields[i].lstrip()))
-            c1 = c0 + max(1, len(raw))
-            try:
-                v = int(raw) if name in OPTIONAL else float(raw)
-            except ValueError:
-                kind = "an integer" if name in OPTIONAL else "a number (millimetres)"
-                bad("E-file", f"{name} {raw!r} is not {kind}", lineno, c0, c1)
-                ok = False
-                continue
-            if name in REQUIRED and not math.isfinite(v):
-                bad("E-nonfinite", f"{name} {raw!r} is not a finite number", lineno, c0, c1)
-                ok = False
-                continue
-            vals[name] = v
-        if ok:
+        vals = _row_values(header, fields, starts, lineno, bad)
+        if vals is not None:
             out.rows.append(SiteRow(vals["x_mm"] * 1e-3, vals["y_mm"] * 1e-3, Span(display, lineno, 1, lineno,
                                     len(line) + 1), vals.get("col"), vals.get("row")))
     if header is None:
@@ -128,6 +118,32 @@ def read_sites(path: Path, display: str) -> SiteFile:
     elif not out.rows and not out.diagnostics:
         bad("E-file", "the file has a header but no sites", header_line, 1, 2)
     return out
+
+
+def _row_values(header: dict[str, int], fields: list[str], starts: list[int], lineno: int, bad):
+    """The named values of one row (x_mm, y_mm, col, row), or None after reporting each bad one."""
+    vals: dict[str, float | int] = {}
+    ok = True
+    for name in REQUIRED + OPTIONAL:
+        if name not in header:
+            continue
+        i = header[name]
+        raw = fields[i].strip()
+        c0 = starts[i] + 1 + (len(fields[i]) - len(fields[i].lstrip()))
+        c1 = c0 + max(1, len(raw))
+        try:
+            v = int(raw) if name in OPTIONAL else float(raw)
+        except ValueError:
+            kind = "an integer" if name in OPTIONAL else "a number (millimetres)"
+            bad("E-file", f"{name} {raw!r} is not {kind}", lineno, c0, c1)
+            ok = False
+            continue
+        if name in REQUIRED and not math.isfinite(v):
+            bad("E-nonfinite", f"{name} {raw!r} is not a finite number", lineno, c0, c1)
+            ok = False
+            continue
+        vals[name] = v
+    return vals if ok else None
 
 
 def _split(line: str) -> tuple[list[str], list[int]]:

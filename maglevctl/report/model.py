@@ -155,6 +155,11 @@ def _steps(stage, ctrl, nonlinear, noisy, duration_s) -> dict[str, StepRun]:
 
 
 def _figures(r: ModelReport) -> list[Figure]:
+    """Every figure of the report, the paper's value beside the model's, section by section."""
+    return _constant_figures(r) + _hover_figures(r) + _loop_figures(r) + _root_figures(r) + _step_figures(r)
+
+
+def _constant_figures(r: ModelReport) -> list[Figure]:
     s = r.stage
     F: list[Figure] = []
     kf = s.force_law.force_constant_NpA
@@ -180,7 +185,12 @@ def _figures(r: ModelReport) -> list[Figure]:
                     note=f"eq. 19's spring term = {kg[0, 0] / kz:.3f} x K_z; the simulator takes it out of the "
                          f"plant spring, so the hover stiffness stays K_z (physics.plant.plant_stiffness)",
                     source="paper eqs. 19-20"))
+    return F
 
+
+def _hover_figures(r: ModelReport) -> list[Figure]:
+    s = r.stage
+    F: list[Figure] = []
     h, hp = r.hover, r.hover_paper_kf
     for k, m in enumerate(MOTORS):
         F.append(Figure(f"hover.motor_force_N.{m}", "hover", f"hover force motor {m}", "N", None,
@@ -205,7 +215,11 @@ def _figures(r: ModelReport) -> list[Figure]:
     F.append(Figure("hover.eq18.power_W", "hover", "eq. 18: 9 i_nom^2 R", "W", ref.POWER_W,
                     hover.paper_power_W(s), note="the paper's own arithmetic on the stage's coils",
                     source="paper eq. 18"))
+    return F
 
+
+def _loop_figures(r: ModelReport) -> list[Figure]:
+    F: list[Figure] = []
     for a in AXES:
         lr = ref.LOOPS[a]
         c, d, z0 = r.continuous[a], r.discrete[a], r.discrete_zoh[a]
@@ -225,7 +239,11 @@ def _figures(r: ModelReport) -> list[Figure]:
                         source=lr.source + " (continuous design)"))
         F.append(Figure(f"loops.{a}.discrete.crossover_hz", "loops", f"{a} crossover, {_rate(r.stage)}", "Hz",
                         lr.crossover_hz, d.crossover_hz, source=lr.source + " (continuous design)"))
+    return F
 
+
+def _root_figures(r: ModelReport) -> list[Figure]:
+    F: list[Figure] = []
     for row in r.roots:
         if row.paper is None:
             continue
@@ -235,7 +253,11 @@ def _figures(r: ModelReport) -> list[Figure]:
                         row.paper, row.mapped,
                         note=f"{model_name}; printed {row.rel_diff * 100:+.2f} %",
                         source="paper eq. 22" if row.axis == "z" else "paper eq. 24"))
+    return F
 
+
+def _step_figures(r: ModelReport) -> list[Figure]:
+    F: list[Figure] = []
     for a, run in r.steps.items():
         kind, m = run.headline
         if run.error and run.nonlinear is None:

@@ -1,0 +1,227 @@
+"""The package's shape, read from its source: a one-way import graph and short functions (issue 13).
+
+Imports are read with ``ast`` from every module, those inside functions too, since a lazy
+import still ties the two modules together. Importing ``a.b.c`` runs ``a/__init__`` and
+``a/b/__init__`` first, so it is also an edge to those. A package's PEP 562 ``__getattr__``
+that loads a module by name on first use (``maglevctl/grid/__init__.py``) is not read as an
+edge: it runs only when that name is asked for, which :func:`test_lang_loads_no_planner`
+checks by running the front end.
+
+Packages are ``maglevctl.X`` for every folder X and every top-level module (``ir``,
+``units``, ``pipeline``, ...).
+"""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PKG = ROOT / "maglevctl"
+KNOWN_EDGE = ("physics", "sim")
+"""The one known package cycle: physics/steps.py imports sim, and sim imports physics."""
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for p in sorted(PKG.rglob("*.py")):
+        parts = list(p.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        out[".".join(parts)] = p
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: Path):
+    """(imported module, line) for every import in the module ``name``, with its parent packages."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    for node in ast.walk(tree):
+        targets = []
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(here[:len(here) - node.level + 1] + ([node.module] if node.module else []))
+            targets = [base] + [f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in MODULES]
+        for t in targets:
+            parts = t.split(".")
+            for k in range(1, len(parts) + 1):  # the parents' __init__ run first
+                m = ".".join(parts[:k])
+                if m in MODULES and m != name:
+                    yield m, node.lineno
+
+
+def _edges() -> dict[str, dict[str, int]]:
+    """module -> {imported module: first line}."""
+    out: dict[str, dict[str, int]] = {}
+    for name, path in MODULES.items():
+        out[name] = {}
+        for m, line in _imports(name, path):
+            out[name].setdefault(m, line)
+    return out
+
+
+EDGES = _edges()
+
+
+def package(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "maglevctl"
+
+
+def package_edges() -> dict[tuple[str, str], list[str]]:
+    """(package, package) -> the module imports that make that edge, as 'file:line imports module'."""
+    out: dict[tuple[str, str], list[str]] = defaultdict(list)
+    for a, targets in EDGES.items():
+        for b, line in targets.items():
+            pa, pb = package(a), package(b)
+            if pa != pb and "maglevctl" not in (pa, pb):
+                out[(pa, pb)].append(f"{MODULES[a].relative_to(ROOT)}:{line} imports {b}")
+    return out
+
+
+def _cycles(edges) -> list[list[str]]:
+    """Every strongly connected group of more than one package (Tarjan)."""
+    graph = defaultdict(set)
+    for a, b in edges:
+        graph[a].add(b)
+    index, low, stack, on, groups = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                group.append(w)
+                if w == v:
+                    break
+            if len(group) > 1:
+                groups.append(sorted(group))
+
+    for v in list(graph):
+        if v not in index:
+            visit(v)
+    return groups
+
+
+def test_the_package_graph_has_no_cycle_but_the_known_one():
+    edges = package_edges()
+    groups = _cycles(e for e in edges if e != KNOWN_EDGE)
+    detail = [f"{a} -> {b}: " + "; ".join(edges[(a, b)]) for g in groups for (a, b) in edges
+              if a in g and b in g and (a, b) != KNOWN_EDGE]
+    assert not groups, "package cycles " + str(groups) + ":\n" + "\n".join(detail)
+
+
+@pytest.mark.xfail(strict=True, reason="physics -> sim: issue 13 kernel part")
+def test_physics_does_not_import_sim():
+    edges = package_edges()
+    assert KNOWN_EDGE not in edges, "\n".join(edges[KNOWN_EDGE])
+
+
+def _reach(start: str) -> dict[str, str]:
+    """Every module reachable from ``start``, each with the module that first imports it."""
+    seen = {start: ""}
+    todo = [start]
+    while todo:
+        m = todo.pop()
+        for n in EDGES[m]:
+            if n not in seen:
+                seen[n] = m
+                todo.append(n)
+    return seen
+
+
+def _path(seen: dict[str, str], end: str) -> str:
+    out = [end]
+    while seen[out[-1]]:
+        out.append(seen[out[-1]])
+    return " -> ".join(reversed(out))
+
+
+@pytest.mark.parametrize("front", [m for m in MODULES if package(m) == "lang"])
+def test_the_front_end_does_not_reach_the_planner(front):
+    """No lang module imports plan, nor any module that does, however indirectly."""
+    seen = _reach(front)
+    far = [m for m in seen if package(m) in ("plan", "check", "sim", "run", "cli", "pipeline")]
+    assert not far, "\n".join(_path(seen, m) for m in far)
+
+
+def test_lang_loads_no_planner():
+    """Lowering every statement, wafers with every order and a site map among them, loads no
+    planner, checker, simulator, route solver or trajectory library."""
+    code = """
+import sys
+from maglevctl.stage import load_stage
+from maglevctl.lang import compile_text
+text = '''limits accel=0.5m/s^2
+move x=1mm
+circle center=(0mm,0mm) radius=1mm omega=0.5rad/s
+wafer diameter=50mm field=10mm edge=3mm order=fastest expose=10ms
+wafer diameter=100mm field=10mm edge=3mm die=4.95mm partial=expose order=raster dwell=5ms
+'''
+compile_text(text, 'a.prog', load_stage())
+bad = sorted(m for m in sys.modules if m.split('.')[0] in ('ruckig', 'ortools', 'numba', 'toppra', 'control')
+             or m.startswith(('maglevctl.plan', 'maglevctl.check', 'maglevctl.sim', 'maglevctl.run',
+                              'maglevctl.grid.order', 'maglevctl.grid.layout')))
+print(' '.join(bad))
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == ""
+
+
+# --- function length ---------------------------------------------------------------------
+
+MAX_LINES = 80
+EXEMPT = {"maglevctl/sim/kernel.py"}  # the kernel's step helpers are judged by their own rule (one screen)
+KNOWN_LONG = {  # files others are changing now; the entry goes when its functions are short
+    "maglevctl/run/runner.py": "execute (run/, changed in parallel for issue 13)",
+    "maglevctl/run/plots.py": "plot_run (run/, changed in parallel for issue 13)",
+    "maglevctl/cli/run_cmd.py": "run (cli/; the join of build and execute is issue 13's library entry point)",
+    "maglevctl/plan/load.py": "load_stream (plan/load.py, changed in parallel for issue 14)",
+    "maglevctl/stage/description.py": "_validate (stage/, changed in parallel for issue 13's physics model)",
+}
+
+
+def long_functions(path: Path) -> list[str]:
+    """'file:line name (n lines)' for every function of ``path`` longer than MAX_LINES, from its
+    ``def`` to its last line (the docstring counts; decorators, such as click's options, do not)."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            n = node.end_lineno - node.lineno + 1
+            if n > MAX_LINES:
+                out.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({n} lines)")
+    return out
+
+
+def test_functions_are_short():
+    rel = {str(p.relative_to(ROOT)): p for p in MODULES.values()}
+    long = [f for r, p in rel.items() if r not in EXEMPT and r not in KNOWN_LONG for f in long_functions(p)]
+    assert not long, f"functions over {MAX_LINES} lines:\n" + "\n".join(long)
+
+
+@pytest.mark.parametrize("file", sorted(KNOWN_LONG))
+def test_known_long_functions(file, request):
+    request.applymarker(pytest.mark.xfail(strict=True, reason=f"{file}: {KNOWN_LONG[file]}"))
+    assert not long_functions(ROOT / file)
