@@ -106,14 +106,16 @@ def test_large_layouts_skip_the_fastest_search(stage, monkeypatch):
 def test_a_narrow_field_grid_runs_in_bounded_memory():
     """10 um x 12 mm fields on a 100 mm wafer: 49,597 sites. It used to build a 49,597^2
     matrix and 1024 x 1e5 offset arrays (tens of GB); now it finishes in a few seconds."""
-    import resource
     import subprocess
     import sys
 
     code = ("from maglevctl.cli import cli\n"
             "try:\n    cli(['grid', '--wafer', '100mm', '--field', '10umx12mm'], prog_name='maglevctl')\n"
             "except SystemExit as e:\n    assert e.code in (0, None), e.code\n"
-            "import resource, sys\nprint(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
+            # the child's own peak (VmHWM, KB): its ru_maxrss would include the pytest process's
+            # size at the fork, which Linux carries across exec
+            "import re, sys\nprint(re.search(r'VmHWM:\\s*(\\d+)', open('/proc/self/status').read()).group(1), "
+            "file=sys.stderr)")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert "complete fields: 49597" in p.stderr  # the summary; the site CSV is on stdout
