@@ -112,6 +112,7 @@ def test_compile_refuses_to_write_on_violation(tmp_path):
     assert not out.exists() and list(tmp_path.iterdir()) == [Path(p)]
 
 
+@pytest.mark.slow
 def test_compile_writes_long_streams_block_by_block(tmp_path, monkeypatch):
     import numpy as np
 

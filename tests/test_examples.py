@@ -22,6 +22,7 @@ def test_compile_program():
     assert "peak planar speed" in out
 
 
+@pytest.mark.slow
 def test_simulate_step():
     out = run("simulate_step.py")
     # the x loop crosses over at 22.8 Hz: a rise of about 7.6 ms (docs/model.md)
@@ -31,6 +32,7 @@ def test_simulate_step():
     assert rise == pytest.approx(7.6, abs=0.3)
 
 
+@pytest.mark.slow
 def test_run_report(tmp_path):
     prog = tmp_path / "small.prog"
     prog.write_text("grid cols=2 rows=2 pitch=2mm origin=(-1mm,-1mm) order=serpentine expose=100ms\n")

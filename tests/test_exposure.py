@@ -117,6 +117,7 @@ def test_each_status_and_its_exit_code(tmp_path):
     assert s["wait_s"] == pytest.approx(0.05) and j["exposure"]["timed_out_sites"] == [0]
 
 
+@pytest.mark.slow
 def test_the_old_readme_example_and_a_too_short_timeout_exit_1_naming_the_sites(tmp_path):
     r = CliRunner().invoke(cli, ["run", str(write(tmp_path, OLD_README))])
     assert r.exit_code == 1
@@ -132,6 +133,7 @@ def test_the_old_readme_example_and_a_too_short_timeout_exit_1_naming_the_sites(
     assert c.exit_code == 0 and "warning[W-timeout]: 3 of 3 sites are predicted not to get in position" in c.stderr
 
 
+@pytest.mark.slow
 def test_wafer_prog_exposes_81_of_81_in_spec_and_feedforward_ends_it_sooner():
     code, fb = run_json(PROGRAMS / "wafer.prog")
     assert code == 0 and fb["ok"]
@@ -146,6 +148,7 @@ def test_wafer_prog_exposes_81_of_81_in_spec_and_feedforward_ends_it_sooner():
     assert ff["exposure"]["sites_per_hour"] > 1.3 * fb["exposure"]["sites_per_hour"]
 
 
+@pytest.mark.slow
 def test_check_predicts_the_settle_times_and_the_length(tmp_path):
     r = CliRunner().invoke(cli, ["check", str(PROGRAMS / "wafer.prog"), "--json"])
     assert r.exit_code == 0

@@ -176,6 +176,7 @@ def test_bad_partial_policy(stage):
         plan_wafer(stage, 100 * mm, 10 * mm, partial="all")
 
 
+@pytest.mark.slow
 def test_many_dies_search_a_coarser_grid_and_stay_exact(stage):
     # 400 dies per field, partial fields exposed: each offset costs ~1e5 die tests, so the
     # search takes 16 x 16 steps instead of 32 x 32; the count at the offset it picks is exact

@@ -92,6 +92,7 @@ def test_prog_refuses_unreachable_sites(far):
         formats.to_prog(far)
 
 
+@pytest.mark.slow
 def test_plot_writes_png(lay, far, tmp_path):
     from maglevctl.grid.plot import plot_layout
 

@@ -130,6 +130,7 @@ def grid(*args):
     return CliRunner().invoke(cli, ["grid", *args])
 
 
+@pytest.mark.slow
 def test_grid_from_a_map_orders_its_sites(tmp_path):
     src = ["--wafer", "100mm", "--field", "10mm", "--die", "4.95mm", "--partial", "expose", "--order", "fastest"]
     for fmt in ("e142", "g85"):

@@ -103,6 +103,7 @@ def test_large_layouts_skip_the_fastest_search(stage, monkeypatch):
         plan_wafer(stage, 100 * mm, (10 * mm, 10 * mm), order="fastest")
 
 
+@pytest.mark.slow
 def test_a_narrow_field_grid_runs_in_bounded_memory():
     """10 um x 12 mm fields on a 100 mm wafer: 49,597 sites. It used to build a 49,597^2
     matrix and 1024 x 1e5 offset arrays (tens of GB); now it finishes in a few seconds."""

@@ -61,6 +61,7 @@ def test_fem_values_are_written_per_column_and_row(stage, figure):
     assert len(fig.axes) == 2  # the colour bar
 
 
+@pytest.mark.slow
 def test_many_fields_draw_as_a_few_collections(stage, figure, tmp_path):
     lay = plan_wafer(stage, 200 * mm, 1 * mm, order="raster")
     assert len(lay.exposed) > 20_000

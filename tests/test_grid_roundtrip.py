@@ -128,6 +128,7 @@ def test_default_prog_exposes_every_site_in_spec(tmp_path):
     assert all(s["expose_s"] == pytest.approx(0.05, abs=2.01e-4) for s in out["sites"])
 
 
+@pytest.mark.slow
 def test_fem_job_on_100mm_compiles_checks_runs_and_reports_dose_and_focus(tmp_path):
     """Issue 15's done-when: a FEM job on a 100 mm wafer compiles, checks and runs, and `run`
     reports each site's dose and focus (sites[i].dose_mJcm2, sites[i].focus_m)."""

@@ -3,6 +3,7 @@ diagnostic renders."""
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -86,6 +87,7 @@ def mutated(draw):
     return text
 
 
+@pytest.mark.slow
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(text=mutated())
 def test_mutated_valid_program_never_crashes(stage, text):
@@ -95,6 +97,7 @@ def test_mutated_valid_program_never_crashes(stage, text):
 @settings(max_examples=30, deadline=None)
 @given(n=st.one_of(st.integers(-1, 3), st.sampled_from([10**9, 10**30])), depth=st.integers(1, 10),
        body=st.sampled_from(["move rel x=1nm", "", "let a = 1mm", "dwell 1ms", "grid cols=30 rows=30 pitch=1um"]))
+@pytest.mark.slow
 def test_nested_repeats_fail_fast(stage, n, depth, body):
     text = "".join(f"repeat {n} {{\n" for _ in range(depth)) + body + "\n" + "}\n" * depth
     _run(stage, text)

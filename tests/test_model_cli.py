@@ -31,6 +31,7 @@ def test_model_table():
     assert "z PM, 5 kHz" in r.output
 
 
+@pytest.mark.slow
 def test_model_plot(tmp_path):
     out = tmp_path / "m.png"
     r = run("--linear-only", "--plot", str(out))
@@ -61,6 +62,7 @@ def test_model_unanalysable_loop_is_a_clean_error(tmp_path):
     assert "error:" in r.output and "x" in r.output and "Traceback" not in r.output
 
 
+@pytest.mark.slow
 def test_model_stage_file_changes_the_json(tmp_path):
     p = tmp_path / "heavy.toml"
     p.write_text("[mass]\nmass_kg = 7.5\n")

@@ -65,6 +65,7 @@ def test_table_lists_every_figure(base):
     assert "2 % of the step" in text
 
 
+@pytest.mark.slow
 def test_heavier_stage_changes_every_figure_as_physics_says(tmp_path, stage, base):
     other = load_stage(write(tmp_path, """
 [mass]

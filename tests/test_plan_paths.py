@@ -112,6 +112,7 @@ def test_too_large_is_detected_before_allocating(stage):
     r=st.floats(100e-6, 20e-3), omega=st.floats(0.05, 4.0), turns=st.floats(0.1, 2.0),
     start=st.floats(0, 2 * math.pi), acc_scale=st.floats(0.02, 1.0),
 )
+@pytest.mark.slow
 def test_random_circles_within_limits(stage, r, omega, turns, start, acc_scale):
     lim = limits(stage, scale=(1.0, acc_scale, acc_scale))
     v = min(r * omega, 0.9 * lim.planar_speed_mps, 0.9 * math.sqrt(0.9 * lim.acc[0] * r))

@@ -3,6 +3,7 @@ continuous in position, velocity and acceleration across statement boundaries, a
 where the program says."""
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -53,6 +54,7 @@ statement = st.one_of(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.lists(statement, min_size=1, max_size=6))
 def test_random_programs_keep_limits_and_are_continuous(stage, lines):
