@@ -1,19 +1,10 @@
-"""Exposure-site layout on a wafer: which fields are exposed, and where they sit.
+"""A wafer's exposure layout for the stage: the exposed fields in exposure order, and its numbers.
 
-Coordinates and the *complete* test are those of :mod:`maglevctl.grid.geometry` (origin at
-the wafer centre, +y away from the flat or notch, lengths in m).
-
-A field is the exposed rectangle ``field_m = (w, h)``; fields repeat at the pitch
-``(w + scribe, h + scribe)``. Cell ``(col, row)`` has its centre at
-``offset_m + (col * pitch_x, row * pitch_y)`` in wafer coordinates; negatives are allowed.
-A field is *partial* when it touches the wafer but is not complete.
-
-Stage coordinates are wafer coordinates plus ``wafer_offset_m``: a site is reachable when its
-stage position lies inside ``stage.limits.x/y`` (both ends inclusive). Only reachable sites are
-ordered and timed; the others are listed apart (``WaferLayout.unreachable``).
-
-The fields themselves come from :mod:`maglevctl.grid.fields` (geometry only); this module adds
-the order and its move times (:mod:`maglevctl.grid.order`, the compiler's move times by default).
+The fields themselves (coordinates, pitch, the offset, complete and partial fields, the
+travel split) are :mod:`maglevctl.grid.fields`'s, by geometry alone; this module adds their
+order and its move times (:mod:`maglevctl.grid.order`, the compiler's move times by default).
+Only reachable sites are ordered and timed; the others are listed apart
+(``WaferLayout.unreachable``).
 """
 
 from __future__ import annotations

@@ -33,16 +33,10 @@ SPEC = Schema(params=tuple(quantity(n, d, positive=True) for n, d in SPEC_ARGS.i
 
 @dataclass(frozen=True, slots=True)
 class SiteRequest:
-    """The exposure arguments of one site statement, checked, in SI (see ir.Expose)."""
+    """The exposure one site statement asks for, checked, in SI: ``expose`` is the op every
+    site gets, its ``spec`` and ``origin`` set at the site (:func:`expose_op`)."""
 
-    duration_s: float
-    fixed: bool
-    window_xy_m: float | None
-    window_z_m: float | None
-    hold_s: float
-    timeout_s: float
-    focus_m: float
-    dose_Jm2: float | None
+    expose: ir.Expose
     focus_arg: ast.Arg | None  # where a focus= outside the vertical range is reported
 
 
@@ -89,12 +83,13 @@ def request(cx: Lowering, args: Args) -> tuple[SiteRequest | None, bool]:
                "could never be in position for the hold before the timeout", at.span,
                *(() if "timeout" in kw else (f"the default timeout is {fmt(DEFAULT_TIMEOUT_S, TIME)}",)))
         return None, False
-    return SiteRequest(duration, fixed, args["settle"], args["settle_z"], hold, timeout,
-                       0.0 if args["focus"] is None else args["focus"], args["dose"], kw.get("focus")), True
+    focus = 0.0 if args["focus"] is None else args["focus"]
+    op = ir.Expose(duration, fixed, args["settle"], args["settle_z"], hold, timeout, ir.ExposureSpec(), ir.Origin(-1),
+                   args["dose"], focus)
+    return SiteRequest(op, kw.get("focus")), True
 
 
 def expose_op(cx: Lowering, req: SiteRequest, origin: ir.Origin) -> tuple[ir.Expose, float]:
-    """The Expose op of one site and the lower bound of its time (s)."""
-    return (ir.Expose(req.duration_s, req.fixed, req.window_xy_m, req.window_z_m, req.hold_s, req.timeout_s,
-                      cx.spec, origin, req.dose_Jm2, req.focus_m),
-            req.duration_s + (0.0 if req.fixed else req.hold_s))
+    """The Expose op of one site, under the spec in force, and the lower bound of its time (s)."""
+    e = req.expose
+    return replace(e, spec=cx.spec, origin=origin), e.duration_s + (0.0 if e.fixed else e.hold_s)

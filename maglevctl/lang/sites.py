@@ -42,7 +42,7 @@ def expand(cx: Lowering, xy: list[tuple[float, float]], req: SiteRequest | None)
     n = len(xy)
     if not room_for(cx, n * (2 if req else 1), f"'{cx.stmt.name}' with {n:,} site{'' if n == 1 else 's'}"):
         return
-    focus = req.focus_m if req else 0.0
+    focus = req.expose.focus_m if req else 0.0
     z = cx.pose[2] - cx.focus_offset + focus
     if req and req.focus_arg is not None:
         if not in_travel(cx, 2, z, req.focus_arg.span, f"focus={fmt(focus, LENGTH)} puts the exposure at "):
