@@ -11,8 +11,6 @@ after.
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field
-
 from maglevctl.lang import ast, values
 from maglevctl.lang.context import Lowering
 from maglevctl.lang.schema import Param, Schema
@@ -20,7 +18,6 @@ from maglevctl.stage.description import AXES
 from maglevctl.units import DIMENSIONLESS
 
 
-@dataclass
 class Args:
     """The bound arguments of one statement.
 
@@ -30,12 +27,15 @@ class Args:
     argument is there and every given value is good.
     """
 
-    given: dict[str, ast.Arg] = field(default_factory=dict)
-    pos: list[ast.Arg] = field(default_factory=list)
-    flags: set[str] = field(default_factory=set)
-    values: dict[str, object] = field(default_factory=dict)
-    unknown: bool = False  # an unknown or extra argument was reported
-    ok: bool = True
+    __slots__ = ("given", "pos", "flags", "values", "unknown", "ok")
+
+    def __init__(self):
+        self.given: dict[str, ast.Arg] = {}
+        self.pos: list[ast.Arg] = []
+        self.flags: set[str] = set()
+        self.values: dict[str, object] = {}
+        self.unknown = False  # an unknown or extra argument was reported
+        self.ok = True
 
     def __getitem__(self, name: str):
         return self.values.get(name)
@@ -60,15 +60,19 @@ def bind(cx: Lowering, node: ast.Command, schema: Schema) -> Args:
             s = "s" if len(missing) > 1 else ""
             cx.err("E-missing-arg", f"'{node.name}' needs the argument{s} " + ", ".join(f"{m}=" for m in missing),
                    node.name_span)
-    group = _one_of(cx, node, schema, args)
-    for p in schema.params:
-        if p.name in group:
+    group = _one_of(cx, node, schema, args) if schema.one_of is not None else ()
+    args.values = dict(schema.defaults)
+    given = args.given
+    for name in sorted(given, key=schema.index.__getitem__) if len(given) > 1 else given:  # in schema order
+        if name in group:
             continue
-        a = args.given.get(p.name)
-        v = _convert(cx, p, a, args.values)
-        args.values[p.name] = v
-        if a is not None and v is None:
+        v = _convert(cx, schema.param[name], given[name], args.values)
+        args.values[name] = v
+        if v is None:
             args.ok = False
+    for p in schema.computed:  # absent, with a default that depends on the statement
+        if p.name not in given:
+            args.values[p.name] = p.convert(cx, None) if p.kind == "custom" else p.default(cx)
     if schema.positional is not None:
         _positional(cx, node, schema, args)
     return args
@@ -112,8 +116,7 @@ def _convert(cx: Lowering, p: Param, a: ast.Arg | None, bound: dict):
                 return None  # what it depends on is bad: nothing to check it against
         return values.quantity(cx, a, dim, positive=p.positive, nonneg=p.nonneg, default=p.default)
     if p.kind == "pair":
-        default = p.default(cx) if callable(p.default) else p.default
-        return values.pair(cx, a, p.dim, scalar_ok=p.scalar_ok, positive=p.positive, default=default)
+        return values.pair(cx, a, p.dim, scalar_ok=p.scalar_ok, positive=p.positive)
     if p.kind == "count":
         return values.count(cx, a, p.name, minimum=p.minimum, default=p.default)
     if p.kind == "number":

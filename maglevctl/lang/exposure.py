@@ -92,4 +92,6 @@ def request(cx: Lowering, args: Args) -> tuple[SiteRequest | None, bool]:
 def expose_op(cx: Lowering, req: SiteRequest, origin: ir.Origin) -> tuple[ir.Expose, float]:
     """The Expose op of one site, under the spec in force, and the lower bound of its time (s)."""
     e = req.expose
-    return replace(e, spec=cx.spec, origin=origin), e.duration_s + (0.0 if e.fixed else e.hold_s)
+    op = ir.Expose(e.duration_s, e.fixed, e.window_xy_m, e.window_z_m, e.hold_s, e.timeout_s, cx.spec, origin,
+                   e.dose_Jm2, e.focus_m)
+    return op, e.duration_s + (0.0 if e.fixed else e.hold_s)

@@ -20,6 +20,7 @@ Kinds of value (all lengths, times ... in SI once bound):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Callable
 
 from maglevctl.units import Dim
@@ -27,7 +28,8 @@ from maglevctl.units import Dim
 
 @dataclass(frozen=True, slots=True)
 class Param:
-    """One argument. ``default`` is its value when absent (None: absent stays None)."""
+    """One argument. ``default`` is its value when absent (None: absent stays None; a callable
+    ``default(cx)`` is evaluated at the statement, as ``grid``'s origin is the current pose)."""
 
     name: str
     kind: str
@@ -93,6 +95,26 @@ class Schema:
     missing: str = ""
     takes: str | None = None
 
-    @property
-    def names(self) -> set[str]:
-        return {p.name for p in self.params}
+    @cached_property
+    def names(self) -> frozenset[str]:
+        return frozenset(p.name for p in self.params)
+
+    @cached_property
+    def param(self) -> dict[str, Param]:
+        return {p.name: p for p in self.params}
+
+    @cached_property
+    def index(self) -> dict[str, int]:
+        """Each parameter's place in ``params``: the order they are bound in."""
+        return {p.name: i for i, p in enumerate(self.params)}
+
+    @cached_property
+    def defaults(self) -> dict[str, object]:
+        """The value of each parameter when absent, where it is a constant."""
+        return {p.name: None if callable(p.default) else p.default for p in self.params}
+
+    @cached_property
+    def computed(self) -> tuple[Param, ...]:
+        """The parameters whose value when absent is computed at the statement (a callable
+        default, or a custom converter given None)."""
+        return tuple(p for p in self.params if p.kind == "custom" or callable(p.default))
