@@ -6,31 +6,31 @@ Run:  python examples/run_report.py [PROGRAM]   (default: programs/wafer.prog)
 import sys
 from pathlib import Path
 
-from maglevctl.pipeline import build
-from maglevctl.run import execute, to_json
-from maglevctl.stage import load_stage
+from maglevctl import run_program
+from maglevctl.diagnostics import DiagnosticError
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(path: str = str(ROOT / "programs" / "wafer.prog")) -> int:
-    stage = load_stage()
-    b = build(path, stage)
-    if not b.check.ok:
+    try:
+        run = run_program(path, seed=0)
+    except DiagnosticError:
         print("program violates a limit; run `maglevctl check` for the diagnostics")
         return 1
-    result = execute(stage, b.setpoints, seed=0)
-    report = to_json(result, path, stage.source)
-    tx = report["tracking"]["x"]
-    print(f"{path}: {report['duration_s']:.3f} s, x error rms {tx['rms_m'] * 1e9:.1f} nm, max {tx['max_m'] * 1e9:.1f} nm")
-    print(f"  coil power mean {report['power']['mean_W']:.2f} W = {report['power']['w_per_n']:.3f} W/N")
-    worst = max(report["statements"], key=lambda s: s["tracking"]["y"]["max_m"])
-    print(f"  worst y error on line {worst['line']}: {worst['text']!r}, {worst['tracking']['y']['max_m'] * 1e9:.1f} nm")
-    ex = report["exposure"]
-    if ex and ex["sites"]:
-        print(f"  {report['verdict']}; {ex['sites_per_hour']:.0f} sites/h in spec, "
-              f"wafer time {ex['wafer_time_s']:.2f} s")
-    return 0 if report["ok"] else 1
+    r = run.result
+    rms, mx = r.overall.rms, r.overall.max
+    print(f"{path}: {(r.n_run - 1) * r.period_s:.3f} s, x error rms {rms[0] * 1e9:.1f} nm, max {mx[0] * 1e9:.1f} nm")
+    print(f"  coil power mean {r.power.mean_W:.2f} W = {r.power.w_per_n:.3f} W/N")
+    worst = max(r.by_statement.items(), key=lambda kv: kv[1].max[1])
+    st = r.statements[worst[0]] if worst[0] >= 0 else None
+    print(f"  worst y error on line {st.span.line if st else '-'}: {st.text if st else '(end hold)'!r}, "
+          f"{worst[1].max[1] * 1e9:.1f} nm")
+    ex = r.exposure
+    if ex and ex.sites:
+        report = run.report()  # the same figures as data, as `maglevctl run --json` prints them
+        print(f"  {report['verdict']}; {ex.sites_per_hour:.0f} sites/h in spec, wafer time {ex.wafer_time_s:.2f} s")
+    return 0 if run.ok else 1
 
 
 if __name__ == "__main__":

@@ -136,6 +136,17 @@ def _suggest(name: str) -> str:
 _QTY_RE = re.compile(r"^\s*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)\s*([A-Za-zµμ][A-Za-zµμ0-9^/\-]*)?\s*$")
 
 
+def scale(value: float, factor: float) -> float:
+    """value * factor, dividing by 10**k for decimal prefixes, so that 50nm is exactly 5e-08
+    (50 * 1e-9 is 5.0000000000000004e-08), as the language reads it."""
+    if 0.0 < factor < 1.0:
+        inv = 1.0 / factor
+        k = round(inv)
+        if abs(inv - k) <= 1e-9 * inv:
+            return value / k
+    return value * factor
+
+
 def parse_quantity(text: str, want: Dim | None = None) -> float:
     """'20nm' -> 2e-8. With ``want``, a value of another dimension raises UnitError."""
     m = _QTY_RE.match(text)
@@ -145,7 +156,7 @@ def parse_quantity(text: str, want: Dim | None = None) -> float:
     factor, dim = parse_unit(m.group(2) or "")
     if want is not None and dim != want:
         raise UnitError(f"'{text}' is {dim.describe()}, expected {want.describe()}")
-    return value * factor
+    return scale(value, factor)
 
 
 def fmt_length(v_m: float, digits: int | None = None) -> str:

@@ -8,6 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from maglevctl.cli import cli
+from maglevctl.diagnostics import DiagnosticError
 from maglevctl.physics.hover import hover
 from maglevctl.pipeline import build
 from maglevctl.run import execute, to_json, to_text
@@ -321,16 +322,16 @@ def test_zoom_keeps_the_full_rate_error_vector_and_short_rests_give_no_spectrum(
     import warnings
 
     from maglevctl.run.plots import plot_run
-    from maglevctl.run.report import standstill_noise
+    from maglevctl.run.analysis import standstill_noise
 
     sp = build(PROGRAMS / "backforth.prog", stage).stream
     r = execute(stage, sp, seed=0)
-    z = r.extra["zoom"]
-    d = z["true"][z["k"]] - z["ref"][z["k"]]
+    z = r.zoom
+    d = z.true[z.k] - z.ref[z.k]
     # the vector drawn is the sample of largest planar error, at full rate
-    assert float(np.hypot(*d)) == pytest.approx(z["emax"], rel=1e-12)
-    assert z["emax"] >= float(np.hypot(r.trace["err"][:, 0], r.trace["err"][:, 1]).max())
-    assert len(z["ref"]) > 100  # not the few decimated points of the trace
+    assert float(np.hypot(*d)) == pytest.approx(z.emax, rel=1e-12)
+    assert z.emax >= float(np.hypot(r.trace["err"][:, 0], r.trace["err"][:, 1]).max())
+    assert len(z.ref) > 100  # not the few decimated points of the trace
     # its longest rest is a 50 ms dwell: its second half is settling, not noise
     assert standstill_noise(r) is None and "Standstill noise" not in to_text(r)
     with warnings.catch_warnings(record=True) as caught:
@@ -385,7 +386,7 @@ def test_durations_are_period_counts_over_the_rate(tmp_path):
 def test_standstill_noise_after_a_long_move_is_the_noise_not_the_tail(tmp_path, stage):
     """The 700 ms dwell after a 10 mm step still settles (a 150 nm rms tail in its second
     half); with the trend removed its noise figure is that of a rest of seconds."""
-    from maglevctl.run.report import standstill_noise
+    from maglevctl.run.analysis import standstill_noise
 
     def noise(text):
         return standstill_noise(execute(stage, build(write(tmp_path, text), stage).stream, seed=5))
@@ -536,7 +537,7 @@ def test_json_run_of_a_refused_program_prints_its_diagnostics(tmp_path):
 
 
 def test_ideal_rest_has_no_spectrum_peak(stage):
-    from maglevctl.run.report import standstill_noise
+    from maglevctl.run.analysis import standstill_noise
 
     r = execute(stage, build(PROGRAMS / "step_50nm.prog", stage).stream, ideal=True)
     ns = standstill_noise(r)
@@ -562,3 +563,18 @@ def test_a_run_stopped_before_its_first_sample_has_no_power_figures(tmp_path, st
     assert r.exit_code == 1 and power["mean_W"] is None and power["w_per_n"] is None
     assert power["per_motor"]["A"]["mean_W"] is None and power["max_phase_A"] == 1.26
     assert "none: the run stopped before its first sample" in CliRunner().invoke(cli, ["run", str(p)]).output
+
+
+def test_run_program_is_the_run_command(tmp_path):
+    """The library entry point gives the report the CLI prints (the CLI adds only its clock)."""
+    from maglevctl import run_program
+
+    p = write(tmp_path, "site x=1mm y=0mm expose=20ms settle=200nm\nmove x=0mm\n")
+    run = run_program(p, seed=3)
+    cli_json = json.loads(CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "3"]).stdout)
+    for k in ("wall_s", "load_s", "warnings"):
+        cli_json.pop(k)
+    assert json.loads(json.dumps(run.report())) == cli_json
+    assert run.ok and run.result.exposure.exposed == 1 and run.build.check.ok
+    with pytest.raises(DiagnosticError):
+        run_program(write(tmp_path, "move x=70mm\n", "bad.prog"))

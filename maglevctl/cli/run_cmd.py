@@ -122,7 +122,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
 
         from maglevctl.io import atomic_path
 
-        series = result.extra.get("series", {})
+        series = result.series or {}
         with atomic_path(save_path) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(fh, every=save_every, **series)

@@ -5,6 +5,7 @@
 """
 
 from maglevctl.run.report import to_json, to_text
-from maglevctl.run.runner import DEFAULT_SETTLE_M, RunResult, execute
+from maglevctl.run.result import RunResult
+from maglevctl.run.runner import DEFAULT_SETTLE_M, execute
 
 __all__ = ["DEFAULT_SETTLE_M", "RunResult", "execute", "to_json", "to_text"]

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from maglevctl.run.report import (MIN_STANDSTILL_TAIL_S, detrend, has_standstill, spectrum, standstill_tail,
-                                  where_line)
-from maglevctl.run.runner import RunResult
+from maglevctl.run.analysis import MIN_STANDSTILL_TAIL_S, detrend, has_standstill, spectrum, standstill_tail
+from maglevctl.run.report import where_line
+from maglevctl.run.result import RunResult
 
 
 def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
@@ -22,7 +22,7 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
     tr = r.trace
     title = title or "maglevctl run"
     if r.faults:  # a run that stopped must not look like a finished one
-        f = r.faults[0]
+        f = r.faults[0].as_dict()
         title += (f"\nSTOPPED by a {f['what']} fault ({f['axis'] or 'motor ' + str(f['motor'])}) "
                   f"at t = {f['t_s']:.4f} s, {where_line(f['line'], 'line')}")
     if not tr or not len(tr["t"]):  # it stopped before the first sample was kept
@@ -68,12 +68,12 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
 
     ax = axs[1, 0]
     ax.plot(t, tr["power"], lw=0.8, color="C2")
-    ax.axhline(r.power["mean_W"], color="k", ls="--", lw=0.8, label=f"mean {r.power['mean_W']:.2f} W")
+    ax.axhline(r.power.mean_W, color="k", ls="--", lw=0.8, label=f"mean {r.power.mean_W:.2f} W")
     _mark_lines(ax, t, tr["line"])
     _mark_fault(ax, r)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("coil power (W)")
-    ax.set_title(f"Coil power ({r.power['w_per_n']:.3f} W/N)")
+    ax.set_title(f"Coil power ({r.power.w_per_n:.3f} W/N)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
 
@@ -86,13 +86,13 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
         ax.set_xlim(0, 0.5 / r.period_s / 2)
         ax.set_xlabel("frequency (Hz)")
         ax.set_ylabel("amplitude spectrum, Hann window (nm)")
-        ax.set_title(f"Measured error at rest, {len(e) * r.period_s:.2f} s {where_line(r.standstill['line'])},"
+        ax.set_title(f"Measured error at rest, {len(e) * r.period_s:.2f} s {where_line(r.standstill.line)},"
                      " second half, trend removed (cf. Fig. 10b)", fontsize=10)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, which="both")
     else:
         why = ("no stretch at rest in this program" if not r.standstill else
-               f"the longest rest, {len(r.standstill['err']) * r.period_s * 1e3:.0f} ms {where_line(r.standstill['line'])},"
+               f"the longest rest, {len(r.standstill.err) * r.period_s * 1e3:.0f} ms {where_line(r.standstill.line)},"
                f"\nis too short for a noise spectrum (its second half must last {MIN_STANDSTILL_TAIL_S * 1e3:.0f} ms)")
         ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
         ax.set_axis_off()
@@ -108,11 +108,11 @@ def _zoom_inset(ax, r: RunResult, extent: float, inset_axes) -> None:
     """The error vector at the largest planar error: setpoint and actual path around it at the
     full 5 kHz rate (runner keeps them), in the corner of the XY axes that hides the least of
     the path (the legend holds the upper left)."""
-    z = r.extra.get("zoom")
-    if not z or not z["emax"] > 0 or 10 * z["emax"] >= extent:  # an inset helps only for errors small against the path
+    z = r.zoom
+    if z is None or not z.emax > 0 or 10 * z.emax >= extent:  # an inset helps only for errors small against the path
         return
-    emax, k = z["emax"], z["k"]
-    c = z["ref"][k]
+    emax, k = z.emax, z.k
+    c = z.ref[k]
     half = 2.5 * emax
     ax.apply_aspect()
     tr = r.trace
@@ -136,8 +136,8 @@ def _zoom_inset(ax, r: RunResult, extent: float, inset_axes) -> None:
         loc = "lower right"
     ins = inset_axes(ax, width="36%", height="36%", loc=loc, borderpad=1.2)
     scale, unit = (1e6, "µm") if emax > 1e-6 else (1e9, "nm")
-    ref = (z["ref"] - c) * scale
-    act = (z["true"] - c) * scale
+    ref = (z.ref - c) * scale
+    act = (z.true - c) * scale
     ins.plot(ref[:, 0], ref[:, 1], "-", color="0.55", lw=2.5, label="setpoint")
     ins.plot(act[:, 0], act[:, 1], "-", color="C0", lw=1.0, label="actual")
     ins.annotate("", xy=act[k], xytext=ref[k], arrowprops=dict(arrowstyle="->", color="C3", lw=1.2))
@@ -146,7 +146,7 @@ def _zoom_inset(ax, r: RunResult, extent: float, inset_axes) -> None:
     ins.set_xlim(-half * scale, half * scale)
     ins.set_ylim(-half * scale, half * scale)
     ins.set_aspect("equal")
-    t_k = z["sample"] * r.period_s
+    t_k = z.sample * r.period_s
     ins.set_title(f"largest error {emax * scale:.3g} {unit} at t = {t_k:.3f} s\n"
                   f"(red: setpoint -> actual at that instant; axes in {unit})", fontsize=7)
     ins.tick_params(labelsize=6)
@@ -162,7 +162,7 @@ def _xy_scale(extent: float) -> float:
 def _mark_fault(ax, r: RunResult) -> None:
     """A red vertical where the first fault stopped the run."""
     if r.faults:
-        ax.axvline(r.faults[0]["t_s"], color="C3", lw=1.2, zorder=4)
+        ax.axvline(r.faults[0].t_s, color="C3", lw=1.2, zorder=4)
 
 
 def _mark_lines(ax, t, line, label: bool = False):

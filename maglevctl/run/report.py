@@ -1,38 +1,32 @@
-"""The run report: JSON for machines, a text table for people. Pure formatting of RunResult."""
+"""The run report: JSON for machines, a text table for people. Pure formatting of a RunResult
+(run/result.py); the signal analysis it shows is in run/analysis.py (standstill noise) and
+run/exposure.py (the sites' totals)."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 
+from maglevctl.run.analysis import PEAK_FROM_HZ, standstill_noise
 from maglevctl.run.exposure import PERCENTILE, summarise, verdict
-from maglevctl.run.runner import RunResult
+from maglevctl.run.result import RunResult
 from maglevctl.stage.description import AXES
 from maglevctl.units import fmt_length
 
 LINEAR = ("x", "y", "z")
 
 
-def _track(summary: dict) -> dict:
+def _track(stats) -> dict:
+    """run.result.ErrorStats as the report's tracking block."""
     out = {}
     for i, a in enumerate(AXES):
         u = "m" if a in LINEAR else "rad"
-        out[a] = {f"rms_{u}": float(summary["rms"][i]), f"max_{u}": float(summary["max"][i])}
+        out[a] = {f"rms_{u}": stats.rms[i], f"max_{u}": stats.max[i]}
     return out
 
 
 def _num(v):
     return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
-
-
-_MEASURED_POWER = ("mean_W", "peak_W", "energy_J", "w_per_n", "peak_phase_A", "rms_phase_A")
-
-
-def _no_power(p: dict) -> dict:
-    """The power block of a run that stopped before its first sample: null figures (not 0 W),
-    the limits kept."""
-    return {**p, **dict.fromkeys(_MEASURED_POWER), "per_motor": {m: dict.fromkeys(v) for m, v in p["per_motor"].items()}}
 
 
 def _seconds(n, period_s: float) -> float:
@@ -47,21 +41,21 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
     for stmt in sorted(k for k in set(r.by_statement) | set(r.by_approach) if k >= 0):
         st = r.statements[stmt]
         s = r.by_statement.get(stmt)
-        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": _seconds(s["n"], T) if s else 0.0,
-               "tracking": _track(s) if s else {}, "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]} if s else {}}
+        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": _seconds(s.n, T) if s else 0.0,
+               "tracking": _track(s) if s else {}, "power": {"mean_W": s.mean_W, "peak_W": s.peak_W} if s else {}}
         if stmt in r.by_approach:  # a pattern's automatic approach move, reported apart
             ap = r.by_approach[stmt]
-            row["approach"] = {"duration_s": _seconds(ap["n"], T), "tracking": _track(ap),
-                               "power": {"mean_W": ap["mean_W"], "peak_W": ap["peak_W"]}}
+            row["approach"] = {"duration_s": _seconds(ap.n, T), "tracking": _track(ap),
+                               "power": {"mean_W": ap.mean_W, "peak_W": ap.peak_W}}
         iters = sorted(it for (k, it) in r.by_iteration if k == stmt and it >= 0)
         if iters:
-            row["iterations"] = [{"iteration": it, "duration_s": _seconds(r.by_iteration[(stmt, it)]["n"], T),
+            row["iterations"] = [{"iteration": it, "duration_s": _seconds(r.by_iteration[(stmt, it)].n, T),
                                   "tracking": _track(r.by_iteration[(stmt, it)])} for it in iters]
         statements.append(row)
     if -1 in r.by_statement:  # samples that belong to no statement (the final hold)
         s = r.by_statement[-1]
-        statements.append({"line": None, "text": "(end of program hold)", "duration_s": _seconds(s["n"], T),
-                           "tracking": _track(s), "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]}})
+        statements.append({"line": None, "text": "(end of program hold)", "duration_s": _seconds(s.n, T),
+                           "tracking": _track(s), "power": {"mean_W": s.mean_W, "peak_W": s.peak_W}})
     sites = [site_json(s) for s in r.sites]
     ex = summarise(r.sites, T)
     out = {
@@ -80,14 +74,14 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         "feedforward": r.feedforward,
         "error_definition": "actual (true) pose minus setpoint",
         "tracking": _track(r.overall) if r.overall else {},
-        "power": r.power if r.n_run else _no_power(r.power),
+        "power": r.power.as_dict(),
         "statements": statements,
         "sites": sites,
         "exposure": exposure_json(ex),
         "verdict": verdict_text(r),
         "settle_window_m": r.settle_window_m,
         "standstill_noise": standstill_noise(r),
-        "faults": r.faults,
+        "faults": [f.as_dict() for f in r.faults],
     }
     return out
 
@@ -122,83 +116,11 @@ def verdict_text(r: RunResult) -> str:
     parts = []
     if r.faults:
         f = r.faults[0]
-        parts.append(f"STOPPED by a {f['what']} fault at t = {f['t_s']:.4f} s, {where_line(f['line'], 'line')}")
+        parts.append(f"STOPPED by a {f.what} fault at t = {f.t_s:.4f} s, {where_line(f.line, 'line')}")
     v = verdict(summarise(r.sites, r.period_s))
     if v:
         parts.append(v)
     return "; ".join(parts) if parts else "ok: the program ran to its end"
-
-
-MIN_STANDSTILL_TAIL_S = 0.1
-"""Shortest analysed rest (the second half of the longest one) for a noise figure: 10 Hz
-bins. A shorter rest, e.g. the 50 ms dwell of backforth.prog, is mostly the settling tail."""
-
-PEAK_FROM_HZ = 20.0
-"""The spectrum peak is sought above this: below it the slow settling tail (the pole near
--10 rad/s) still shows through the detrend."""
-
-NOISE_FLOOR_M = 1e-12
-"""Below this rms (1 pm, far under the 0.6 nm sensor resolution) a rest has no noise to
-find a spectrum peak in: --ideal leaves about 1e-15 m of rounding."""
-
-DETREND_DEGREE = 3
-"""Polynomial removed from a rest before its noise figure. In ``maglevctl run
-programs/wafer.prog`` the second half of a 700 ms dwell after a 10 mm step still carries a
-156 nm rms settling tail: a quadratic left x at 20.2 nm rms, a cubic gives 11.97 nm. Over
-rests of seconds the degree moves the figure by under 0.01 nm: 12.12 nm for
-programs/step_50nm.prog, 11.45 nm for a program of ``dwell 5s``."""
-
-
-def has_standstill(r: RunResult) -> bool:
-    """True when the longest rest is long enough for the noise figures and spectrum."""
-    return bool(r.standstill) and len(r.standstill["err"]) // 2 * r.period_s >= MIN_STANDSTILL_TAIL_S
-
-
-def standstill_noise(r: RunResult) -> dict | None:
-    """rms of the *measured* error over the longest stretch at rest (what the paper's Fig. 10
-    shows): its second half, with a cubic trend (the settling tail) removed; ``trend_rms`` is
-    the rms of what was removed about its mean, so the tail's size stays visible."""
-    if not has_standstill(r):
-        return None
-    tail = standstill_tail(r)
-    e = detrend(tail)
-    rms = np.sqrt(np.mean(e * e, axis=0))
-    trend = tail - e
-    trend_rms = np.sqrt(np.mean((trend - trend.mean(axis=0)) ** 2, axis=0))
-    f, P = spectrum(e[:, 0], r.period_s)
-    hi = f >= PEAK_FROM_HZ
-    t0 = r.standstill["t0_s"] + (len(r.standstill["err"]) - len(e)) * r.period_s
-    return {"t0_s": t0, "duration_s": len(e) * r.period_s, "line": r.standstill["line"],
-            "measured_rms": {a: float(rms[i]) for i, a in enumerate(AXES)},
-            "trend_rms": {a: float(trend_rms[i]) for i, a in enumerate(AXES)},
-            # with --ideal the rest is still to 1e-15 m: its "peak" would be rounding noise
-            "x_peak_hz": float(f[hi][np.argmax(P[hi])]) if hi.any() and rms[0] > NOISE_FLOOR_M else None}
-
-
-def standstill_tail(r: RunResult) -> np.ndarray:
-    """The second half of the longest stretch at rest: the first half still settles."""
-    e = r.standstill["err"]
-    return e[len(e) // 2:]
-
-
-def detrend(e: np.ndarray, degree: int = DETREND_DEGREE) -> np.ndarray:
-    """(n, k) with a least-squares polynomial of ``degree`` removed per column.
-
-    A stretch at rest often still carries the slow settling tail of the move before it
-    (the loop's pole near -10 rad/s); removing a cubic leaves the noise (DETREND_DEGREE).
-    """
-    t = np.linspace(-1.0, 1.0, len(e))
-    V = np.vander(t, degree + 1)
-    coef, *_ = np.linalg.lstsq(V, e, rcond=None)
-    return e - V @ coef
-
-
-def spectrum(x: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided amplitude spectrum (Hann window) of x: (f Hz, amplitude in x's unit)."""
-    n = len(x)
-    w = np.hanning(n)
-    X = np.fft.rfft((x - x.mean()) * w)
-    return np.fft.rfftfreq(n, T), 2.0 * np.abs(X) / w.sum()
 
 
 # ---------------------------------------------------------------------------------------
@@ -254,10 +176,10 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     L.append("")
     if r.overall:
         L.append("Tracking error           x nm      y nm      z nm  theta urad  psi urad  phi urad")
-        L.append("  rms            " + "".join(_nm(r.overall["rms"][i]) + " " for i in range(3))
-                 + "".join(_urad(r.overall["rms"][i]) + "   " for i in range(3, 6)))
-        L.append("  max            " + "".join(_nm(r.overall["max"][i]) + " " for i in range(3))
-                 + "".join(_urad(r.overall["max"][i]) + "   " for i in range(3, 6)))
+        L.append("  rms            " + "".join(_nm(r.overall.rms[i]) + " " for i in range(3))
+                 + "".join(_urad(r.overall.rms[i]) + "   " for i in range(3, 6)))
+        L.append("  max            " + "".join(_nm(r.overall.max[i]) + " " for i in range(3))
+                 + "".join(_urad(r.overall.max[i]) + "   " for i in range(3, 6)))
         L.append("")
     p = j["power"]
     L.append("Coil power")
@@ -299,7 +221,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     if r.faults:
         L.append("")
         L.append("FAULTS")
-        for f in r.faults:
+        for f in (f.as_dict() for f in r.faults):
             where = f.get("axis") or (f"motor {f['motor']}" if f.get("motor") else "")
             if f["what"] == "vertical_range" and f.get("motor"):  # a sensor's reading, not the z of the platen
                 where = f"the vertical sensor at motor {f['motor']} reads"

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -33,6 +32,7 @@ from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats
 from maglevctl.run.overlap import LoopThread, Machine, NoiseFeed, PlanJob, Serial, Step, WaitJob
+from maglevctl.run.result import ErrorStats, FaultReport, MotorPower, Power, RunResult, Standstill, Zoom
 from maglevctl.stage.description import MOTORS, Stage
 
 DEFAULT_SETTLE_M = 50e-9
@@ -44,30 +44,6 @@ RECORD_HUGE_SAMPLES = 40_331
 """Periods whose pose records (measured, true: 6 each, power: 1; float64) fill 4 MiB, the
 size numpy marks for transparent huge pages (maglevctl.arrays): the record sets are at
 least this long, so their first touch is a few 2 MiB faults."""
-
-
-@dataclass
-class RunResult:
-    """Everything a report needs; arrays are decimated traces, figures are exact reductions."""
-
-    n_samples: int
-    n_run: int  # samples executed (< n_samples when a fault stopped the run)
-    period_s: float
-    seed: int
-    ideal: bool
-    feedforward: bool
-    settle_window_m: float
-    overall: dict  # GroupStats.summary of all samples
-    by_statement: dict  # stmt -> summary of the statement itself (its approach move apart)
-    by_iteration: dict  # (stmt, iteration) -> summary, without approach moves
-    by_approach: dict  # stmt -> summary of the automatic approach move of a pattern statement
-    sites: list  # run.sites.SiteResult, in time order
-    power: dict
-    faults: list[dict]
-    trace: dict[str, np.ndarray]
-    standstill: dict | None  # {"t0_s", "err": (n, 6) measured error at rest, "line"}
-    statements: tuple = ()
-    extra: dict = field(default_factory=dict)
 
 
 def execute(
@@ -232,10 +208,9 @@ def execute(
             for f in step.result.faults:
                 i = min(max(int(f.sample) - g0, 0), max(n - 1, 0))
                 line = step.job.block.line
-                faults.append({"t_s": _secs(int(f.sample), T), "what": f.what, "axis": f.axis, "motor": f.motor,
-                               "value": float(f.value), "limit": float(f.limit),
-                               "line": int(line[min(step.offset + i, len(line) - 1)] if isinstance(step.job, PlanJob)
-                                           else line[0]) if len(line) else -1})
+                faults.append(FaultReport(_secs(int(f.sample), T), f.what, f.axis, f.motor, float(f.value), float(f.limit),
+                                          int(line[min(step.offset + i, len(line) - 1)] if isinstance(step.job, PlanJob)
+                                              else line[0]) if len(line) else -1))
             if step.stopped:
                 break
             if progress:
@@ -247,22 +222,17 @@ def execute(
     if disagree:  # pragma: no cover - a bug, not a user error
         raise RuntimeError(f"in-position stop and site tracker disagree at sites {disagree}")
     n_run = max(g_done, 1)
-    power = {
-        "mean_W": acc_p["sum"] / n_run,
-        "peak_W": acc_p["peak"],
-        "energy_J": acc_p["sum"] * T,
-        "w_per_n": acc_p["sum"] / n_run / weight,
-        "peak_phase_A": acc_p["peak_phase"],
-        "rms_phase_A": float(np.sqrt(acc_p["sum_i2"].max() / n_run)),
-        "max_phase_A": stage.coils.max_current_A,
-        "nominal_phase_A": stage.coils.nominal_current_A,
-        "dac_saturations": acc_p["dac_sat"],
-        "current_saturations": acc_p["cur_sat"],
-        "per_motor": {m: {"mean_W": float(R * acc_p["sum_i2"][3 * k:3 * k + 3].sum() / n_run),
-                          "peak_W": float(acc_p["peak_motor"][k]),
-                          "rms_phase_A": float(np.sqrt(acc_p["sum_i2"][3 * k:3 * k + 3].max() / n_run))}
-                      for k, m in enumerate(MOTORS)},
-    }
+    power = Power(
+        mean_W=acc_p["sum"] / n_run, peak_W=acc_p["peak"], energy_J=acc_p["sum"] * T,
+        w_per_n=acc_p["sum"] / n_run / weight, peak_phase_A=acc_p["peak_phase"],
+        rms_phase_A=float(np.sqrt(acc_p["sum_i2"].max() / n_run)), max_phase_A=stage.coils.max_current_A,
+        nominal_phase_A=stage.coils.nominal_current_A, dac_saturations=acc_p["dac_sat"],
+        current_saturations=acc_p["cur_sat"],
+        per_motor={m: MotorPower(float(R * acc_p["sum_i2"][3 * k:3 * k + 3].sum() / n_run), float(acc_p["peak_motor"][k]),
+                                 float(np.sqrt(acc_p["sum_i2"][3 * k:3 * k + 3].max() / n_run)))
+                   for k, m in enumerate(MOTORS)})
+    if not g_done:  # stopped before its first sample: no power figures at all
+        power = power.without_samples()
     # key = ((stmt + 1) * n_iter + iteration + 1) * 2 + approach
     def stmt_of(k):
         return k // 2 // n_iter - 1
@@ -273,17 +243,20 @@ def execute(
     stats_all = stats_iter.regroup(lambda k: 0)
     by_iter = {}
     for key in main.n:
-        by_iter[(stmt_of(key), key // 2 % n_iter - 1)] = main.summary(key)
+        by_iter[(stmt_of(key), key // 2 % n_iter - 1)] = ErrorStats.of(main.summary(key))
     return RunResult(
         n_samples=N, n_run=g_done, period_s=T, seed=seed, ideal=ideal, feedforward=feedforward,
         settle_window_m=settle_m,
-        overall=stats_all.summary(0) if stats_all.n else {},
-        by_statement={k: stats_stmt.summary(k) for k in stats_stmt.n},
-        by_approach={k: approach.summary(k) for k in approach.n},
-        by_iteration=by_iter, sites=sites.sites, power=power, faults=faults,
-        trace=trace.arrays() if trace.parts else {}, standstill=best_still, statements=sp.statements,
-        extra={**({"series": series.arrays()} if series is not None and series.parts else {}),
-               **({"zoom": zoom} if zoom is not None else {})},
+        overall=ErrorStats.of(stats_all.summary(0)) if stats_all.n else None,
+        by_statement={k: ErrorStats.of(stats_stmt.summary(k)) for k in stats_stmt.n},
+        by_approach={k: ErrorStats.of(approach.summary(k)) for k in approach.n},
+        by_iteration=by_iter, sites=tuple(sites.sites), power=power, faults=tuple(faults),
+        trace=trace.arrays() if trace.parts else {},
+        standstill=None if best_still is None else Standstill(best_still["t0_s"], best_still["n"], best_still["err"],
+                                                              best_still["line"]),
+        statements=sp.statements,
+        series=series.arrays() if series is not None and series.parts else None,
+        zoom=None if zoom is None else Zoom(zoom["emax"], zoom["sample"], zoom["k"], zoom["ref"], zoom["true"]),
     )
 
 
@@ -300,10 +273,10 @@ def _secs(n: int, T: float) -> float:
     return n / (1.0 / T)
 
 
-def _cap_fault(cap: int, T: float, block) -> dict:
+def _cap_fault(cap: int, T: float, block) -> FaultReport:
     """The run reached the duration cap (its sites waited too long in all)."""
-    return {"t_s": _secs(cap, T), "what": "duration_cap", "axis": None, "motor": None, "value": _secs(cap, T),
-            "limit": _secs(cap, T), "line": int(block.line[0]) if len(block) else -1}
+    return FaultReport(_secs(cap, T), "duration_cap", None, None, _secs(cap, T), _secs(cap, T),
+                       int(block.line[0]) if len(block) else -1)
 
 
 ZOOM_HALF = 500
