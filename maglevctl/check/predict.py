@@ -117,11 +117,31 @@ class LinearLoop:
     dense: bool
 
     @classmethod
-    def of(cls, stage) -> "LinearLoop":
+    def of(cls, stage, plant=None) -> "LinearLoop":
+        """The loop of ``stage``: its controllers and feedforward mass, and the plant of
+        ``plant`` (a Stage; default ``stage`` itself: no mismatch)."""
         T = stage.sample_period_s
-        Ad, Bd, coupled = plant_zoh(stage, T, gap_law=False)
+        Ad, Bd, coupled = plant_zoh(stage if plant is None else plant, T, gap_law=False)
         return cls(np.ascontiguousarray(biquads(stage)), Ad, Bd, np.ascontiguousarray(mass_matrix(stage)),
                    np.array(stage.home.pose, dtype=float), stage.controllers.computation_delay_samples, bool(coupled))
+
+    def process_sensitivity(self, f_hz: np.ndarray, T: float) -> np.ndarray:
+        """(6, nf) complex: the position response of each axis to a force (N or N m) added
+        to the controller's output, z^-D P / (1 + z^-D C P), at frequencies f_hz (Hz); from
+        the per-axis plant (the diagonal of Ad, Bd; decoupled loops only)."""
+        z = np.exp(2j * np.pi * np.asarray(f_hz, dtype=float) * T)
+        out = np.empty((6, len(z)), complex)
+        for i in range(6):
+            b0, b1, b2, a1, a2 = self.bq[i]
+            C = (b0 + b1 / z + b2 / z**2) / (1 + a1 / z + a2 / z**2)
+            A = np.array([[self.Ad[i, i], self.Ad[i, 6 + i]], [self.Ad[6 + i, i], self.Ad[6 + i, 6 + i]]])
+            B = np.array([self.Bd[i, i], self.Bd[6 + i, i]])
+            # P(z) = [1 0] (zI - A)^-1 B
+            det = (z - A[0, 0]) * (z - A[1, 1]) - A[0, 1] * A[1, 0]
+            P = ((z - A[1, 1]) * B[0] + A[0, 1] * B[1]) / det
+            Dz = z ** (-self.delay)
+            out[i] = Dz * P / (1 + Dz * C * P)
+        return out
 
 
 class LinearState:
