@@ -2,8 +2,9 @@
 
 A :class:`Dim` holds the exponents of (length, angle, time, mass). Values are converted to SI
 on parse (m, rad, s, kg). Used by the motion language and by CLI options such as
-``--settle 20nm``. Mass only enters through exposure doses (``20mJ/cm^2`` is 200 J/m^2 =
-200 kg/s^2) and irradiances (``400mW/cm^2``).
+``--settle 20nm``. Mass enters through exposure doses (``20mJ/cm^2`` is 200 J/m^2 =
+200 kg/s^2), irradiances (``400mW/cm^2``) and the platen masses of ``sweep --vary``
+(``5.91kg``, ``120g``).
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ ANG_ACCEL = Dim(angle=1, time=-2)
 ANG_JERK = Dim(angle=1, time=-3)
 DOSE = Dim(mass=1, time=-2)  # energy per area, J/m^2
 IRRADIANCE = Dim(mass=1, time=-3)  # power per area, W/m^2
+MASS = Dim(mass=1)
 
 DIM_NAMES = {
     DIMENSIONLESS: "a plain number",
@@ -68,6 +70,7 @@ DIM_NAMES = {
     ANG_JERK: "an angular jerk",
     DOSE: "an exposure dose (energy per area)",
     IRRADIANCE: "an irradiance (power per area)",
+    MASS: "a mass",
 }
 
 # unit symbol -> (factor to SI, dimension)
@@ -97,6 +100,9 @@ BASE_UNITS: dict[str, tuple[float, Dim]] = {
     "mJ": (1e-3, Dim(length=2, time=-2, mass=1)),
     "W": (1.0, Dim(length=2, time=-3, mass=1)),
     "mW": (1e-3, Dim(length=2, time=-3, mass=1)),
+    # masses, for sweep --vary mass.mass_kg=5.91kg±2%
+    "kg": (1.0, MASS),
+    "g": (1e-3, MASS),
 }
 
 _UNIT_RE = re.compile(r"^([A-Za-zµμ]+)(?:\^(-?[0-9]+))?$")
