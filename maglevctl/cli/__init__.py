@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "compile": ("maglevctl.cli.compile_cmd", "compile", "Compile a motion program to a 5 kHz setpoint stream."),
     "run": ("maglevctl.cli.run_cmd", "run", "Run a program on the simulated stage; report tracking error and coil power."),
     "grid": ("maglevctl.cli.grid_cmd", "grid", "Lay out exposure sites on a wafer for a stepper recipe."),
+    "sweep": ("maglevctl.cli.sweep_cmd", "sweep", "Run a program for many plants drawn from their tolerances."),
 }
 
 
