@@ -61,6 +61,10 @@ def test_json_document(serial):
     # a heavier platen takes more current to hold up: the coil power rises with the mass, monotonically
     f = doc["sensitivity"]["figures"]["power_mean_W"]
     assert f["rho"]["mass.mass_kg"] == pytest.approx(1.0) and f["top"] == "mass.mass_kg"
+    # and by how much: coil power goes with the square of the current, so with the square of the
+    # mass; one sd of the mass moves it by twice the mass's relative sd
+    m = np.array([r["mass.mass_kg"] for r in rows])
+    assert f["effect_rel"]["mass.mass_kg"] == pytest.approx(2 * m.std(ddof=1) / m.mean(), rel=0.1)
     assert doc["sensitivity"]["parameters"] == ["mass.mass_kg"] and doc["sensitivity"]["unordered"] == ["noise.seed"]
     assert doc["sensitivity"]["ranking"][0]["parameter"] == "mass.mass_kg"
     for r in rows:

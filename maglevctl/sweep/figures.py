@@ -85,23 +85,12 @@ def figures(report: dict) -> dict:
     return out
 
 
-# how a figure reads in the text report: (scale from SI, unit shown)
+# how a figure reads in the text report, first match wins: (name ends with, scale from SI, unit)
+_DISPLAY = (("_m", 1e9, "nm"), ("_rad", 1e6, "urad"), ("settle_mean_s", 1e3, "ms"), ("settle_max_s", 1e3, "ms"),
+            ("_s", 1.0, "s"), ("_W", 1.0, "W"), ("_A", 1.0, "A"), ("w_per_n", 1.0, "W/N"),
+            ("sites_per_hour", 1.0, "sites/h"))
+
+
 def display_unit(name: str) -> tuple[float, str]:
     """The scale and unit a figure is shown in: nm for errors, urad for angles, ms for settle."""
-    if name.endswith("_m"):
-        return 1e9, "nm"
-    if name.endswith("_rad"):
-        return 1e6, "urad"
-    if name.startswith("settle_"):
-        return 1e3, "ms"
-    if name.endswith("_s"):
-        return 1.0, "s"
-    if name.endswith("_W"):
-        return 1.0, "W"
-    if name.endswith("_A"):
-        return 1.0, "A"
-    if name == "w_per_n":
-        return 1.0, "W/N"
-    if name == "sites_per_hour":
-        return 1.0, "sites/h"
-    return 1.0, ""
+    return next(((k, u) for end, k, u in _DISPLAY if name.endswith(end)), (1.0, ""))

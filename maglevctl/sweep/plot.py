@@ -65,6 +65,11 @@ def _histogram(ax, name: str, values, s: dict) -> None:
                  fontsize=8.5)
     ax.set_xlabel(unit or "count", fontsize=8)
     ax.tick_params(labelsize=7.5)
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    # 37933.5 nm, not 2.5 with an offset of +3.793e4; few ticks, so long numbers do not collide
+    ax.xaxis.set_major_locator(MaxNLocator(4, integer=ints))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:.7g}"))
     ax.grid(alpha=0.3)
 
 
@@ -75,8 +80,8 @@ def _g(v, k: float) -> str:
 def _tornado(ax, sens: dict) -> None:
     """The largest |rho| (parameter, figure) pairs, one bar each, coloured by parameter."""
     params = sens["parameters"]
-    pairs = [(f["rho"][p], p, name, f["p"][p]) for name, f in sens["figures"].items() for p in params
-             if f["rho"].get(p) is not None]
+    pairs = [(f["rho"][p], p, name, f["p"][p], f["effect_rel"][p]) for name, f in sens["figures"].items()
+             for p in params if f["rho"].get(p) is not None]
     pairs.sort(key=lambda t: abs(t[0]), reverse=True)
     pairs = pairs[:MAX_BARS][::-1]  # the largest on top
     if not pairs:
@@ -87,14 +92,18 @@ def _tornado(ax, sens: dict) -> None:
         return
     colour = {p: f"C{i}" for i, p in enumerate(params)}
     y = np.arange(len(pairs))
-    for yi, (rho, p, name, pv) in zip(y, pairs):
+    for yi, (rho, p, name, pv, rel) in zip(y, pairs):
         real = pv is not None and pv < ALPHA
         ax.barh(yi, rho, color=colour[p], alpha=0.9 if real else 0.35, hatch=None if real else "//",
                 edgecolor=colour[p])
-    ax.set_yticks(y, [f"{name}" + ("" if len(params) == 1 else f"  ({p})") for _, p, name, _ in pairs], fontsize=8)
+        if rel is not None:  # how far, beside how reliably
+            ax.text(rho + (0.01 if rho >= 0 else -0.01), yi, f"1 sd: {100 * rel:+.3g}%", va="center", fontsize=7,
+                    ha="left" if rho >= 0 else "right")
+    ax.set_yticks(y, [f"{name}" + ("" if len(params) == 1 else f"  ({p})") for _, p, name, _, _ in pairs], fontsize=8)
     ax.axvline(0, color="k", lw=0.8)
-    ax.set_xlim(-1.05, 1.05)
-    ax.set_xlabel("Spearman rank correlation rho (solid: p < %g; hatched: not distinguishable from none)" % ALPHA)
+    ax.set_xlim(-1.3, 1.3)
+    ax.set_xlabel("Spearman rank correlation rho (solid: p < %g; hatched: not distinguishable from none); "
+                  "beside each bar what one sd of the parameter moves the figure by, in %% of its mean" % ALPHA)
     handles = [matplotlib_patch(colour[p], p) for p in params]
     ax.legend(handles=handles, loc="lower right", fontsize=8)
     extra = f"; {', '.join(sens['unordered'])} not ranked (no order)" if sens["unordered"] else ""

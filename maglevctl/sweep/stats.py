@@ -15,6 +15,12 @@ ordered parameters, says how much of the figure's spread they explain together. 
 effects). A seed (``*.seed``), a switch or a string has no order to rank and is not
 correlated: its effect is in that rest.
 
+A rank correlation says how reliably a parameter moves a figure, not how far: ``effect`` is
+the least-squares slope of the figure on the parameter times the parameter's standard
+deviation over the samples (in the figure's SI unit: what one sd of the tolerance moves it
+by), ``effect_rel`` the same as a fraction of the figure's mean. A rho near 1 with an
+effect_rel of 1e-5 is real and negligible.
+
 Which parameter matters most: for each figure, the parameter with the largest |rho| among
 those with p < ALPHA; over all figures, the one that leads the most figures (ties: the
 larger mean |rho|).
@@ -60,8 +66,9 @@ def sensitivity(rows: list[dict], params: list[str], unordered: list[str], names
     """Spearman rho (and p) of each of ``params`` with each figure of ``names``; see the module.
 
     Returns {"method", "alpha", "parameters", "unordered", "figures": {name: {"rho": {p: rho},
-    "p": {p: pvalue}, "r2_rank", "top"}}, "ranking": [{"parameter", "leads", "mean_abs_rho",
-    "max_abs_rho", "max_on"}]}; rho is None where a figure or parameter does not vary.
+    "p": {p: pvalue}, "effect": {p: SI}, "effect_rel": {p: fraction}, "r2_rank", "top"}},
+    "ranking": [{"parameter", "leads", "mean_abs_rho", "max_abs_rho", "max_on"}]}; rho and the
+    effects are None where a figure or parameter does not vary.
     """
     from scipy.stats import spearmanr
 
@@ -69,17 +76,15 @@ def sensitivity(rows: list[dict], params: list[str], unordered: list[str], names
     for name in names:
         ok = [r for r in rows if r.get(name) is not None and not isinstance(r.get(name), bool)]
         y = np.array([float(r[name]) for r in ok])
-        entry: dict = {"rho": {}, "p": {}, "r2_rank": None, "top": None}
+        entry: dict = {"rho": dict.fromkeys(params), "p": dict.fromkeys(params), "effect": dict.fromkeys(params),
+                       "effect_rel": dict.fromkeys(params), "r2_rank": None, "top": None}
         if len(y) < 3 or np.ptp(y) == 0 or not params:
-            entry["rho"] = dict.fromkeys(params)
-            entry["p"] = dict.fromkeys(params)
             figs[name] = entry
             continue
         cols = []
         for p in params:
             x = np.array([float(r[p]) for r in ok])
             if np.ptp(x) == 0:
-                entry["rho"][p] = entry["p"][p] = None
                 continue
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -87,6 +92,9 @@ def sensitivity(rows: list[dict], params: list[str], unordered: list[str], names
             rho, pv = float(res.statistic), float(res.pvalue)
             entry["rho"][p] = rho if math.isfinite(rho) else None
             entry["p"][p] = pv if math.isfinite(pv) else None
+            effect = float(np.polyfit(x, y, 1)[0] * x.std(ddof=1))
+            entry["effect"][p] = effect
+            entry["effect_rel"][p] = effect / abs(float(y.mean())) if y.mean() != 0 else None
             cols.append(_rank(x))
         if cols:
             entry["r2_rank"] = _r2(np.column_stack(cols), _rank(y))

@@ -12,7 +12,7 @@ def _fmt(v, scale: float) -> str:
     if v is None:
         return "-"
     x = v * scale
-    return f"{x:.4g}" if abs(x) < 1e5 else f"{x:.0f}"
+    return f"{x:.5g}" if abs(x) < 1e5 else f"{x:.0f}"  # 5 digits, no exponent above 1e-5
 
 
 def report(data: dict) -> str:
@@ -57,9 +57,10 @@ def _sensitivity_lines(sens: dict) -> list[str]:
                  + (f" ({', '.join(sens['unordered'])} has no order to rank): the spread above is theirs"
                     if sens["unordered"] else ""))
         return L
-    L.append(f"Sensitivity: Spearman rank correlation rho of each figure with each parameter (* p < {ALPHA:g});"
-             " r2: share of the figure's rank variance the parameters explain together")
-    width = max(10, *(len(p) for p in params))
+    L.append(f"Sensitivity: Spearman rank correlation rho of each figure with each parameter (* p < {ALPHA:g}),"
+             " then what one sd of the parameter moves the figure by, in % of its mean;")
+    L.append("  r2: the share of the figure's rank variance the parameters explain together")
+    width = max(16, *(len(p) for p in params))
     L.append(f"  {'figure':<22} " + " ".join(f"{p:>{width}}" for p in params) + f" {'r2':>6}")
     for name in SCALARS:
         f = sens["figures"][name]
@@ -67,8 +68,9 @@ def _sensitivity_lines(sens: dict) -> list[str]:
             continue
         cells = []
         for p in params:
-            rho, pv = f["rho"].get(p), f["p"].get(p)
-            cells.append("-" if rho is None else f"{rho:+.2f}" + ("*" if pv is not None and pv < ALPHA else " "))
+            rho, pv, rel = f["rho"].get(p), f["p"].get(p), f["effect_rel"].get(p)
+            cells.append("-" if rho is None else f"{rho:+.2f}" + ("*" if pv is not None and pv < ALPHA else " ")
+                         + ("" if rel is None else f" {100 * rel:+8.3g}%"))
         r2 = "-" if f["r2_rank"] is None else f"{f['r2_rank']:.2f}"
         L.append(f"  {name:<22} " + " ".join(f"{c:>{width}}" for c in cells) + f" {r2:>6}")
     L.append("")
