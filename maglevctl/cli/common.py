@@ -60,6 +60,25 @@ class LengthParam(click.ParamType):
         return self.parse(parts[0], param, ctx, hint), self.parse(parts[1], param, ctx, hint)
 
 
+def check_output_paths(*outputs: tuple[str, str | None, tuple[str, ...]]) -> None:
+    """Usage errors (exit 2) for output paths, before any long work: each (option, path or
+    None, allowed suffixes) must be non-empty, end in one of the suffixes and be writable."""
+    from pathlib import Path
+
+    from maglevctl.io import check_writable
+
+    for opt, path, kinds in outputs:
+        if path is None:
+            continue
+        if not path.strip():
+            raise click.BadParameter("the path is empty", param_hint=opt)
+        if Path(path).suffix.lower() not in kinds:
+            raise click.BadParameter(f"'{path}' must end in {' or '.join(kinds)}", param_hint=opt)
+        problem = check_writable(path)
+        if problem:
+            raise click.BadParameter(problem, param_hint=opt)
+
+
 def loop_options(f):
     """--feedforward and --settle: how the loop runs (run) or is predicted (check, compile)."""
     f = click.option("--settle", "settle_m", type=LengthParam(positive=True), default="50nm", show_default=True,

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (echo_warnings, loop_options, fail_with_diagnostics, load_stage_or_exit,
-                                  readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (check_output_paths, echo_warnings, loop_options, fail_with_diagnostics,
+                                  load_stage_or_exit, readable_file_or_exit, stage_option)
 
 
 PLOT_FORMATS = (".png", ".svg", ".pdf")
@@ -57,18 +57,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     from maglevctl.run.report import to_json, to_text
     from maglevctl.run.runner import execute
 
-    from maglevctl.io import check_writable
-
-    for opt, path, kinds in (("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",))):
-        if path is None:
-            continue
-        if not path.strip():
-            raise click.BadParameter("the path is empty", param_hint=opt)
-        if Path(path).suffix.lower() not in kinds:
-            raise click.BadParameter(f"'{path}' must end in {' or '.join(kinds)}", param_hint=opt)
-        problem = check_writable(path)
-        if problem:
-            raise click.BadParameter(problem, param_hint=opt)
+    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",)))
     if source.lower().endswith(".csv"):
         raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
                                  param_hint="PROGRAM|STREAM.npz")

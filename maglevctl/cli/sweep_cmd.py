@@ -11,8 +11,8 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_stage_or_exit, loop_options,
-                                  readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (check_output_paths, echo_warnings, fail_with_diagnostics, load_stage_or_exit,
+                                  loop_options, readable_file_or_exit, stage_option)
 
 PLOT_FORMATS = (".png", ".svg", ".pdf")
 EXECUTORS = ("serial", "processes", "dask")  # maglevctl.sweep.executors.EXECUTORS, without importing it for --help
@@ -68,20 +68,9 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, settle_m, execu
       maglevctl sweep programs/wafer.prog --vary mass.mass_kg=±2% --samples 256 --executor dask --out s.parquet
       maglevctl sweep programs/wafer.prog --vary mass.mass_kg=±2% --samples 512 --out s.parquet --resume
     """
-    from maglevctl.io import check_writable
-
     if not vary:
         raise click.UsageError("give at least one --vary KEY=SPEC, e.g. --vary mass.mass_kg=5.91kg±2%")
-    for opt, path, kinds in (("--plot", plot_path, PLOT_FORMATS), ("--out", out_path, (".parquet",))):
-        if path is None:
-            continue
-        if not path.strip():
-            raise click.BadParameter("the path is empty", param_hint=opt)
-        if Path(path).suffix.lower() not in kinds:
-            raise click.BadParameter(f"'{path}' must end in {' or '.join(kinds)}", param_hint=opt)
-        problem = check_writable(path)
-        if problem:
-            raise click.BadParameter(problem, param_hint=opt)
+    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--out", out_path, (".parquet",)))
     if resume and out_path is None:
         raise click.BadParameter("only applies with --out FILE.parquet", param_hint="--resume")
     if address is not None and executor != "dask":
