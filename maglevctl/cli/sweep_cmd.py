@@ -131,27 +131,21 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, settle_m, execu
 def _build_or_exit(source: str, stage, as_json: bool):
     """The program's stream, compiled and checked once here (the serial executor reuses it;
     the other workers compile their own); a program error exits 1 with its diagnostics."""
+    from maglevctl.api import load
     from maglevctl.diagnostics import DiagnosticError
-    from maglevctl.pipeline import build, load_stream
 
-    def refuse(err: DiagnosticError, sources) -> None:
-        if as_json:
+    try:
+        b, stream, _ = load(source, stage)
+    except DiagnosticError as err:
+        if as_json:  # machines get the diagnostics on stdout too, as run --json gives them
             from maglevctl.check.report import diagnostic_json
 
             click.echo(json.dumps({"ok": False, "program": source, "ran": False,
                                    "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
-        fail_with_diagnostics(err, sources)
-
-    try:
-        if source.lower().endswith(".npz"):
-            return load_stream(source, stage)
-        b = build(source, stage)
-    except DiagnosticError as err:
-        refuse(err, getattr(err, "sources", None))
-    if not b.check.ok:
-        refuse(DiagnosticError(b.check.diagnostics), b.sources)
-    echo_warnings(b.check.diagnostics, b.sources)
-    return b.stream
+        fail_with_diagnostics(err, getattr(err, "sources", None))
+    if b is not None:
+        echo_warnings(b.check.diagnostics, b.sources)
+    return stream
 
 
 def _run(sw, executor, workers, address, out_path, resume, stream, source, stage_source) -> dict:

@@ -68,8 +68,8 @@ def compile_stream(job: Job):
     Raises SweepError when the file is missing or changed, or fails its check; the client
     builds first (cli/sweep_cmd.py), so a worker meets these only when it sees other files.
     """
+    from maglevctl.api import load
     from maglevctl.diagnostics import DiagnosticError, render_all
-    from maglevctl.pipeline import build, load_stream
     from maglevctl.stage.description import from_dict
 
     stage = from_dict(job.nominal, job.stage_source)
@@ -82,14 +82,10 @@ def compile_stream(job: Job):
     if digest != job.source_sha256:
         raise SweepError(f"worker {where} reads another '{job.source}' than the client (SHA-256 differs)")
     try:
-        if job.is_stream:
-            return load_stream(job.source, stage)
-        b = build(job.source, stage)
+        return load(job.source, stage)[1]  # compiled and checked as run_program does
     except DiagnosticError as err:
-        raise SweepError(render_all(err.diagnostics, getattr(err, "sources", None))) from None
-    if not b.check.ok:
-        raise SweepError(render_all([d for d in b.check.diagnostics if d.severity == "error"], b.sources))
-    return b.stream
+        errors = [d for d in err.diagnostics if d.severity == "error"]
+        raise SweepError(render_all(errors, getattr(err, "sources", None))) from None
 
 
 class Worker:
