@@ -2,10 +2,11 @@
 
 Imports are read with ``ast`` from every module, those inside functions too, since a lazy
 import still ties the two modules together. Importing ``a.b.c`` runs ``a/__init__`` and
-``a/b/__init__`` first, so it is also an edge to those. A package's PEP 562 ``__getattr__``
-that loads a module by name on first use (``maglevctl/grid/__init__.py``) is not read as an
-edge: it runs only when that name is asked for, which :func:`test_lang_loads_no_planner`
-checks by running the front end.
+``a/b/__init__`` first, so it is also an edge to those. The imports inside a package's PEP 562
+``__getattr__`` (``maglevctl/__init__.py``'s run_program, ``maglevctl/grid/__init__.py``'s
+plan_wafer) run only when one of its names is asked for: they are edges of a module that
+imports a name from that package (``from maglevctl import run_program``), not of every module
+below it. :func:`test_lang_loads_no_planner` checks the same by running the front end.
 
 Packages are ``maglevctl.X`` for every folder X and every top-level module (``ir``,
 ``units``, ``pipeline``, ...).
@@ -23,8 +24,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "maglevctl"
-KNOWN_EDGE = ("physics", "sim")
-"""The one known package cycle: physics/steps.py imports sim, and sim imports physics."""
+KNOWN_EDGES = {
+    ("physics", "sim"): "physics -> sim: issue 13 kernel part",
+    ("run", "check"): "run -> check: run/learn.py imports check.predict while check imports run (came with main's "
+                      "iterative learning control; for its owner to break)",
+}
+"""The known package cycles, each by the edge that closes it: physics/steps.py imports sim, and
+sim imports physics; run/learn.py imports check, and check imports run."""
 
 
 def _modules() -> dict[str, Path]:
@@ -40,25 +46,50 @@ def _modules() -> dict[str, Path]:
 MODULES = _modules()
 
 
+def _lazy_getattr(tree: ast.Module):
+    """The module-level ``def __getattr__`` of a package, or None."""
+    return next((n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "__getattr__"), None)
+
+
+def _targets(name: str, path: Path, node) -> list[str]:
+    here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names]
+    base = node.module or ""
+    if node.level:
+        base = ".".join(here[:len(here) - node.level + 1] + ([node.module] if node.module else []))
+    names = [f"{base}.{a.name}" for a in node.names]
+    lazy = [m for n in names if n not in MODULES for m in LAZY.get(base, ())]  # a name a __getattr__ loads
+    return [base] + [n for n in names if n in MODULES] + lazy
+
+
 def _imports(name: str, path: Path):
     """(imported module, line) for every import in the module ``name``, with its parent packages."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    skip = {id(n) for n in ast.walk(_lazy_getattr(tree))} if _lazy_getattr(tree) else set()
     for node in ast.walk(tree):
-        targets = []
-        if isinstance(node, ast.Import):
-            targets = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                base = ".".join(here[:len(here) - node.level + 1] + ([node.module] if node.module else []))
-            targets = [base] + [f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in MODULES]
-        for t in targets:
+        if id(node) in skip or not isinstance(node, (ast.Import, ast.ImportFrom)):
+            continue
+        for t in _targets(name, path, node):
             parts = t.split(".")
             for k in range(1, len(parts) + 1):  # the parents' __init__ run first
                 m = ".".join(parts[:k])
                 if m in MODULES and m != name:
                     yield m, node.lineno
+
+
+def _lazy() -> dict[str, list[str]]:
+    """package -> the modules its ``__getattr__`` imports."""
+    out = {}
+    for name, path in MODULES.items():
+        fn = _lazy_getattr(ast.parse(path.read_text(encoding="utf-8"))) if path.name == "__init__.py" else None
+        if fn is not None:
+            nodes = [n for n in ast.walk(fn) if isinstance(n, (ast.Import, ast.ImportFrom))]
+            out[name] = sorted({t for n in nodes for t in _targets(name, path, n) if t in MODULES and t != name})
+    return out
+
+
+LAZY = _lazy()
 
 
 def _edges() -> dict[str, dict[str, int]]:
@@ -124,18 +155,20 @@ def _cycles(edges) -> list[list[str]]:
     return groups
 
 
-def test_the_package_graph_has_no_cycle_but_the_known_one():
+def test_the_package_graph_has_no_cycle_but_the_known_ones():
     edges = package_edges()
-    groups = _cycles(e for e in edges if e != KNOWN_EDGE)
+    groups = _cycles(e for e in edges if e not in KNOWN_EDGES)
     detail = [f"{a} -> {b}: " + "; ".join(edges[(a, b)]) for g in groups for (a, b) in edges
-              if a in g and b in g and (a, b) != KNOWN_EDGE]
+              if a in g and b in g and (a, b) not in KNOWN_EDGES]
     assert not groups, "package cycles " + str(groups) + ":\n" + "\n".join(detail)
 
 
-@pytest.mark.xfail(strict=True, reason="physics -> sim: issue 13 kernel part")
-def test_physics_does_not_import_sim():
+@pytest.mark.parametrize("edge", sorted(KNOWN_EDGES), ids=lambda e: f"{e[0]}->{e[1]}")
+def test_known_cycle_edges(edge, request):
+    """Each known cycle's closing edge, xfail(strict): it flips when the import goes."""
+    request.applymarker(pytest.mark.xfail(strict=True, reason=KNOWN_EDGES[edge]))
     edges = package_edges()
-    assert KNOWN_EDGE not in edges, "\n".join(edges[KNOWN_EDGE])
+    assert edge not in edges or edge[::-1] not in edges, "\n".join(edges[edge])
 
 
 def _reach(start: str) -> dict[str, str]:
@@ -200,6 +233,7 @@ KNOWN_LONG = {  # files others are changing now; the entry goes when its functio
     "maglevctl/cli/run_cmd.py": "run (cli/; the join of build and execute is issue 13's library entry point)",
     "maglevctl/plan/load.py": "load_stream (plan/load.py, changed in parallel for issue 14)",
     "maglevctl/stage/description.py": "_validate (stage/, changed in parallel for issue 13's physics model)",
+    "maglevctl/cli/sweep_cmd.py": "sweep (cli/, issue 16's command, merged from main)",
 }
 
 

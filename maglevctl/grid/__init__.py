@@ -10,14 +10,20 @@ The names below load their module on first use (PEP 562), so that importing
 orders nor the planner behind them.
 """
 
-import importlib
-
-_LAZY = {"GridError": "geometry", "Wafer": "geometry", "Site": "fields", "WaferLayout": "layout", "plan_wafer": "layout"}
-
 __all__ = ["GridError", "Site", "Wafer", "WaferLayout", "plan_wafer"]
 
 
 def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"maglevctl.grid.{_LAZY[name]}"), name)
+    if name in ("GridError", "Wafer"):
+        from maglevctl.grid import geometry
+
+        return getattr(geometry, name)
+    if name == "Site":
+        from maglevctl.grid import fields
+
+        return fields.Site
+    if name in ("WaferLayout", "plan_wafer"):
+        from maglevctl.grid import layout
+
+        return getattr(layout, name)
     raise AttributeError(f"module 'maglevctl.grid' has no attribute {name!r}")
