@@ -202,6 +202,7 @@ def test_a_file_that_is_no_stream_says_what_it_is_not(tmp_path, kind, needle):
     assert r.exit_code == 1 and needle in r.stderr and "pickle" not in r.stderr, r.output
 
 
+@pytest.mark.slow
 def test_sites_report_and_outputs(tmp_path, stage):
     p = write(tmp_path, "grid cols=3 rows=2 pitch=2mm origin=(-2mm,-1mm) order=serpentine expose=150ms\n")
     png, npz = tmp_path / "r.png", tmp_path / "r.npz"
@@ -318,6 +319,7 @@ def test_run_duration_is_the_programs_as_check_says(tmp_path):
     assert run["simulated_s"] == pytest.approx(run["duration_s"] + 2e-4)  # one period per sample
 
 
+@pytest.mark.slow
 def test_zoom_keeps_the_full_rate_error_vector_and_short_rests_give_no_spectrum(tmp_path, stage):
     import warnings
 

@@ -211,6 +211,7 @@ def test_a_sample_that_fails_has_no_row_and_runs_again_on_resume(prog, serial, t
     assert code == 0 and got["resumed"] == 5 and got["ran"] == 1 and got["rows"] == doc["rows"]
 
 
+@pytest.mark.slow
 def test_plot_and_text_report(prog, tmp_path):
     png = tmp_path / "s.png"
     r = CliRunner().invoke(cli, ["sweep", str(prog), *VARY, "--samples", "4", "--feedforward", "--plot", str(png)])
