@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from maglevctl.stage.description import AXES, MOTORS, Mass, Stage, allocation_rows, check_geometry
+from maglevctl.stage.allocation import allocation_rows, check_geometry
+from maglevctl.stage.description import AXES, MOTORS, Mass, Stage
 
 MOTOR_FORCES: tuple[str, ...] = ("A_lat", "B_lat", "C_lat", "A_z", "B_z", "C_z")
 
