@@ -5,7 +5,7 @@ import pytest
 
 from maglevctl.physics import motor
 from maglevctl.sim import simulate
-from maglevctl.sim.params import plant_zoh
+from maglevctl.physics.model import Model
 from maglevctl.stage.geometry import hover_forces
 from sim_helpers import hold, smooth_step
 
@@ -38,7 +38,7 @@ def test_kernel_currents_and_forces_match_motor_module(stage):
     mid-period pose (approximated here by the mean of two samples: O(a T^2) = 1e-10 m).
 
     The gap law is off here so that the plant stays per-axis (with it, the gap-law share of
-    the springs couples z, theta, psi: physics.plant.plant_stiffness); its force is tested below.
+    the springs couples z, theta, psi: physics.model.Model.stiffness); its force is tested below.
     """
     import dataclasses
 
@@ -56,7 +56,7 @@ def test_kernel_currents_and_forces_match_motor_module(stage):
     u = motor.phases_to_forces(stage, res.phase_currents, mid)
     w = motor.wrench_from_forces(stage, u)
     w[:, 2] -= stage.mass.weight_N
-    Ad, Bd, _ = plant_zoh(stage, stage.sample_period_s)
+    Ad, Bd, _ = Model.of(stage).zoh(stage.sample_period_s)
     home = np.asarray(stage.home.pose)
     for i in range(6):
         a11, a12, a21, a22 = Ad[i, i], Ad[i, 6 + i], Ad[6 + i, i], Ad[6 + i, 6 + i]
@@ -79,7 +79,7 @@ def test_gap_dependence_changes_force_as_exp(stage):
     res = simulate(stage, ref, ideal=True)
     fz = res.control[-1, 2]
     g1 = stage.force_law.gamma1_per_m
-    # the plant carries the measured spring less the gap law's hover share (physics.plant.plant_stiffness)
+    # the plant carries the measured spring less the gap law's hover share (physics.model.Model.stiffness)
     residual = stage.springs.kz_Npm - g1 * stage.mass.weight_N
     assert fz == pytest.approx(stage.mass.weight_N * np.exp(g1 * 40e-6) + residual * 40e-6, rel=2e-4)
     # linearised, that is M g + K_z dz again: the measured total spring

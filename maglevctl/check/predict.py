@@ -2,7 +2,7 @@
 
 The model is the loop ``maglevctl model`` analyses, per axis: the discrete lead-lag
 controller (physics.controllers), a computation delay of D samples, and the exact ZOH of
-the rigid-body plant M q'' + K q = f with the measured springs (physics.plant.plant_zoh,
+the rigid-body plant M q'' + K q = f with the measured springs (physics.model.Model.zoh,
 the simulator's plant linearised at hover). No noise, no quantisation, no commutation error,
 no gap law, no saturation: what is left is exactly linear. With ``feedforward`` it adds the
 simulator's aligned M a (physics.feedforward).
@@ -25,11 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from maglevctl.physics.controllers import biquads
 from maglevctl.physics.feedforward import aligned_feedforward
-from maglevctl.physics.plant import plant_zoh
+from maglevctl.physics.model import Model
 from maglevctl.plan.exposure import Schedule
-from maglevctl.stage.geometry import mass_matrix
 
 CHUNK = 50_000
 
@@ -118,10 +116,10 @@ class LinearLoop:
 
     @classmethod
     def of(cls, stage) -> "LinearLoop":
-        T = stage.sample_period_s
-        Ad, Bd, coupled = plant_zoh(stage, T, gap_law=False)
-        return cls(np.ascontiguousarray(biquads(stage)), Ad, Bd, np.ascontiguousarray(mass_matrix(stage)),
-                   np.array(stage.home.pose, dtype=float), stage.controllers.computation_delay_samples, bool(coupled))
+        m = Model.of(stage)
+        Ad, Bd, coupled = m.zoh(m.period_s, gap_law=False)
+        return cls(m.biquads, Ad, Bd, m.mass, np.array(stage.home.pose, dtype=float),
+                   stage.controllers.computation_delay_samples, bool(coupled))
 
 
 class LinearState:

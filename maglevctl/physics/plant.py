@@ -1,7 +1,9 @@
-"""The linear rigid-body plant per axis (eqs. 10, 14, 25): m q'' + k q = f.
+"""The linear rigid-body plant (eqs. 10, 14, 25): M q'' + K q = f, and its one discretisation.
 
 Lateral axes are a pure mass, as in the paper; z, theta, psi carry the magnetic springs.
-Polynomials are numpy-style coefficient arrays, highest power first.
+Polynomials are numpy-style coefficient arrays, highest power first. ``zoh`` is the exact
+zero-order-hold discretisation used everywhere (the simulator, check's linear prediction and
+the loop analysis), in numpy (``expm_small``).
 """
 
 from __future__ import annotations
@@ -28,37 +30,13 @@ def plant_tf(stage: Stage, axis: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def zoh_axis(m: float, k: float, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact ZOH discretisation of [q, q'] under a force held over T.
+    """Exact ZOH of one axis m q'' + k q = f: [q, q'] under a force held over T.
 
-    Returns (Ad (2, 2), Bd (2,)) with x[n+1] = Ad x[n] + Bd f[n].
+    Returns (Ad (2, 2), Bd (2,)) with x[n+1] = Ad x[n] + Bd f[n]; the same numbers as that
+    axis's block of plant_zoh (both are ``zoh``).
     """
-    from scipy.linalg import expm
-
-    A = np.array([[0.0, 1.0], [-k / m, 0.0]])
-    B = np.array([0.0, 1.0 / m])
-    M = np.zeros((3, 3))
-    M[:2, :2] = A * T
-    M[:2, 2] = B * T
-    E = expm(M)
-    return E[:2, :2], E[:2, 2]
-
-
-def plant_stiffness(stage: Stage, gap_law: bool) -> np.ndarray:
-    """(6, 6) stiffness matrix of the simulated plant about the home pose.
-
-    The paper's springs (eq. 10) are the *measured* total stiffness in z, theta, psi. Eq. 19
-    derives that spring from the gap law e^(-gamma1 dgap), which the simulator applies in
-    the force itself when ``gap_law`` is on; its hover stiffness (physics.hover.gap_stiffness,
-    gamma1 M g = 7146 N/m in z, three times the measured 2382 N/m) is then taken out of the
-    plant's spring, so the linearised stiffness at hover is exactly the measured one and the
-    spring is not counted twice. The remainder is a (negative) residual spring.
-    """
-    K = np.diag(stiffness_vector(stage))
-    if gap_law:
-        from maglevctl.physics.hover import gap_stiffness  # hover imports this module
-
-        K[2:5, 2:5] -= gap_stiffness(stage)
-    return K
+    Ad, Bd = zoh(np.array([[0.0, 1.0], [-float(k) / float(m), 0.0]]), np.array([[0.0], [1.0 / float(m)]]), T)
+    return Ad, Bd[:, 0]
 
 
 def expm_small(X: np.ndarray) -> np.ndarray:
@@ -83,8 +61,10 @@ def expm_small(X: np.ndarray) -> np.ndarray:
     return E
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact ZOH of x' = A x + B u over dt: the exponential of the augmented [[A, B], [0, 0]] dt."""
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact ZOH of x' = A x + B u over dt: (Ad (n, n), Bd (n, m)), the exponential of the
+    augmented [[A, B], [0, 0]] dt. The one discretisation of the plant: the simulator, the
+    linear prediction of ``check`` and the loop analysis all use it."""
     n, m = B.shape
     E = np.zeros((n + m, n + m))
     E[:n, :n] = A * dt
@@ -93,31 +73,28 @@ def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarra
     return np.ascontiguousarray(X[:n, :n]), np.ascontiguousarray(X[:n, n:])
 
 
-def plant_zoh(stage: Stage, dt: float, gap_law: bool = False) -> tuple[np.ndarray, np.ndarray, bool]:
-    """(Ad (12, 12), Bd (12, 6), coupled) for state [q - home (6), q' (6)] over dt.
+def discretise(M: np.ndarray, K: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(Ad (12, 12), Bd (12, 6), coupled): M q'' + K q = f over dt, state [q - home (6), q' (6)].
 
-    Decoupled axes (the paper's diagonal springs, no products of inertia) are discretised one
-    by one, as plant.zoh_axis does; with mass.use_products, or with the gap-law share taken
-    out of the springs (``gap_law``, see plant_stiffness), the full system M q'' + K q = f is
-    discretised with one matrix exponential. Both in numpy (expm_small).
+    M (6, 6) mass matrix, K (6, 6) stiffness about home. When both are diagonal (the paper's
+    springs, no products of inertia, no gap-law share) each axis is discretised on its own
+    (zoh_axis) and ``coupled`` is False; otherwise the full system is discretised with one
+    matrix exponential (zoh) and ``coupled`` is True.
     """
     Ad = np.zeros((12, 12))
     Bd = np.zeros((12, 6))
-    Kmat = plant_stiffness(stage, gap_law)
-    k = np.diag(Kmat)
-    if not stage.mass.use_products and not gap_law:
-        m = axis_inertia(stage)
+    if not (np.any(M - np.diag(np.diag(M))) or np.any(K - np.diag(np.diag(K)))):
+        m, k = np.diag(M), np.diag(K)
         for i in range(6):
-            a, b = _zoh(np.array([[0.0, 1.0], [-float(k[i]) / float(m[i]), 0.0]]),
-                        np.array([[0.0], [1.0 / float(m[i])]]), dt)
+            a, b = zoh_axis(float(m[i]), float(k[i]), dt)
             Ad[np.ix_([i, 6 + i], [i, 6 + i])] = a
-            Bd[[i, 6 + i], i] = b[:, 0]
+            Bd[[i, 6 + i], i] = b
         return Ad, Bd, False
-    Minv = np.linalg.inv(mass_matrix(stage))
+    Minv = np.linalg.inv(M)
     A = np.zeros((12, 12))
     A[:6, 6:] = np.eye(6)
-    A[6:, :6] = -Minv @ Kmat
+    A[6:, :6] = -Minv @ K
     B = np.zeros((12, 6))
     B[6:, :] = Minv
-    Ad, Bd = _zoh(A, B, dt)
+    Ad, Bd = zoh(A, B, dt)
     return Ad, Bd, True

@@ -178,7 +178,7 @@ def _figures(r: ModelReport) -> list[Figure]:
     F.append(Figure("constants.gap_stiffness_z_Npm", "constants", "z stiffness of the gap law, gamma1 M g", "N/m",
                     ref.KZ_NPM, float(kg[0, 0]),
                     note=f"eq. 19's spring term = {kg[0, 0] / kz:.3f} x K_z; the simulator takes it out of the "
-                         f"plant spring, so the hover stiffness stays K_z (physics.plant.plant_stiffness)",
+                         f"plant spring, so the hover stiffness stays K_z (physics.model.Model.stiffness)",
                     source="paper eqs. 19-20"))
 
     h, hp = r.hover, r.hover_paper_kf

@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from maglevctl.physics.controllers import biquads
+from maglevctl.physics.model import Model
 from maglevctl.physics.motor import (clarke_inverse_matrix, clarke_matrix, commutation_angles,
                                      phase_currents_for_wrench)
-from maglevctl.physics.plant import expm_small, plant_stiffness, plant_zoh  # noqa: F401 - re-exported
 from maglevctl.sim import kernel as K
 from maglevctl.sim.noise import noise_model, seed_state, stationary_start, ziggurat_tables
 from maglevctl.stage.description import Stage
@@ -136,7 +135,8 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     sc[K.S_MG] = stage.mass.weight_N
     ideal = mode.ideal or mode.linear
     gap_law = fl_.gap_dependence and not mode.linear
-    Ad, Bd, coupled = plant_zoh(stage, T / substeps, gap_law)
+    model = Model.of(stage)
+    Ad, Bd, coupled = model.zoh(T / substeps, gap_law)
     plant = plant_structure(Ad, Bd) if coupled else K.PLANT_AXIS
     fl = np.zeros(K.N_FL, dtype=np.int64)
     fl[K.F_NOISE] = not ideal and bool(np.any(nm.sigma > 0))
@@ -159,7 +159,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     Tm, Tinv = allocation_matrix(stage), allocation_inverse(stage)
     check_allocation_blocks(Tm, Tinv)
     params = KernelParams(
-        sc=sc, fl=fl, bq=np.ascontiguousarray(biquads(stage)), Tm=Tm, Tinv=Tinv, Mm=mass_matrix(stage), mxy=motor_positions(stage),
+        sc=sc, fl=fl, bq=model.biquads.copy(), Tm=Tm, Tinv=Tinv, Mm=mass_matrix(stage), mxy=motor_positions(stage),
         latx=np.array([m.lateral_axis == "x" for m in stage.motors]),
         Sl=lateral_sensor_matrix(stage), Sl_inv=np.linalg.inv(lateral_sensor_matrix(stage)),
         Sv=vertical_sensor_matrix(stage), Sv_inv=np.linalg.inv(vertical_sensor_matrix(stage)),
