@@ -1,6 +1,7 @@
 """Planar levitation motors: force law (eq. 4), DQ commutation, three-phase currents, power.
 
-Conventions (MODEL.md §4, §5):
+The laws themselves are in :mod:`maglevctl.physics.laws`, shared with the 5 kHz loop; this
+module applies them to arrays of poses and currents. Conventions:
 
 * Per motor, eq. 4 reads [f_lat, f_z] = K0 e^(-gamma1 gap) Rot(gamma1 s) [i_a, i_b] with
   Rot(a) = [[cos a, sin a], [-sin a, cos a]], ``s`` the motor's position along its lateral
@@ -22,6 +23,7 @@ import math
 
 import numpy as np
 
+from maglevctl.physics import laws
 from maglevctl.stage.description import Stage
 from maglevctl.stage.geometry import allocation_inverse, allocation_matrix, motor_positions
 
@@ -51,19 +53,22 @@ def commutation_angles(stage: Stage, pose: np.ndarray) -> np.ndarray:
     p = motor_positions(stage)
     x, y, phi = pose[..., 0:1], pose[..., 1:2], pose[..., 5:6]
     c, s = np.cos(phi), np.sin(phi)
-    # motor centre in the stator frame: platen position + Rot_z(phi) r_k
-    mx = x + c * p[:, 0] - s * p[:, 1]
-    my = y + s * p[:, 0] + c * p[:, 1]
+    mx = laws.lateral_x(x, c, s, p[:, 0], p[:, 1])
+    my = laws.lateral_y(y, c, s, p[:, 0], p[:, 1])
     lat_is_x = np.array([m.lateral_axis == "x" for m in stage.motors])
     return g * np.where(lat_is_x, mx, my)
 
 
-def motor_gaps(stage: Stage, pose: np.ndarray) -> np.ndarray:
-    """(..., 3) air gap (m) of each motor for poses (..., 6)."""
+def gap_changes(stage: Stage, pose: np.ndarray) -> np.ndarray:
+    """(..., 3) air gap of each motor less the nominal gap (m) for poses (..., 6)."""
     pose = np.asarray(pose, dtype=float)
     p = motor_positions(stage)
-    zk = pose[..., 2:3] + p[:, 1] * pose[..., 3:4] - p[:, 0] * pose[..., 4:5]
-    return stage.force_law.nominal_gap_m + (zk - stage.home.pose[2])
+    return laws.height_at(pose[..., 2:3], pose[..., 3:4], pose[..., 4:5], p[:, 0], p[:, 1]) - stage.home.pose[2]
+
+
+def motor_gaps(stage: Stage, pose: np.ndarray) -> np.ndarray:
+    """(..., 3) air gap (m) of each motor for poses (..., 6)."""
+    return stage.force_law.nominal_gap_m + gap_changes(stage, pose)
 
 
 def motor_forces_to_dq(stage: Stage, u: np.ndarray) -> np.ndarray:
@@ -76,9 +81,7 @@ def motor_forces_to_dq(stage: Stage, u: np.ndarray) -> np.ndarray:
 def dq_to_phases(stage: Stage, i_dq: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """(..., 9) phase currents from [i_Q, i_D] (..., 3, 2) commutated at ``angles`` (..., 3)."""
     c, s = np.cos(angles), np.sin(angles)
-    iq, idd = i_dq[..., 0], i_dq[..., 1]
-    ia = c * iq - s * idd
-    ib = s * iq + c * idd
+    ia, ib = laws.commutate(c, s, i_dq[..., 0], i_dq[..., 1])
     C = clarke_inverse_matrix(stage.coils.transform)
     ph = np.stack([ia, ib], axis=-1) @ C.T  # (..., 3 motors, 3 phases)
     return ph.reshape(*ph.shape[:-2], 9)
@@ -95,12 +98,10 @@ def phases_to_forces(stage: Stage, i_phase: np.ndarray, pose: np.ndarray) -> np.
     iab = ph @ P.T  # (..., 3, 2)
     a = commutation_angles(stage, pose)
     c, s = np.cos(a), np.sin(a)
+    k = np.full(a.shape, fl.force_constant_NpA)
     if fl.gap_dependence:
-        k = fl.k0_NpA * np.exp(-fl.gamma1_per_m * motor_gaps(stage, pose))
-    else:
-        k = np.full(a.shape, fl.force_constant_NpA)
-    f_lat = k * (c * iab[..., 0] + s * iab[..., 1])
-    f_z = k * (-s * iab[..., 0] + c * iab[..., 1])
+        k = k * np.exp(-fl.gamma1_per_m * gap_changes(stage, pose))
+    f_lat, f_z = laws.force(k, c, s, iab[..., 0], iab[..., 1])
     return np.concatenate([f_lat, f_z], axis=-1)
 
 
