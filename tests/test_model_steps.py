@@ -7,6 +7,7 @@ import pytest
 from scipy.optimize import brentq
 
 from maglevctl.physics import loops, steps
+from maglevctl.sim import steps as sim_steps
 
 
 def second_order(zeta, wn, t):
@@ -83,7 +84,7 @@ def test_step_reference(stage):
 
 @pytest.fixture(scope="module")
 def nonlinear(stage):
-    return {e.axis: steps.nonlinear_step(stage, e, duration_s=0.3) for e in steps.PAPER_STEPS}
+    return {e.axis: sim_steps.nonlinear_step(stage, e, duration_s=0.3) for e in steps.PAPER_STEPS}
 
 
 def test_nonlinear_steps_settle_and_resemble_the_linear_loop(stage, nonlinear):

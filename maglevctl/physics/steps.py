@@ -11,12 +11,12 @@ Metrics (``step_metrics``), all about the *commanded* step, time from the step i
 Experiments (``PAPER_STEPS``, paper §5.2, Figs. 8-9): 5 um in x, 20 um in y from the home
 pose, and 10 um in z from z = 1.5 um. ``linear_step`` runs the single-axis loop exactly as
 loops.discrete_loop describes it (ZOH plant, discrete controller, computation delay) as an
-explicit difference equation; ``nonlinear_step`` drives the full 6-DOF simulator.
+explicit difference equation; ``maglevctl.sim.steps.nonlinear_step`` drives the full 6-DOF
+simulator (it lives in ``sim``, so that ``physics`` does not import the simulator).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -181,50 +181,3 @@ def linear_step_metrics(stage: Stage, exp: StepExperiment, duration_s: float = 0
     t, y = linear_step(stage, exp.axis, exp.size_m, duration_s, controller=controller)
     x0 = initial_position(stage, exp)
     return step_metrics(t, y + x0, 0.0, x0, exp.size_m)
-
-
-def nonlinear_available() -> bool:
-    try:
-        import maglevctl.sim  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-@dataclass(frozen=True, slots=True)
-class NonlinearStep:
-    metrics: StepMetrics
-    t: np.ndarray  # (N,) s, 0 at the step
-    measured: np.ndarray  # (N,) m, the step axis as the sensors report it
-    true: np.ndarray  # (N,) m
-    ideal: bool
-
-
-def nonlinear_step(stage: Stage, exp: StepExperiment, duration_s: float = 0.3, settle_s: float = 1.0,
-                   ideal: bool = True, seed: int | None = None, keep_before_s: float = 0.02) -> NonlinearStep:
-    """One paper step on the full nonlinear 6-DOF simulator (maglevctl.sim).
-
-    The simulator starts at rest at the initial pose with empty integrators, which is not an
-    equilibrium away from home (the springs pull towards home; at z = 1.5 um the integrator
-    must take up K_z * 48.5 um), so the loop first holds the initial pose for ``settle_s``
-    and the step comes after that. Metrics: on the true position when ``ideal`` (the sensors
-    then read it exactly), on the measured position otherwise (what the paper's sensors
-    show). The returned traces start ``keep_before_s`` before the step; t = 0 at the step.
-    """
-    from maglevctl.sim import simulate
-
-    _, ref = step_reference(stage, exp, settle_s + duration_s, settle_s)
-    res = simulate(stage, ref, initial_pose=ref[0].copy(), ideal=ideal,
-                   seed=stage.noise.seed if seed is None else seed)
-    fault = getattr(res, "fault", None)
-    if fault is not None:
-        raise StepError(f"the {exp.axis} step of {exp.size_m * 1e6:g} um stopped: {fault.message()}")
-    i = AXES.index(exp.axis)
-    t = np.asarray(res.t, dtype=float) - settle_s
-    true = np.asarray(res.true, dtype=float)[:, i]
-    meas = np.asarray(res.measured, dtype=float)[:, i]
-    m = step_metrics(t, true if ideal else meas, 0.0, initial_position(stage, exp), exp.size_m)
-    if not math.isfinite(m.steady_state_error_m):
-        raise StepError(f"the {exp.axis} step simulation returned non-finite positions")
-    keep = t >= -keep_before_s - 1e-12
-    return NonlinearStep(m, t[keep], meas[keep], true[keep], ideal)

@@ -20,6 +20,7 @@ import numpy as np
 
 from maglevctl.physics import controllers, hover, loops, steps
 from maglevctl.report import references as ref
+from maglevctl.sim import steps as sim_steps
 from maglevctl.stage.description import AXES, MOTORS, Stage
 from maglevctl.stage.geometry import stiffness_vector
 
@@ -59,8 +60,8 @@ class StepRun:
     linear: steps.StepMetrics
     linear_t: np.ndarray
     linear_y: np.ndarray  # absolute position (m)
-    nonlinear: steps.NonlinearStep | None = None
-    noisy: steps.NonlinearStep | None = None
+    nonlinear: sim_steps.NonlinearStep | None = None
+    noisy: sim_steps.NonlinearStep | None = None
     error: str | None = None  # why the nonlinear run is missing
 
     @property
@@ -136,16 +137,16 @@ def _rate(stage) -> str:
 
 def _steps(stage, ctrl, nonlinear, noisy, duration_s) -> dict[str, StepRun]:
     out = {}
-    have_sim = nonlinear and steps.nonlinear_available()
+    have_sim = nonlinear and sim_steps.nonlinear_available()
     for exp in steps.PAPER_STEPS:
         x0 = steps.initial_position(stage, exp)
         t, y = steps.linear_step(stage, exp.axis, exp.size_m, duration_s, controller=ctrl[exp.axis])
         run = StepRun(exp, steps.step_metrics(t, y + x0, 0.0, x0, exp.size_m), t, y + x0)
         if have_sim:
             try:
-                run.nonlinear = steps.nonlinear_step(stage, exp, duration_s, ideal=True)
+                run.nonlinear = sim_steps.nonlinear_step(stage, exp, duration_s, ideal=True)
                 if noisy:
-                    run.noisy = steps.nonlinear_step(stage, exp, duration_s, ideal=False)
+                    run.noisy = sim_steps.nonlinear_step(stage, exp, duration_s, ideal=False)
             except steps.StepError as exc:
                 run.error = str(exc)
         elif nonlinear:
