@@ -11,6 +11,7 @@ import numpy as np
 
 from maglevctl.arrays import carve
 from maglevctl.sim import kernel as K
+from maglevctl.sim import records as R
 from maglevctl.sim.noise import draw_block
 from maglevctl.sim.params import Mode, initial_state, pack
 from maglevctl.sim.result import FAULT_KINDS, Fault, SimResult, Summary
@@ -113,7 +114,7 @@ class Simulator:
         if int(buffer_samples) != buffer_samples or buffer_samples < 0:
             raise ValueError(f"buffer_samples must be a count >= 0, got {buffer_samples!r}")
         self.buffer_samples = int(buffer_samples)
-        self._noise_on = bool(self.params.fl[K.F_NOISE])
+        self._noise_on = bool(self.params.options["noise"])
         self._noise_drawn = 0  # periods of noise drawn so far (>= self.step)
         if record not in ("all", "pose"):
             raise ValueError(f"record must be 'all' or 'pose', got {record!r}")
@@ -124,7 +125,7 @@ class Simulator:
     @property
     def step(self) -> int:
         """Global index of the next sample."""
-        return int(self.state.step[0])
+        return self.state.step
 
     def draw_noise(self, n: int, out: np.ndarray | None = None) -> np.ndarray:
         """(n, 6) the measurement noise of the next n periods not yet drawn (m, rad, in pose
@@ -136,7 +137,7 @@ class Simulator:
         elif out.shape != (n, 6) or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise ValueError(f"out must be a C-contiguous float64 ({n}, 6) array, got {out.shape}")
         if self._noise_on:
-            draw_block(self.state.rng, self.state.ar, out, *self.params.noise_args())
+            draw_block(self.state.rng, self.state.ar, out, *self.params.noise)
         else:
             out[:] = 0.0
         self._noise_drawn += n
@@ -191,38 +192,38 @@ class Simulator:
         d = self.decimate
         first = -(-g0 // d) * d  # first recorded global index >= g0
         n_rec = max(0, -(-(g0 + n - first) // d))
-        r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw = self._buffers(n_rec)
-        summ = np.zeros(K.N_SUMM)
-        fault = np.zeros(K.N_FAULT)
+        trace = R.Trace(*self._buffers(n_rec))
+        summ = np.zeros(1, R.SUMMARY)
+        fault = np.zeros(1, R.FAULT)
         if in_position is None:
             ipw, ips = _NO_WINDOW, np.zeros(3, dtype=np.int64)
         else:
             ipw, ips = in_position.window, in_position.state
-        done = K.run(ref, acc, *self.params.args(), *self.state.args(),
-                     nzs, r_t, r_meas, r_true, r_ctrl, r_ph, r_pw, r_mpw, summ, fault, ipw, ips)
+        done = K.run(ref, acc, nzs, self.params.params, self.state.state, self.state.line, trace, summ, fault,
+                     ipw, ips)
         faults = []
-        if fault[0] != 0:
-            f = self._fault(fault)
+        if fault["code"][0] != 0:
+            f = self._fault(fault[0])
             self.fault = f
             faults.append(f)
         kept = max(0, -(-(g0 + done - first) // d))
         nn = max(done, 1)
         es = self.error_summary
+        s = summ[0]
         summary = Summary(
-            n=done, err_max=summ[K.U_ERRMAX:K.U_ERRMAX + 6].copy() if es else None,
-            err_rms=np.sqrt(summ[K.U_ERRSQ:K.U_ERRSQ + 6] / nn) if es else None,
-            true_err_max=summ[K.U_TERRMAX:K.U_TERRMAX + 6].copy() if es else None,
-            true_err_rms=np.sqrt(summ[K.U_TERRSQ:K.U_TERRSQ + 6] / nn) if es else None,
-            power_mean_W=float(summ[K.U_PSUM] / nn), power_peak_W=float(summ[K.U_PPEAK]),
-            phase_peak_A=summ[K.U_PHPEAK:K.U_PHPEAK + 9].copy(),
-            phase_sum_sq_A2=summ[K.U_PHSQ:K.U_PHSQ + 9].copy(),
-            motor_power_peak_W=summ[K.U_MPEAK:K.U_MPEAK + 3].copy())
+            n=done, err_max=s["err_max"].copy() if es else None,
+            err_rms=np.sqrt(s["err_sq"] / nn) if es else None,
+            true_err_max=s["true_err_max"].copy() if es else None,
+            true_err_rms=np.sqrt(s["true_err_sq"] / nn) if es else None,
+            power_mean_W=float(s["power_sum"] / nn), power_peak_W=float(s["power_peak"]),
+            phase_peak_A=s["phase_peak"].copy(), phase_sum_sq_A2=s["phase_sq"].copy(),
+            motor_power_peak_W=s["motor_peak"].copy())
         return SimResult(
-            t=r_t[:kept], measured=r_meas[:kept], true=r_true[:kept], control=r_ctrl[:kept],
-            phase_currents=r_ph[:kept], power=r_pw[:kept], motor_power=r_mpw[:kept],
-            dac_saturations=int(summ[K.U_DACSAT]), current_saturations=int(summ[K.U_CURSAT]),
-            faults=faults, n_steps=int(done), decimate=d, summary=summary, seed=self.seed,
-            mode=self.mode.name)
+            t=trace.t[:kept], measured=trace.measured[:kept], true=trace.true[:kept],
+            control=trace.control[:kept], phase_currents=trace.phase_currents[:kept], power=trace.power[:kept],
+            motor_power=trace.motor_power[:kept], dac_saturations=int(s["clipped_periods"]),
+            current_saturations=int(s["clipped_phases"]), faults=faults, n_steps=int(done), decimate=d,
+            summary=summary, seed=self.seed, mode=self.mode.name)
 
     def _buffers(self, n_rec: int):
         """Record arrays for n_rec samples: fresh ones, or with ``reuse_buffers`` = k the next
@@ -243,13 +244,13 @@ class Simulator:
             self._bufs[i] = carve(tuple(size if r else 0 for r in rows), shapes)
         return tuple(b[:r] for r, b in zip(rows, self._bufs[i]))
 
-    def _fault(self, fault: np.ndarray) -> Fault:
-        code, sample, axis, motor, value, limit = fault
-        return Fault(t_s=float(sample) * self.stage.sample_period_s, sample=int(sample),
-                     what=FAULT_KINDS[int(code) - 1],
-                     axis=AXES[int(axis)] if axis >= 0 else None,
-                     motor=MOTORS[int(motor)] if motor >= 0 else None,
-                     value=float(value), limit=float(limit))
+    def _fault(self, f) -> Fault:
+        sample, axis, motor = int(f["sample"]), int(f["axis"]), int(f["motor"])
+        return Fault(t_s=float(sample) * self.stage.sample_period_s, sample=sample,
+                     what=FAULT_KINDS[int(f["code"]) - 1],
+                     axis=AXES[axis] if axis >= 0 else None,
+                     motor=MOTORS[motor] if motor >= 0 else None,
+                     value=float(f["value"]), limit=float(f["limit"]))
 
 
 def simulate(stage: Stage, ref_pos, ref_vel=None, ref_acc=None, *, initial_pose=None,

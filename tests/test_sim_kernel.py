@@ -1,0 +1,52 @@
+"""The kernel's parameter records and its build: named fields, where the model puts them."""
+
+import numpy as np
+import pytest
+
+from maglevctl.physics.model import Model
+from maglevctl.sim import kernel, records
+from maglevctl.sim.params import Mode, pack
+
+
+def test_kernel_cache_records_the_laws_it_inlines():
+    """numba reuses the kernel's cache by kernel.py's own source; the laws it compiles in from
+    physics/laws.py are pinned by their digest, so a change to them comes with a change to
+    kernel.py, and so with a fresh compile."""
+    assert kernel.laws_sha256() == kernel.LAWS_SHA256, (
+        f"physics/laws.py changed: set LAWS_SHA256 in sim/kernel.py to {kernel.laws_sha256()!r}")
+    assert kernel.CACHE
+
+
+def test_packed_matrices_are_the_models_by_name(stage):
+    """Each 3 x 3 sensor matrix and its inverse sits in its own named field: the controller
+    inverts the geometry the sensors have (a swap of any two would break these products)."""
+    m = Model.of(stage)
+    par = pack(stage, Mode(), feedforward=False, decimate=1).params[0]
+    c, s, p = par["controller"], par["sensors"], par["plant"]
+    assert c["lateral_inv"] @ s["lateral"] == pytest.approx(np.eye(3), abs=1e-12)
+    assert c["vertical_inv"] @ s["vertical"] == pytest.approx(np.eye(3), abs=1e-12)
+    assert np.array_equal(s["lateral"], m.lateral_sensors) and np.array_equal(s["vertical"], m.vertical_sensors)
+    assert c["allocation_inv"] @ p["allocation"] == pytest.approx(np.eye(6), abs=1e-12)
+    assert np.array_equal(c["biquad"], m.biquads) and np.array_equal(c["mass"], m.mass)
+    assert p["clarke"] @ c["clarke_inv"] == pytest.approx(np.eye(2), abs=1e-12)
+
+
+def test_parameters_are_read_only_and_not_shared(stage):
+    a = pack(stage, Mode(), feedforward=False, decimate=1)
+    b = pack(stage, Mode(), feedforward=False, decimate=1)
+    assert not a.params.flags.writeable
+    assert a.params is not b.params
+    with pytest.raises(ValueError):
+        a.params["plant"]["Ad"][0, 0, 0] = 2.0
+    for v in vars(Model.of(stage)).values():
+        if isinstance(v, np.ndarray):
+            assert not v.flags.writeable
+
+
+def test_record_takes_every_field_once_in_its_shape():
+    with pytest.raises(ValueError, match="missing"):
+        records.record(records.TRAVEL, x_min=0.0, x_max=1.0, y_min=0.0)
+    with pytest.raises(ValueError, match="shape"):
+        records.record(records.COMMUTATION, angle=np.zeros(3), cos=np.zeros(3), sin=np.zeros((3, 1)))
+    r = records.record(records.TRAVEL, x_min=-1.0, x_max=1.0, y_min=-2.0, y_max=2.0)
+    assert r.shape == (1,) and r["y_max"][0] == 2.0
