@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from maglevctl.physics.model import Model
-from maglevctl.sim import kernel, records
+from maglevctl.sim import kernel, noise, records
 from maglevctl.sim.params import Mode, pack
 
 
@@ -41,6 +41,8 @@ def test_parameters_are_read_only_and_not_shared(stage):
     for v in vars(Model.of(stage)).values():
         if isinstance(v, np.ndarray):
             assert not v.flags.writeable
+    # the ziggurat tables are computed once per process and shared by every noise generator
+    assert all(not t.flags.writeable for t in noise.ziggurat_tables())
 
 
 def test_record_takes_every_field_once_in_its_shape():

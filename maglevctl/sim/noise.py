@@ -55,7 +55,8 @@ _M52 = 2.0**52
 
 @functools.lru_cache(maxsize=1)
 def ziggurat_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(ki (256,) int64, wi (256,), fi (256,)): Marsaglia-Tsang zigset for 256 layers, 52-bit."""
+    """(ki (256,) int64, wi (256,), fi (256,)): Marsaglia-Tsang zigset for 256 layers, 52-bit.
+    Computed once per process and read-only, since every generator shares them."""
     ki = np.zeros(256, dtype=np.int64)
     wi = np.zeros(256)
     fi = np.zeros(256)
@@ -73,6 +74,8 @@ def ziggurat_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         tn = dn
         fi[i] = math.exp(-0.5 * dn * dn)
         wi[i] = dn / _M52
+    for a in (ki, wi, fi):
+        a.setflags(write=False)
     return ki, wi, fi
 
 
