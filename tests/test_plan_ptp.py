@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 
 from maglevctl import ir
 from maglevctl.plan import plan, sample
-from maglevctl.plan.ptp import CYCLE_S, evaluate_u, line_move_duration, plan_line
+from maglevctl.plan.ptp import evaluate_u, line_move_duration, plan_line
 
 from plan_util import assert_continuous, assert_within, limits, program
 
@@ -25,7 +25,7 @@ def test_50nm_step_is_exact(stage):
     assert np.all(np.diff(x) >= -1e-22)  # monotone: no overshoot
     assert x.max() <= 50e-9 * (1 + 1e-12)
     # the jerk-limited 50 nm step is short but still a whole number of cycles
-    assert sp.t[-1] == pytest.approx(round(sp.t[-1] / CYCLE_S) * CYCLE_S, abs=1e-15)
+    assert sp.t[-1] == pytest.approx(round(sp.t[-1] / stage.sample_period_s) * stage.sample_period_s, abs=1e-15)
     assert_within(sp, lim)
 
 
@@ -36,7 +36,7 @@ def test_line_duration_matches_plan_and_is_whole_cycles(stage):
         t = tuple(np.array(s) + d)
         T = line_move_duration(s, t, lim)
         assert T == plan_line(s, t, lim).duration_s
-        n = T / CYCLE_S
+        n = T / stage.sample_period_s
         assert abs(n - round(n)) < 1e-9 and T > 0
     assert line_move_duration(s, s, lim) == 0.0
 
@@ -82,4 +82,14 @@ def test_random_moves_stay_within_limits_and_reach_targets(stage, x, y, z, th, p
             assert np.all(np.abs(end - seg.end_pose) <= 1e-10)
             assert np.all(np.abs(sp.vel[k0 + n]) <= 1e-12)
     assert np.all(np.abs(sp.pos[-1] - np.array(h)) <= 1e-15)  # exact unless the last move is sub-fm
-    assert sp.t[1] == CYCLE_S and sp.t[-1] == pytest.approx(traj.duration_s, abs=1e-12)
+    assert sp.t[1] == stage.sample_period_s and sp.t[-1] == pytest.approx(traj.duration_s, abs=1e-12)
+
+
+def test_cycles_are_the_stages_sample_period(stage):
+    lim = limits(stage)
+    s = stage.home.pose
+    t = tuple(np.array(s) + [0.01, 0, 0, 0, 0, 0])
+    assert line_move_duration(s, t, lim) == line_move_duration(s, t, lim, cycle_s=stage.sample_period_s)
+    T = line_move_duration(s, t, lim, cycle_s=3e-4)
+    assert T == plan_line(s, t, lim, cycle_s=3e-4).duration_s
+    assert abs(T / 3e-4 - round(T / 3e-4)) < 1e-9

@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from maglevctl import ir
-from maglevctl.plan.ptp import CYCLE_S, PlanError, plan_line, plan_unit
+from maglevctl.plan.ptp import PlanError, plan_line, plan_unit
 from maglevctl.plan.trajectory import Arc, Line, Wave
 from maglevctl.units import fmt_length
 
@@ -54,7 +54,7 @@ def _fmt_speed(v: float) -> str:
     return f"{v * 1e3:.6g} mm/s"
 
 
-def plan_circle(op: ir.Circle, base: np.ndarray, cycle_s: float = CYCLE_S) -> tuple[list, list[str]]:
+def plan_circle(op: ir.Circle, base: np.ndarray, cycle_s: float) -> tuple[list, list[str]]:
     """Segments ([Arc]) and limit messages for a circle / helix starting at pose ``base``."""
     lim = op.limits
     errors: list[str] = []
@@ -121,7 +121,7 @@ def star_vertices(op: ir.Star) -> np.ndarray:
     return pts
 
 
-def plan_star(op: ir.Star, base: np.ndarray, cycle_s: float = CYCLE_S) -> tuple[list, list[str]]:
+def plan_star(op: ir.Star, base: np.ndarray, cycle_s: float) -> tuple[list, list[str]]:
     """Segments (one rest-to-rest Line per edge) and limit messages for a star from ``base``."""
     errors: list[str] = []
     if op.speed_mps > op.limits.planar_speed_mps * (1 + 1e-9):
@@ -139,7 +139,7 @@ def plan_star(op: ir.Star, base: np.ndarray, cycle_s: float = CYCLE_S) -> tuple[
     return segs, errors
 
 
-def plan_sine(op: ir.Sine, base: np.ndarray, cycle_s: float = CYCLE_S) -> tuple[list, list[str]]:
+def plan_sine(op: ir.Sine, base: np.ndarray, cycle_s: float) -> tuple[list, list[str]]:
     """Segments ([Wave]) for a sine; its limits are left to the checker (they are exact there)."""
     if not (op.freq_hz > 0 and op.cycles > 0 and math.isfinite(op.freq_hz) and math.isfinite(op.cycles)):
         raise PlanError(f"sine needs a positive frequency and cycles, got {op.freq_hz} Hz, {op.cycles} cycles")

@@ -23,7 +23,8 @@ conditioned.  The limits handed to ruckig are shrunk by ``MARGIN`` (1e-10 relati
 integrated profile is rescaled so that it ends at u = 1 exactly; the rescale is ~1e-12, well
 inside the margin, so the limits hold and the target is reached to a few ulps.
 
-**Durations** are rounded up to whole control cycles (200 us): the move is re-planned
+**Durations** are rounded up to whole control cycles (``cycle_s``, the stage's
+``controllers.sample_period_s``, 200 us in the paper's stage): the move is re-planned
 with ruckig's ``minimum_duration`` set to the rounded time, so it ends exactly on a cycle.
 A zero-length move has duration 0.
 
@@ -33,15 +34,13 @@ position limits.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from maglevctl import ir
-
-CYCLE_S = 2e-4
-"""The control period (s): every move duration is a whole number of these."""
 
 MARGIN = 1e-10
 """Relative margin by which the limits given to ruckig are tightened (see module docstring)."""
@@ -154,12 +153,20 @@ def _integrate(t: np.ndarray, j: np.ndarray):
     return p, v, a
 
 
+@functools.cache
+def builtin_cycle_s() -> float:
+    """The built-in stage's sample period (s), for callers that plan without a stage."""
+    from maglevctl.stage.description import builtin_dict
+
+    return float(builtin_dict()["controllers"]["sample_period_s"])
+
+
 def _round_cycles(duration_s: float, cycle_s: float) -> float:
     n = math.ceil(duration_s / cycle_s - 1e-9)
     return max(n, 1) * cycle_s
 
 
-def plan_unit(v_u: float, a_u: float, j_u: float, cycle_s: float = CYCLE_S) -> UnitProfile:
+def plan_unit(v_u: float, a_u: float, j_u: float, cycle_s: float) -> UnitProfile:
     """Time-optimal rest-to-rest u: 0 -> 1 under |u'| <= v_u, |u''| <= a_u, |u'''| <= j_u.
 
     Planned by ruckig in normalised time (jerk 1), rounded up to whole cycles and re-planned
@@ -194,8 +201,10 @@ def plan_unit(v_u: float, a_u: float, j_u: float, cycle_s: float = CYCLE_S) -> U
 
 
 def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = None,
-              cycle_s: float = CYCLE_S) -> LineProfile:
-    """Plan the straight, synchronised, rest-to-rest move ``start`` -> ``target`` (see module doc)."""
+              cycle_s: float | None = None) -> LineProfile:
+    """Plan the straight, synchronised, rest-to-rest move ``start`` -> ``target`` (see module doc)
+    in whole cycles of ``cycle_s`` (the stage's sample period; None: the built-in stage's)."""
+    cycle_s = builtin_cycle_s() if cycle_s is None else cycle_s
     start = np.asarray(start, dtype=float)
     target = np.asarray(target, dtype=float)
     delta = target - start
@@ -208,18 +217,19 @@ def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = 
 
 
 def line_move_duration(start: ir.Pose, target: ir.Pose, limits: ir.MotionLimits,
-                       speed_mps: float | None = None) -> float:
-    """Duration (s, whole 200 us cycles) of the compiler's own line move ``start`` -> ``target``.
-
-    Exactly the duration :func:`plan_line` gives the move (0 for a zero-length move).
+                       speed_mps: float | None = None, cycle_s: float | None = None) -> float:
+    """Duration (s, whole cycles of ``cycle_s``) of the compiler's own line move ``start`` ->
+    ``target``: exactly the duration :func:`plan_line` gives it (0 for a zero-length move).
+    ``cycle_s``: the stage's sample period (None: the built-in stage's).
     """
+    cycle_s = builtin_cycle_s() if cycle_s is None else cycle_s
     start_a = np.asarray(start, dtype=float)
     delta = np.asarray(target, dtype=float) - start_a
     if not np.any(np.abs(delta) > TINY):
         return 0.0
     v_u, a_u, j_u = _line_limits(delta, limits, speed_mps)
     tau = j_u ** (-1.0 / 3.0)
-    return _round_cycles(_ruckig_profile(v_u * tau, a_u * tau * tau, None)[0] * tau, CYCLE_S)
+    return _round_cycles(_ruckig_profile(v_u * tau, a_u * tau * tau, None)[0] * tau, cycle_s)
 
 
 def evaluate_u(prof: UnitProfile, t: np.ndarray):
