@@ -1,0 +1,42 @@
+"""The physics layers import one way: stage <- physics <- sim (lazy imports inside functions count too)."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parent.parent / "maglevctl"
+
+ALLOWED = {
+    "stage": {"stage"},
+    "physics": {"stage", "physics"},
+    "sim": {"stage", "physics", "sim", "arrays"},
+}
+
+
+def _imports(path: Path) -> set[str]:
+    """Subpackages of maglevctl that ``path`` imports anywhere in it."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        names = []
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        elif isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        for n in names:
+            parts = n.split(".")
+            if parts[0] == "maglevctl" and len(parts) > 1:
+                out.add(parts[1])
+    return out
+
+
+@pytest.mark.parametrize("package", sorted(ALLOWED))
+def test_package_imports_only_below_it(package):
+    bad = {f.name: sorted(_imports(f) - ALLOWED[package]) for f in sorted((PKG / package).glob("*.py"))}
+    assert not {k: v for k, v in bad.items() if v}, f"maglevctl.{package} imports outside {sorted(ALLOWED[package])}"
+
+
+def test_the_scan_sees_lazy_imports(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("def g():\n    from maglevctl.sim import simulate\n    import maglevctl.run.runner\n")
+    assert _imports(f) == {"sim", "run"}
