@@ -60,3 +60,14 @@ def test_gap_dependence(stage):
     i = motor.phase_currents_for_wrench(stage, w, pose)
     fz = motor.wrench_from_forces(stage, motor.phases_to_forces(stage, i, pose))[2]
     assert fz == pytest.approx(50.0 * math.exp(-stage.force_law.gamma1_per_m * 50e-6), rel=1e-12)
+
+
+def test_the_coils_are_driven_by_current(tmp_path):
+    """The model applies the commanded currents (docs/model.md, "The coils are driven by
+    current"): the phase inductance is not a stage key, and a file that sets it is refused."""
+    from maglevctl.stage import StageError, load_stage
+
+    f = tmp_path / "l.toml"
+    f.write_text("[coils]\ninductance_H = 15.264e-3\n")
+    with pytest.raises(StageError, match="unknown key 'coils.inductance_H'"):
+        load_stage(f)

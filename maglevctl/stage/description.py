@@ -92,7 +92,6 @@ class ForceLaw:
 @dataclass(frozen=True, slots=True)
 class Coils:
     resistance_ohm: float
-    inductance_H: float
     nominal_current_A: float
     max_current_A: float
     trip_current_A: float
@@ -398,7 +397,7 @@ def _validate(s: Stage, where: str) -> None:
         need(getattr(fl, key) > 0, f"force_law.{key}", f"must be positive, got {getattr(fl, key)}")
     need(fl.n_pitches > 0, "force_law.n_pitches", f"must be positive, got {fl.n_pitches}")
     c = s.coils
-    for key in ("resistance_ohm", "inductance_H", "nominal_current_A", "max_current_A", "trip_current_A", "trip_saturated_s"):
+    for key in ("resistance_ohm", "nominal_current_A", "max_current_A", "trip_current_A", "trip_saturated_s"):
         need(getattr(c, key) > 0, f"coils.{key}", f"must be positive, got {getattr(c, key)}")
     need(c.nominal_current_A <= c.max_current_A, "coils.nominal_current_A",
          f"({c.nominal_current_A} A) exceeds coils.max_current_A ({c.max_current_A} A)")
