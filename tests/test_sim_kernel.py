@@ -1,7 +1,10 @@
 """The kernel's parameter records and its build: named fields, where the model puts them."""
 
+import dataclasses
+
 import numpy as np
 import pytest
+from numba import njit
 
 from maglevctl.physics.model import Model
 from maglevctl.sim import kernel, noise, records
@@ -52,3 +55,29 @@ def test_record_takes_every_field_once_in_its_shape():
         records.record(records.COMMUTATION, angle=np.zeros(3), cos=np.zeros(3), sin=np.zeros((3, 1)))
     r = records.record(records.TRAVEL, x_min=-1.0, x_max=1.0, y_min=-2.0, y_max=2.0)
     assert r.shape == (1,) and r["y_max"][0] == 2.0
+
+
+@njit
+def _plant_step(params, x, f):
+    kernel.plant_step(params[0].plant, x, f, np.empty(12))
+
+
+@pytest.mark.parametrize("kind", ["axis", "vblock", "dense"])
+def test_plant_step_is_the_models_zoh(stage, kind):
+    """The kernel's plant step, which leaves out the exact zeros of (Ad, Bd) by structure,
+    equals Ad x + Bd f with the model's full matrices for each structure."""
+    if kind == "axis":
+        stage = dataclasses.replace(stage, force_law=dataclasses.replace(stage.force_law, gap_dependence=False))
+    if kind == "dense":
+        stage = dataclasses.replace(stage, mass=dataclasses.replace(stage.mass, use_products=True))
+    want = {"axis": records.PLANT_AXIS, "vblock": records.PLANT_VBLOCK, "dense": records.PLANT_DENSE}[kind]
+    par = pack(stage, Mode(), feedforward=False, decimate=1).params
+    assert par["plant"]["structure"][0] == want
+    Ad, Bd, _ = Model.of(stage).zoh(stage.sample_period_s, gap_law=kind != "axis")
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        x = rng.normal(size=12) * np.r_[np.full(6, 1e-4), np.full(6, 1e-2)]
+        f = rng.normal(size=6)
+        expect = Ad @ x + Bd @ f
+        _plant_step(par, x, f)
+        assert x == pytest.approx(expect, rel=1e-12, abs=1e-18)

@@ -87,3 +87,21 @@ def test_gap_dependence_changes_force_as_exp(stage):
         stage.mass.weight_N + stage.springs.kz_Npm * 40e-6, rel=1e-12)
     lin = simulate(stage, ref, linear=True).control[-1, 2]
     assert lin == pytest.approx(stage.mass.weight_N + stage.springs.kz_Npm * 40e-6, rel=2e-4)
+
+
+def test_applied_currents_are_the_nearest_dac_codes(stage):
+    """Full mode, moving: each applied phase current (not clipped) is the DAC code nearest its
+    demand, the exact commutation of that period's wrench at its measured pose."""
+    n = 3000
+    ref = hold(stage, n)
+    ref[:, 1] += 2e-3 * smooth_step(n, 0, n)
+    ref[:, 2] += 10e-6 * smooth_step(n, 500, 1000)
+    res = simulate(stage, ref)
+    assert res.ok and res.current_saturations == 0
+    q = stage.dac.quantum_A
+    D = stage.controllers.computation_delay_samples
+    demand = motor.phase_currents_for_wrench(stage, res.control[:-D], res.measured[:-D])
+    applied = res.phase_currents[D:]
+    assert np.abs(applied / q - np.rint(applied / q)).max() < 1e-9
+    assert np.abs(applied - demand).max() <= 0.5 * q * (1 + 1e-9)
+    assert np.abs(applied - demand).max() > 0.4 * q  # it does quantise
