@@ -10,7 +10,7 @@ PKG = Path(__file__).resolve().parent.parent / "maglevctl"
 ALLOWED = {
     "stage": {"stage"},
     "physics": {"stage", "physics"},
-    "sim": {"stage", "physics", "sim", "arrays"},
+    "sim": {"stage", "physics", "sim"},
 }
 
 

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from maglevctl.arrays import carve
 from maglevctl.stage.description import AXES
 
 _PW_BLOCK = 128  # numpy's PW_BLOCKSIZE (umath loops_utils pairwise_sum)
@@ -181,8 +180,8 @@ class ChunkReducer:
     def _buffers(self, n: int) -> tuple:
         if n > self._cap:
             self._cap = n
-            # the float buffers cut from one block: huge pages from 4 MiB on (maglevctl.arrays)
-            err, meas_err, s2, mx, sp, mp = carve((n,) * 6, ((6,), (6,), (6,), (6,), (), ()))
+            err, meas_err, s2, mx = (np.empty((n, 6)) for _ in range(4))
+            sp, mp = np.empty(n), np.empty(n)
             self._bufs = (err, meas_err, np.empty(n, bool), np.empty(n, np.int64), np.empty(n, np.int64),
                           s2, mx, sp, mp)
         return tuple(b[:n] for b in self._bufs)

@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from maglevctl.arrays import carve
 from maglevctl.sim import kernel as K
 from maglevctl.sim import records as R
 from maglevctl.sim.noise import draw_block
 from maglevctl.sim.params import Mode, initial_state, pack
 from maglevctl.sim.result import FAULT_KINDS, Fault, SimResult, Summary
 from maglevctl.stage.description import AXES, MOTORS, Stage
+
+
+def _arrays(rows, shapes) -> tuple[np.ndarray, ...]:
+    return tuple(np.empty((int(r), *sh)) for r, sh in zip(rows, shapes))
 
 
 _NO_NOISE = np.zeros((0, 6))  # the kernel reads no noise rows when the noise is off
@@ -233,7 +236,7 @@ class Simulator:
         # with record="pose" t, control, phase currents and motor power get no rows
         rows = (n_rec,) * 7 if self.record == "all" else (0, n_rec, n_rec, 0, 0, n_rec, 0)
         if not self.reuse_buffers:
-            return carve(rows, shapes)
+            return _arrays(rows, shapes)
         i = self._next_buf
         self._next_buf = (i + 1) % self.reuse_buffers
         if i == len(self._bufs):
@@ -241,7 +244,7 @@ class Simulator:
         if self._bufs[i] is None or len(self._bufs[i][1]) < n_rec:
             # sized once for the longest stretch to come (buffer_samples), not regrown per stretch
             size = max(n_rec, -(-self.buffer_samples // self.decimate))
-            self._bufs[i] = carve(tuple(size if r else 0 for r in rows), shapes)
+            self._bufs[i] = _arrays(tuple(size if r else 0 for r in rows), shapes)
         return tuple(b[:r] for r, b in zip(rows, self._bufs[i]))
 
     def _fault(self, f) -> Fault:
