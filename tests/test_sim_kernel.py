@@ -1,6 +1,7 @@
 """The kernel's parameter records and its build: named fields, where the model puts them."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -81,3 +82,16 @@ def test_plant_step_is_the_models_zoh(stage, kind):
         expect = Ad @ x + Bd @ f
         _plant_step(par, x, f)
         assert x == pytest.approx(expect, rel=1e-12, abs=1e-18)
+
+
+def test_series_agree_with_libm_to_an_ulp():
+    """The loop's sin/cos of small angles and its gap exponential are series; over every
+    branch they agree with math's to about an ulp (the terms left out are below 1e-17)."""
+    rng = np.random.default_rng(3)
+    for hi in (2.0**-8, 0.05, 1.0):
+        for a in rng.uniform(-hi, hi, 2000):
+            s, c = kernel.sincos(a)
+            assert abs(s - math.sin(a)) <= 2.3e-16 * max(abs(a), 1e-300) and abs(c - math.cos(a)) <= 2.3e-16
+    for hi in (2.0**-10, 0.02, 0.5):
+        for x in rng.uniform(-hi, hi, 2000):
+            assert abs(kernel.exp_small(x) - math.exp(x)) <= 2.3e-16 * math.exp(x)
