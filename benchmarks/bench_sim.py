@@ -9,7 +9,9 @@
    records costs this VM ~0.6 s of page faults, which is not the loop's time.
 2. The full nonlinear loop with noise: recording every sample (decimate=1; cold = first run
    of its kind, then best of 3) and with decimate=N (summaries only, best of N). Wall and
-   process CPU time: on a shared machine the CPU time is the fairer figure.
+   process CPU time: on a shared machine the CPU time is the fairer figure. Last, the loop
+   alone as `maglevctl run` drives it, with its thread's CPU time per period (the figure
+   docs/performance.md compares kernel versions by) and its ratio to dlsim in the same run.
 """
 
 from __future__ import annotations
@@ -117,17 +119,20 @@ def main(argv=None) -> int:
           f"  ({real_s / best_w:.0f}x real time)")
     # as `maglevctl run` drives it: the noise drawn ahead (on the other core), error sums left
     # to the caller (the runner reduces the recorded error per statement)
-    loop_w = noise_w = float("inf")
+    loop_w = loop_c = noise_w = float("inf")
     for _ in range(k):
         sim = Simulator(stage, decimate=n, error_summary=False)
         t = time.perf_counter()
         nz = sim.draw_noise(n)
         noise_w = min(noise_w, time.perf_counter() - t)
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.thread_time()
         sim.run(ref, noise=nz)
         loop_w = min(loop_w, time.perf_counter() - t)
+        loop_c = min(loop_c, time.thread_time() - c)
     print(f"  loop alone (noise drawn ahead, no error sums), best of {k}  wall {loop_w:.3f} s"
-          f"  ({real_s / loop_w:.0f}x real time); the noise block alone {noise_w:.3f} s")
+          f"  ({real_s / loop_w:.0f}x real time), thread cpu {loop_c:.3f} s = {loop_c / n * 1e9:.0f} ns/period;"
+          f" the noise block alone {noise_w:.3f} s")
+    print(f"  loop alone against scipy's dlsim on the linear loop: {w_ds / loop_w:.1f}x (wall)")
     return 0 if ok else 1
 
 
