@@ -222,9 +222,7 @@ class Simulator:
             phase_peak_A=s["phase_peak"].copy(), phase_sum_sq_A2=s["phase_sq"].copy(),
             motor_power_peak_W=s["motor_peak"].copy())
         return SimResult(
-            t=trace.t[:kept], measured=trace.measured[:kept], true=trace.true[:kept],
-            control=trace.control[:kept], phase_currents=trace.phase_currents[:kept], power=trace.power[:kept],
-            motor_power=trace.motor_power[:kept], dac_saturations=int(s["clipped_periods"]),
+            **{name: a[:kept] for name, a in trace._asdict().items()}, dac_saturations=int(s["clipped_periods"]),
             current_saturations=int(s["clipped_phases"]), faults=faults, n_steps=int(done), decimate=d,
             summary=summary, seed=self.seed, mode=self.mode.name)
 
