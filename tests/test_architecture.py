@@ -24,13 +24,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "maglevctl"
-KNOWN_EDGES = {
-    ("physics", "sim"): "physics -> sim: issue 13 kernel part",
-    ("run", "check"): "run -> check: run/learn.py imports check.predict while check imports run (came with main's "
-                      "iterative learning control; for its owner to break)",
-}
-"""The known package cycles, each by the edge that closes it: physics/steps.py imports sim, and
-sim imports physics; run/learn.py imports check, and check imports run."""
+KNOWN_EDGES: dict = {}
+"""The known package cycles, each by the edge that closes it (none left)."""
 
 
 def _modules() -> dict[str, Path]:

@@ -4,7 +4,7 @@ against what the iterations do, and a mismatched plant learned away."""
 import numpy as np
 import pytest
 
-from maglevctl.check.predict import LinearLoop, LinearState
+from maglevctl.physics.linear import LinearLoop, LinearState
 from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.pipeline import build
 from maglevctl.run.learn import Learning

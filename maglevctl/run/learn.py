@@ -59,7 +59,7 @@ class Learning:
 
     @classmethod
     def of(cls, stage, **kw) -> "Learning":
-        from maglevctl.check.predict import LinearLoop
+        from maglevctl.physics.linear import LinearLoop
 
         return cls(LinearLoop.of(stage), stage.sample_period_s, **kw)
 

@@ -40,11 +40,6 @@ DEFAULT_SETTLE_M = 50e-9
 
 SPECTRUM_MAX = 1 << 15
 
-RECORD_HUGE_SAMPLES = 40_331
-"""Periods whose pose records (measured, true: 6 each, power: 1; float64) fill 4 MiB, the
-size numpy marks for transparent huge pages (maglevctl.arrays): the record sets are at
-least this long, so their first touch is a few 2 MiB faults."""
-
 
 def execute(
     stage: Stage,
@@ -91,8 +86,8 @@ def execute(
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
                     # a step is reduced (what is kept, copied) while up to `ahead` more wait and one runs
                     reuse_buffers=ahead + 2,
-                    # sized for the longest chunk to come, and at least 4 MiB so it gets huge pages
-                    buffer_samples=max(RECORD_HUGE_SAMPLES, min(N, chunk_samples)),
+                    # sized once for the longest piece to come (a wait may be longer than the plan)
+                    buffer_samples=chunk_samples,
                     record="all" if save_every else "pose",  # the rest comes from the kernel's summary
                     error_summary=False)  # the reducer takes the error per statement from the records
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
