@@ -50,7 +50,7 @@ class Build:
 
 
 def build(path: str | Path, stage, *, predict: bool = False, feedforward: bool = False,
-          settle_m: float | None = None) -> Build:
+          settle_m: float | None = None, plant=None) -> Build:
     """Compile and check the program at ``path``.
 
     Raises DiagnosticError (with ``.sources`` for caret lines) for errors before the check;
@@ -80,7 +80,7 @@ def build(path: str | Path, stage, *, predict: bool = False, feedforward: bool =
         raise
     report = check_trajectory(traj, stage, stream)
     if predict and report.ok:
-        report = with_prediction(report, stage, stream, feedforward, settle_m)
+        report = with_prediction(report, stage, stream, feedforward, settle_m, plant)
     if program.diagnostics:  # the front end's warnings come first, as in source order
         report = replace(report, diagnostics=tuple(program.diagnostics) + tuple(report.diagnostics))
     return Build(program, traj, stream, report)
@@ -110,13 +110,14 @@ def site_orderer(stage):
     return order_sites
 
 
-def with_prediction(report, stage, stream, feedforward: bool, settle_m: float | None):
+def with_prediction(report, stage, stream, feedforward: bool, settle_m: float | None, plant=None):
     """``report`` with the linear loop's prediction and a W-timeout per statement whose sites
     are predicted not to get in position (check/predict.py)."""
     from maglevctl.check.predict import predict
     from maglevctl.ir import DEFAULT_WINDOW_M
 
-    pred = predict(stage, stream, feedforward=feedforward, settle_m=DEFAULT_WINDOW_M if settle_m is None else settle_m)
+    pred = predict(stage, stream, feedforward=feedforward, settle_m=DEFAULT_WINDOW_M if settle_m is None else settle_m,
+                   plant=plant)
     warn = timeout_warnings(pred, stream)
     return replace(report, prediction=pred, diagnostics=tuple(report.diagnostics) + warn)
 

@@ -14,7 +14,9 @@ def test_check_and_the_linear_simulator_run_the_same_loop(stage):
     lin = LinearLoop.of(stage)
     par = pack(stage, Mode(linear=True), feedforward=True, decimate=1).params[0]
     assert np.array_equal(lin.bq, par["controller"]["biquad"])
-    assert np.array_equal(lin.Mm, par["controller"]["mass"])
+    from maglevctl.sim import Simulator
+
+    assert np.array_equal(lin.Mm, Simulator(stage, feedforward=True).mass)  # the feedforward's M
     assert np.array_equal(lin.Ad, par["plant"]["Ad"]) and np.array_equal(lin.Bd, par["plant"]["Bd"])
 
 

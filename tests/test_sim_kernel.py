@@ -31,7 +31,7 @@ def test_packed_matrices_are_the_models_by_name(stage):
     assert c["vertical_inv"] @ s["vertical"] == pytest.approx(np.eye(3), abs=1e-12)
     assert np.array_equal(s["lateral"], m.lateral_sensors) and np.array_equal(s["vertical"], m.vertical_sensors)
     assert c["allocation_inv"] @ p["allocation"] == pytest.approx(np.eye(6), abs=1e-12)
-    assert np.array_equal(c["biquad"], m.biquads) and np.array_equal(c["mass"], m.mass)
+    assert np.array_equal(c["biquad"], m.biquads)
     assert p["clarke"] @ c["clarke_inv"] == pytest.approx(np.eye(2), abs=1e-12)
 
 

@@ -196,10 +196,10 @@ def test_a_sample_that_fails_has_no_row_and_runs_again_on_resume(prog, serial, t
     doc, _ = serial
     real = worker.run_sample
 
-    def broken(stream, nominal, overrides, options, where=""):
+    def broken(stream, nominal, overrides, options, where="", base=None):
         if where.endswith(" 3"):
             raise RuntimeError("boom")
-        return real(stream, nominal, overrides, options, where)
+        return real(stream, nominal, overrides, options, where, base)
 
     monkeypatch.setattr(worker, "run_sample", broken)
     out = tmp_path / "f.parquet"

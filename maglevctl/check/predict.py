@@ -43,15 +43,16 @@ class Prediction:
     feedforward: bool
 
 
-def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9) -> Prediction:
-    """Run the stream ``sp`` (Setpoints or LazySetpoints) on the linear loop of ``stage``,
-    its sites waiting for in-position as in ``maglevctl run``."""
+def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, plant=None) -> Prediction:
+    """Run the stream ``sp`` (Setpoints or LazySetpoints) on the linear loop of ``stage``'s
+    controllers and feedforward and ``plant``'s plant (default the stage's), its sites
+    waiting for in-position as in ``maglevctl run``."""
     from maglevctl.run.sites import SiteTracker
     from maglevctl.sim.loop import InPosition
 
     N = len(sp)
     T = sp.sample_period_s
-    loop = LinearLoop.of(stage)
+    loop = LinearLoop.of(stage, plant)
     exposures = tuple(e for e in getattr(sp, "exposures", ()) or () if e.sample < N)
     n_sites = max(max((e.site for e in exposures), default=-1) + 1, sp.n_sites)
     state = LinearState(loop, sp.chunk(0, 1).pos[0] if N else loop.home)

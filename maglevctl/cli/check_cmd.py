@@ -7,8 +7,8 @@ import sys
 
 import click
 
-from maglevctl.cli.common import (fail_with_diagnostics, load_stage_or_exit, loop_options, readable_file_or_exit,
-                                  stage_option)
+from maglevctl.cli.common import (fail_with_diagnostics, load_plant_or_exit, load_stage_or_exit, loop_options,
+                                  readable_file_or_exit, stage_option)
 
 
 @click.command("check")
@@ -16,7 +16,7 @@ from maglevctl.cli.common import (fail_with_diagnostics, load_stage_or_exit, loo
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (SI units).")
 @stage_option
 @loop_options
-def check(program, as_json, stage_path, feedforward, settle_m):
+def check(program, as_json, stage_path, feedforward, commutation, settle_m, plant_path):
     """Parse, compile and check PROGRAM against every limit of the stage.
 
     Travel, vertical range and every vertical sensor reading, angles, planar speed, per-axis
@@ -43,8 +43,9 @@ def check(program, as_json, stage_path, feedforward, settle_m):
 
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
+    plant = load_plant_or_exit(plant_path, stage)
     try:
-        b = build(program, stage, predict=True, feedforward=feedforward, settle_m=settle_m)
+        b = build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant)
     except DiagnosticError as err:
         if as_json:
             from maglevctl.check.report import stage_limits_json

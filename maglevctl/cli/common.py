@@ -80,11 +80,35 @@ def check_output_paths(*outputs: tuple[str, str | None, tuple[str, ...]]) -> Non
 
 
 def loop_options(f):
-    """--feedforward and --settle: how the loop runs (run) or is predicted (check, compile)."""
+    """--feedforward, --commutation, --settle and --plant: how the loop runs (run, sweep) or is
+    predicted (check, compile)."""
+    f = click.option("--plant", "plant_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.toml",
+                     help="The true plant the simulator integrates: keys set here override the stage "
+                          "(--stage) for the plant only; the controller and the feedforward keep the stage's.")(f)
     f = click.option("--settle", "settle_m", type=LengthParam(positive=True), default="50nm", show_default=True,
                      help="In-position window on x and y for the sites whose program gives no settle=.")(f)
-    return click.option("--feedforward", is_flag=True,
-                        help="Add the acceleration feedforward m*a and J*alpha to the paper's feedback loop.")(f)
+    f = click.option("--commutation", type=click.Choice(["measured", "predicted"]), default=None,
+                     help="Commutate at the measured pose (the paper's loop) or at the pose predicted for "
+                          "when the force acts (default: the stage's controllers.commutation).")(f)
+    return click.option("--feedforward", type=click.Choice(["full", "ma"]), is_flag=False, flag_value="full",
+                        default=None,
+                        help="Add feedforward to the paper's feedback loop: m*a and J*alpha with the term that "
+                             "cancels the commutation lag (--feedforward), or m*a and J*alpha alone "
+                             "(--feedforward=ma).")(f)
+
+
+def load_plant_or_exit(path, stage):
+    """The true plant: the keys of ``path`` on top of the nominal ``stage``; None without a
+    path. A bad plant file is a usage error (exit 2), as a bad stage file is."""
+    if path is None:
+        return None
+    from maglevctl.stage import StageError, load_stage
+
+    try:
+        return load_stage(path, base=stage)
+    except StageError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
 
 
 def stage_option(f):

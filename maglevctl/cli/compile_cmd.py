@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_stage_or_exit, loop_options,
-                                  readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_plant_or_exit, load_stage_or_exit,
+                                  loop_options, readable_file_or_exit, stage_option)
 
 
 @click.command("compile")
@@ -17,7 +17,7 @@ from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_sta
               help="Output stream: .npz (arrays t, pos, vel, acc, jerk, line, stmt, iteration, site) or .csv.")
 @stage_option
 @loop_options
-def compile(program, output, stage_path, feedforward, settle_m):  # noqa: A001 - the command's name
+def compile(program, output, stage_path, feedforward, commutation, settle_m, plant_path):  # noqa: A001 - the command's name
     """Compile PROGRAM to its 5 kHz setpoint stream and write it to FILE.
 
     The program is checked first; when the check fails nothing is written. The .npz holds
@@ -52,8 +52,9 @@ def compile(program, output, stage_path, feedforward, settle_m):  # noqa: A001 -
         raise click.UsageError(problem)
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
+    plant = load_plant_or_exit(plant_path, stage)
     try:
-        b = build(program, stage, predict=True, feedforward=feedforward, settle_m=settle_m)
+        b = build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant)
     except DiagnosticError as err:
         fail_with_diagnostics(err, getattr(err, "sources", None))
     if not b.check.ok:

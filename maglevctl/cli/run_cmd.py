@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (check_output_paths, echo_warnings, loop_options, fail_with_diagnostics,
+from maglevctl.cli.common import (check_output_paths, echo_warnings, fail_with_diagnostics, load_plant_or_exit, loop_options,
                                   load_stage_or_exit, readable_file_or_exit, stage_option)
 
 
@@ -30,7 +30,8 @@ PLOT_FORMATS = (".png", ".svg", ".pdf")
               help="Write the time series (setpoint, measured, true, control, phase currents, power).")
 @click.option("--save-every", type=click.IntRange(min=1), default=None,
               help="Keep every N-th sample in --save (default 1: all).")
-def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_path, save_path, save_every):
+def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, plant_path, as_json, plot_path, save_path,
+        save_every):
     """Run PROGRAM on the simulated stage and report tracking error and coil power.
 
     The program is compiled and checked first; on any violation nothing runs and the
@@ -67,6 +68,7 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     is_stream = source.lower().endswith(".npz")
     readable_file_or_exit(source, "stream" if is_stream else "program")
     stage = load_stage_or_exit(stage_path)
+    plant = load_plant_or_exit(plant_path, stage)
     warnings = []
 
     def refuse(err: DiagnosticError, sources) -> None:
@@ -97,12 +99,11 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
     # on the first run after an install), so the speed printed below is the simulation's own
     from dataclasses import replace
 
-    execute(stage, replace(sp.chunk(0, 1), exposures=()), seed=seed, ideal=ideal, feedforward=feedforward,
-            settle_m=settle_m)
+    loop = dict(seed=seed, ideal=ideal, feedforward=feedforward, commutation=commutation, settle_m=settle_m, plant=plant)
+    execute(stage, replace(sp.chunk(0, 1), exposures=()), **loop)
     t0 = time.perf_counter()
     load = t0 - t_load
-    result = execute(stage, sp, seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m,
-                     save_every=save_every if save_path else None, progress=progress)
+    result = execute(stage, sp, **loop, save_every=save_every if save_path else None, progress=progress)
     if progress:
         progress(len(sp), len(sp), finished=True)
     wall = time.perf_counter() - t0

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (check_output_paths, echo_warnings, fail_with_diagnostics, load_stage_or_exit,
-                                  loop_options, readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (check_output_paths, echo_warnings, fail_with_diagnostics, load_plant_or_exit,
+                                  load_stage_or_exit, loop_options, readable_file_or_exit, stage_option)
 
 PLOT_FORMATS = (".png", ".svg", ".pdf")
 EXECUTORS = ("serial", "processes", "dask")  # maglevctl.sweep.executors.EXECUTORS, without importing it for --help
@@ -43,16 +43,16 @@ EXECUTORS = ("serial", "processes", "dask")  # maglevctl.sweep.executors.EXECUTO
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
               help="Histograms, a tornado chart of the sensitivities, MA/MSD per site (.png, .svg or .pdf).")
-def sweep(source, vary, n, seed, stage_path, ideal, feedforward, settle_m, executor, workers, address, out_path,
-          resume, as_json, plot_path):
+def sweep(source, vary, n, seed, stage_path, ideal, feedforward, commutation, settle_m, plant_path, executor, workers,
+          address, out_path, resume, as_json, plot_path):
     """Run PROGRAM for many plants drawn from their tolerances; report the distribution of
     every figure of `maglevctl run` and which tolerance moves it most.
 
     Each --vary names a stage-file key of the plant (mass, force law, coils, DAC, springs,
     sensors, noise; limits, home and controllers are refused) and how it varies. Sample i
     draws from --seed and i alone, so the same command gives the same samples and the
-    same rows on any executor. Until --plant lands (issue 10) a sampled value changes the
-    nominal stage too: the controller and the feedforward see it.
+    same rows on any executor. The controller and the feedforward keep the nominal stage
+    (--stage); the sampled values change the plant only, on top of --plant when given.
 
     A sample whose run faults is a result (its row says which fault) and makes the exit
     status 1, as does a sample that fails to run (it gets no row; --resume runs it again).
@@ -87,6 +87,7 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, settle_m, execu
                                  param_hint="PROGRAM|STREAM.npz")
     readable_file_or_exit(source, "stream" if source.lower().endswith(".npz") else "program")
     stage = load_stage_or_exit(stage_path)
+    plant = load_plant_or_exit(plant_path, stage)
 
     from maglevctl.stage.description import to_dict
     from maglevctl.sweep.driver import Sweep
@@ -95,8 +96,9 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, settle_m, execu
     from maglevctl.sweep.worker import Job, file_sha256
 
     nominal = to_dict(stage)
+    base = None if plant is None else to_dict(plant)
     try:
-        varies = parse_all(list(vary), nominal)
+        varies = parse_all(list(vary), nominal if base is None else base)
     except SpecError as exc:
         raise click.BadParameter(str(exc), param_hint="--vary") from None
     if n is None:
@@ -106,7 +108,7 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, settle_m, execu
         n = grid_size(varies)
     stream = _build_or_exit(source, stage, as_json)
     job = Job(os.path.abspath(source), file_sha256(source), nominal, stage.source,
-              RunOptions(feedforward=feedforward, ideal=ideal, settle_m=settle_m))
+              RunOptions(feedforward=feedforward, ideal=ideal, settle_m=settle_m, commutation=commutation), base)
     sw = Sweep(job, varies, n, seed)
     doc = _run(sw, executor, workers, address, out_path, resume, stream, source, stage.source)
     if plot_path:

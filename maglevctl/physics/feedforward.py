@@ -24,3 +24,45 @@ def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> 
     n = len(acc)
     pad = np.vstack([acc, np.repeat(acc[-1:], delay + 1, axis=0)])
     return 0.5 * (pad[delay:delay + n] + pad[delay + 1:delay + 1 + n])
+
+
+def lateral_position(model, pos: np.ndarray) -> np.ndarray:
+    """(n, 3) each motor's position along its lateral axis (m, stator frame) at the planar
+    poses of pos (n, 6) (physics.laws)."""
+    from maglevctl.physics import laws
+
+    c, s = np.cos(pos[:, 5]), np.sin(pos[:, 5])
+    out = np.empty((len(pos), 3))
+    for k in range(3):
+        px, py = model.motor_xy[k]
+        out[:, k] = (laws.lateral_x(pos[:, 0], c, s, px, py) if model.lateral_x[k]
+                     else laws.lateral_y(pos[:, 1], c, s, px, py))
+    return out
+
+
+def commutation_lag(model, pos: np.ndarray, wrench: np.ndarray, delay: int) -> np.ndarray:
+    """(n, 6) the wrench that cancels the commutation lag of the loop's measured-pose
+    commutation, for the planned poses pos (n + delay + 1, 6) from the sample on and the
+    wrench the plan needs, wrench (n, 6) (the hover bias and M a, N and N m).
+
+    The currents computed at sample k are commutated at the pose of sample k, but their force
+    acts over the period from k + D, at the mid-step pose (docs/model.md): each motor's force
+    vector is turned by delta = gamma1 (s(k + D + 1/2) - s(k)), s its lateral position, and
+    eq. 4 gives [f_lat, f_z] = Rot(delta) [f_lat, f_z]_commanded with Rot(d) = [[cos d, sin d],
+    [-sin d, cos d]]. Commanding Rot(delta)^T of the motor forces the plan needs undoes it; the
+    difference, back through the allocation, is this term. To first order in delta it is the
+    velocity term f_lat -= delta f_z, about 35 mN along y at 24.8 mm/s. Uses the nominal
+    model: geometry, gamma1 and allocation are what the controller believes.
+    """
+    n = len(wrench)
+    gamma1 = 2.0 * np.pi / model.stage.force_law.pitch_m
+    s = lateral_position(model, pos)
+    mid = 0.5 * (s[delay:delay + n] + s[delay + 1:delay + 1 + n])
+    delta = gamma1 * (mid - s[:n])
+    u = wrench @ model.allocation_inv.T  # motor forces [f_Ay, f_By, f_Cx, f_Az, f_Bz, f_Cz]
+    lat, vert = u[:, :3], u[:, 3:]
+    c, sn = np.cos(delta), np.sin(delta)
+    du = np.empty_like(u)
+    du[:, :3] = (c - 1.0) * lat - sn * vert
+    du[:, 3:] = sn * lat + (c - 1.0) * vert
+    return du @ model.allocation.T

@@ -72,6 +72,9 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         "seed": r.seed,
         "ideal": r.ideal,
         "feedforward": r.feedforward,
+        "feedforward_mode": r.feedforward_mode,
+        "commutation": r.commutation,
+        "plant": r.plant,
         "error_definition": "actual (true) pose minus setpoint",
         "tracking": _track(r.overall) if r.overall else {},
         "power": r.power.as_dict(),
@@ -109,6 +112,16 @@ def exposure_json(ex) -> dict | None:
             "expose_s": ex.expose_s, "sites_per_hour": ex.sites_per_hour, "wafers_per_hour": ex.wafers_per_hour,
             "ma_abs": stats(ex.ma), "msd": stats(ex.msd),
             "timed_out_sites": list(ex.timed_out_sites), "out_of_spec_sites": list(ex.out_of_spec_sites)}
+
+
+def loop_text(r: RunResult) -> str:
+    """'feedback only (paper loop)', or the feedforward and the commutation in use."""
+    ff = {None: "feedback only", "ma": "feedforward M a",
+          "full": "feedforward M a and the commutation-lag term"}[r.feedforward_mode]
+    comm = "commutation at the measured pose" if r.commutation == "measured" else "commutation at the predicted pose"
+    if r.feedforward_mode is None and r.commutation == "measured":
+        return "feedback only (paper loop)"
+    return f"{ff}, {comm}"
 
 
 def verdict_text(r: RunResult) -> str:
@@ -166,7 +179,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     L = []
     mode = "ideal (no noise, no quantisation)" if r.ideal else f"noise on, seed {r.seed}"
     L.append(f"maglevctl run {program or ''}: {j['verdict']}")
-    L.append(f"  stage {stage_source}; {mode}; {'acceleration feedforward' if r.feedforward else 'feedback only (paper loop)'}")
+    L.append(f"  stage {stage_source}" + (f", plant {r.plant}" if r.plant else "") + f"; {mode}; {loop_text(r)}")
     waited = r.n_run - r.n_samples if not r.faults else None
     L.append(f"  ran {r.n_run * r.period_s:.4f} s, {r.n_run} period{'' if r.n_run == 1 else 's'} at {1 / r.period_s:.0f} Hz"
              + (f" (STOPPED; the plan is {r.n_samples * r.period_s:.4f} s)" if r.faults else

@@ -142,6 +142,10 @@ class RunResult:
     statements: tuple = ()
     series: dict | None = None
     zoom: Zoom | None = None
+    plan_error: np.ndarray | None = None  # (n_samples, 6) setpoint minus measured pose per plan sample, when asked
+    feedforward_mode: str | None = None  # None, "ma" or "full"
+    commutation: str = "measured"
+    plant: str | None = None  # the plant file's source, when the plant differs from the stage
     extra: dict = field(default_factory=dict)
 
     @property

@@ -55,6 +55,10 @@ def execute(
     progress: Callable[[int, int], None] | None = None,
     threads: bool | None = None,
     max_samples: int | None = None,
+    plant: Stage | None = None,
+    commutation: str | None = None,
+    learned: np.ndarray | None = None,
+    plan_error: bool = False,
 ) -> RunResult:
     """Run ``sp`` on the stage starting levitated at rest at the stream's first pose.
 
@@ -65,6 +69,15 @@ def execute(
     loop in a worker thread, overlapped with the reductions (default: when the machine has
     more than one core); the results are the same either way. ``max_samples``: the run stops
     there (default the planner's cap, plan.MAX_SAMPLES), however long its sites wait.
+
+    ``stage`` is the nominal model (the controller, the allocation, the feedforward) and
+    ``plant`` the true one the simulator integrates (default: the stage). ``feedforward``:
+    False (feedback only), "ma" (M a of the nominal mass, aligned with the delay), or True /
+    "full" (M a and, with the measured-pose commutation, the wrench that cancels its lag:
+    physics.feedforward.commutation_lag). ``commutation``: "measured" or "predicted" (default
+    the stage's). ``learned`` (N, 6): a wrench added to the feedforward at each plan sample
+    (run/learn.py; feedforward must be on). ``plan_error``: keep the measured error (setpoint
+    minus sensors) at each plan sample in ``result.plan_error`` (N, 6) (for learning).
     """
     from maglevctl.plan.compile import MAX_SAMPLES
     from maglevctl.plan.exposure import Schedule
@@ -73,7 +86,19 @@ def execute(
     from maglevctl.sim import Simulator
     from maglevctl.sim.loop import _as_stream
 
-    seed = stage.noise.seed if seed is None else int(seed)
+    from maglevctl.physics.feedforward import commutation_lag
+    from maglevctl.physics.model import Model
+
+    real = stage if plant is None else plant
+    seed = real.noise.seed if seed is None else int(seed)
+    ff_mode = {False: None, None: None, True: "full", "full": "full", "ma": "ma"}.get(feedforward, "?")
+    if ff_mode == "?":
+        raise ValueError(f"feedforward must be False, 'ma' or 'full' (True), got {feedforward!r}")
+    commutation = getattr(stage.controllers, "commutation", "measured") if commutation is None else commutation
+    if learned is not None and ff_mode is None:
+        raise ValueError("a learned feedforward needs feedforward on ('ma' or 'full')")
+    nominal = Model.of(stage)
+    lag = ff_mode == "full" and commutation == "measured"  # predicted commutation has no lag to cancel
     cap = MAX_SAMPLES if max_samples is None else int(max_samples)
     N = len(sp)
     delay = stage.controllers.computation_delay_samples
@@ -83,7 +108,11 @@ def execute(
     schedule = Schedule(N, exposures, chunk_samples)
     n_sites = max(max((e.site for e in exposures), default=-1) + 1, sp.n_sites)
     ahead = 2  # steps the loop may run ahead of the reductions
-    sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
+    if learned is not None and np.shape(learned) != (N, 6):
+        raise ValueError(f"learned must be one wrench per plan sample, ({N}, 6), got {np.shape(learned)}")
+    errors = np.zeros((N, 6)) if plan_error else None
+    sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=ff_mode is not None,
+                    plant=plant, commutation=commutation, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
                     # a step is reduced (what is kept, copied) while up to `ahead` more wait and one runs
                     reuse_buffers=ahead + 2,
                     # sized once for the longest piece to come (a wait may be longer than the plan)
@@ -96,8 +125,8 @@ def execute(
     sites = SiteTracker(exposures, settle_m, T, n_sites)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
-    weight = stage.mass.weight_N
-    R = stage.coils.resistance_ohm
+    weight = real.mass.weight_N
+    R = real.coils.resistance_ohm
     acc_p = {"sum": 0.0, "peak": 0.0, "peak_motor": np.zeros(3),
              "peak_phase": 0.0, "sum_i2": np.zeros(9), "dac_sat": 0, "cur_sat": 0}
     faults: list[dict] = []
@@ -120,11 +149,21 @@ def execute(
         _, a, b, s1 = item
         c = sp.chunk(a, b)
         ff = None
-        if feedforward:
-            acc = sp.chunk(a, min(b + delay + 1, s1)).acc
-            if s1 < N and len(acc) < b - a + delay + 1:  # a wait follows: at rest there
-                acc = np.vstack([acc, np.zeros((b - a + delay + 1 - len(acc), 6))])
-            ff = _as_stream("ref_acc", aligned_feedforward(acc, delay, end=N - a)[: b - a], b - a)
+        if ff_mode:
+            look = sp.chunk(a, min(b + delay + 1, s1))
+            acc, pos = look.acc, look.pos
+            short = b - a + delay + 1 - len(acc)
+            if short > 0:  # a wait or the stream's end follows: at rest there
+                acc = np.vstack([acc, np.zeros((short, 6))]) if s1 < N else acc
+                pos = np.vstack([pos, np.repeat(pos[-1:], short, axis=0)])
+            w = aligned_feedforward(acc, delay, end=N - a)[: b - a] @ nominal.mass.T
+            if lag:
+                need = w.copy()
+                need[:, 2] += stage.mass.weight_N  # the motor forces carry the hover bias too
+                w += commutation_lag(nominal, pos, need, delay)
+            if learned is not None:
+                w += learned[a:b]
+            ff = _as_stream("ref_wrench", w, b - a)
         # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not
         # in the worker. ref_vel is unused by the loop; reducer.reduce checks it
         ref = _as_stream("ref_pos", np.ascontiguousarray(c.pos, dtype=float), None)
@@ -142,6 +181,9 @@ def execute(
             if n < len(step.ref):  # a fault: the reducer sees only the samples run
                 _as_stream("ref_vel", c.vel, None)
             c = c.chunk(0, n)
+            if errors is not None:
+                a0 = job.a + step.offset
+                errors[a0:a0 + n] = step.ref[:n] - res.measured[:n]
         if not n:
             return
         t = (g0 + np.arange(n)) * T  # run time: the waits so far shift the plan
@@ -220,8 +262,8 @@ def execute(
     power = Power(
         mean_W=acc_p["sum"] / n_run, peak_W=acc_p["peak"], energy_J=acc_p["sum"] * T,
         w_per_n=acc_p["sum"] / n_run / weight, peak_phase_A=acc_p["peak_phase"],
-        rms_phase_A=float(np.sqrt(acc_p["sum_i2"].max() / n_run)), max_phase_A=stage.coils.max_current_A,
-        nominal_phase_A=stage.coils.nominal_current_A, dac_saturations=acc_p["dac_sat"],
+        rms_phase_A=float(np.sqrt(acc_p["sum_i2"].max() / n_run)), max_phase_A=real.coils.max_current_A,
+        nominal_phase_A=real.coils.nominal_current_A, dac_saturations=acc_p["dac_sat"],
         current_saturations=acc_p["cur_sat"],
         per_motor={m: MotorPower(float(R * acc_p["sum_i2"][3 * k:3 * k + 3].sum() / n_run), float(acc_p["peak_motor"][k]),
                                  float(np.sqrt(acc_p["sum_i2"][3 * k:3 * k + 3].max() / n_run)))
@@ -240,7 +282,7 @@ def execute(
     for key in main.n:
         by_iter[(stmt_of(key), key // 2 % n_iter - 1)] = ErrorStats.of(main.summary(key))
     return RunResult(
-        n_samples=N, n_run=g_done, period_s=T, seed=seed, ideal=ideal, feedforward=feedforward,
+        n_samples=N, n_run=g_done, period_s=T, seed=seed, ideal=ideal, feedforward=ff_mode is not None,
         settle_window_m=settle_m,
         overall=ErrorStats.of(stats_all.summary(0)) if stats_all.n else None,
         by_statement={k: ErrorStats.of(stats_stmt.summary(k)) for k in stats_stmt.n},
@@ -252,6 +294,8 @@ def execute(
         statements=sp.statements,
         series=series.arrays() if series is not None and series.parts else None,
         zoom=None if zoom is None else Zoom(zoom["emax"], zoom["sample"], zoom["k"], zoom["ref"], zoom["true"]),
+        plan_error=errors, feedforward_mode=ff_mode, commutation=commutation,
+        plant=None if plant is None else plant.source,
     )
 
 

@@ -5,9 +5,12 @@ inlined helper each:
 
 1. ``sense``: the true pose through the sensor geometry, noise and quantisation, and back to
    the measured pose m; ``travel`` and the vertical range are the sensor faults.
-2. ``control``: six biquads on e = ref - m, the hover bias M g in z, and with feedforward M a.
+2. ``control``: six biquads on e = ref - m, the hover bias M g in z, and with feedforward the
+   given feedforward wrench (run/runner.py: M a, and the commutation-lag term).
 3. ``commutate``: T^-1 w -> [i_Q, i_D] = u / K_f -> inverse DQ at the commutation angle of the
-   *measured* pose (``commutation``) -> Clarke inverse -> nine phase demands; ``drive``
+   *measured* pose, or with options.commutation_predicted of the pose predicted for when the
+   force acts, m + (m - m_prev)(D + 1/2) (``commutation``) -> Clarke inverse -> nine phase
+   demands; ``drive``
    applies the DAC and the amplifier's clip and trips on over-current. The result goes into
    the delay line, a ring of D + 1 slots.
 4. Delay: the coils get the slot written D periods ago (computation_delay_samples).
@@ -209,9 +212,9 @@ def in_window(ref, n, meas, ipw):
 
 
 @njit(inline="always", cache=CACHE)
-def control(c, o, ref, acc, n, meas, st, w):
+def control(c, o, ref, ff, n, meas, st, w):
     """2. Controllers: w (6,) = C(z) (ref - m) per axis, plus M g in z (the DSP's hover bias at
-    the nominal gap) and, with feedforward, M acc (the full mass matrix)."""
+    the nominal gap) and, with feedforward, the feedforward wrench ff[n] (N, N m)."""
     for i in range(6):
         ei = ref[n, i] - meas[i]
         ui = (c.biquad[i, 0] * ei + c.biquad[i, 1] * st.e_hist[i, 0] + c.biquad[i, 2] * st.e_hist[i, 1]
@@ -224,19 +227,16 @@ def control(c, o, ref, acc, n, meas, st, w):
     w[2] += c.hover_N
     if o.feedforward:
         for i in range(6):
-            a_i = 0.0
-            for j in range(6):
-                a_i += c.mass[i, j] * acc[n, j]
-            w[i] += a_i
+            w[i] += ff[n, i]
 
 
 @njit(inline="always", cache=CACHE)
-def commutation(c, k, meas, sphi, cphi, comm, anchor):
-    """(cos, sin) of motor k's electrical angle at the measured pose, and comm (the last
-    commutation) updated to it. Last period's cos and sin rotated by the small angle step are
-    exact to a few ulp; they are recomputed with math.sin/cos when ``anchor`` is 0 (every
-    ANCHOR_PERIODS periods) or the step exceeds BIG_STEP_RAD."""
-    a = electrical_angle(c.gamma1, c.motor_xy, c.lateral_x, k, meas[0], meas[1], sphi, cphi)
+def commutation(c, k, cx, cy, sphi, cphi, comm, anchor):
+    """(cos, sin) of motor k's electrical angle at the planar pose (cx, cy, phi) commutated at,
+    and comm (the last commutation) updated to it. Last period's cos and sin rotated by the
+    small angle step are exact to a few ulp; they are recomputed with math.sin/cos when
+    ``anchor`` is 0 (every ANCHOR_PERIODS periods) or the step exceeds BIG_STEP_RAD."""
+    a = electrical_angle(c.gamma1, c.motor_xy, c.lateral_x, k, cx, cy, sphi, cphi)
     da = a - comm.angle[k]
     if anchor != 0 and abs(da) < BIG_STEP_RAD:
         sd, cd = sincos(da)
@@ -254,10 +254,21 @@ def commutation(c, k, meas, sphi, cphi, comm, anchor):
 def commutate(c, d, o, w, meas, st, cmd, anchor, summ):
     """3. The phase currents for wrench w (6,), into the delay-line slot cmd: allocation T^-1
     (block diagonal: lateral forces from x, y, phi, vertical from z, theta, psi;
-    params.check_allocation_blocks), [i_Q, i_D] = u / K_f, inverse DQ at the measured pose,
-    Clarke inverse, then ``drive``. Returns (phase, value, limit) of the first phase that
-    trips (phase -1: none) and whether any phase was clipped."""
-    sphi, cphi = sincos(meas[5])
+    params.check_allocation_blocks), [i_Q, i_D] = u / K_f, inverse DQ at the measured pose
+    (or the one predicted for when the force acts: module docstring), Clarke inverse, then
+    ``drive``. Returns (phase, value, limit) of the first phase that trips (phase -1: none)
+    and whether any phase was clipped."""
+    cx, cy, cphi_ = meas[0], meas[1], meas[5]
+    if o.commutation_predicted:
+        # the force of these currents acts D + 1/2 periods on: the pose then, moving on at
+        # the velocity of the last period
+        lead = o.delay + 0.5
+        cx = meas[0] + (meas[0] - st.meas_prev[0]) * lead
+        cy = meas[1] + (meas[1] - st.meas_prev[1]) * lead
+        cphi_ = meas[5] + (meas[5] - st.meas_prev[5]) * lead
+    for i in range(6):
+        st.meas_prev[i] = meas[i]
+    sphi, cphi = sincos(cphi_)
     T = c.allocation_inv
     ofault = -1
     oval = 0.0
@@ -268,7 +279,7 @@ def commutate(c, d, o, w, meas, st, cmd, anchor, summ):
         fd = T[3 + k, 2] * w[2] + T[3 + k, 3] * w[3] + T[3 + k, 4] * w[4]
         iq = fq * c.inv_force_constant
         idd = fd * c.inv_force_constant
-        ca, sa = commutation(c, k, meas, sphi, cphi, st.comm, anchor)
+        ca, sa = commutation(c, k, cx, cy, sphi, cphi, st.comm, anchor)
         cmd.comm.angle[k] = st.comm.angle[k]
         cmd.comm.cos[k] = ca
         cmd.comm.sin[k] = sa
@@ -447,9 +458,9 @@ def record(trace, ri, t, meas, tp, w, ph, pw, pm0, pm1, pm2):
 
 
 @njit(cache=CACHE, nogil=True, fastmath={'contract'})
-def run(ref, acc, noise, params, state, line, trace, summary, fault, ipw, ips):
-    """Advance the loop over ref (n, 6) absolute poses (acc (n, 6), or (1, 6) without
-    feedforward).
+def run(ref, ff, noise, params, state, line, trace, summary, fault, ipw, ips):
+    """Advance the loop over ref (n, 6) absolute poses (ff (n, 6) the feedforward wrench, or
+    (1, 6) without feedforward).
 
     params: (1,) records.PARAMS, read only. state: (1,) records.STATE and line: (D + 1,)
     records.SLOT, the computation-delay ring, both advanced in place. noise (n, 6): the
@@ -502,7 +513,7 @@ def run(ref, acc, noise, params, state, line, trace, summary, fault, ipw, ips):
         if ip_hold > 0:
             ip_count = ip_count + 1 if in_window(ref, n_i, meas, ipw) else 0
         # ---- 2. controllers ----------------------------------------------------------------
-        control(c, o, ref, acc, n_i, meas, st, w)
+        control(c, o, ref, ff, n_i, meas, st, w)
         # ---- 3. commutation at the measured pose, DAC, clip: into the delay line ----------
         ofault, oval, olim, any_clip = commutate(c, d, o, w, meas, st, line[slot], anchor, summ)
         if ofault >= 0:

@@ -12,6 +12,7 @@ import numpy as np
 from maglevctl.sim import kernel as K
 from maglevctl.sim import records as R
 from maglevctl.sim.noise import draw_block
+from maglevctl.physics.model import Model
 from maglevctl.sim.params import Mode, initial_state, pack
 from maglevctl.sim.result import FAULT_KINDS, Fault, SimResult, Summary
 from maglevctl.stage.description import AXES, MOTORS, Stage
@@ -22,6 +23,7 @@ def _arrays(rows, shapes) -> tuple[np.ndarray, ...]:
 
 
 _NO_NOISE = np.zeros((0, 6))  # the kernel reads no noise rows when the noise is off
+_NO_FF = np.zeros((1, 6))  # nor feedforward rows without feedforward
 _NO_WINDOW = np.full(6, np.inf)
 
 
@@ -69,9 +71,14 @@ def _as_stream(name: str, a, n: int | None) -> np.ndarray:
 class Simulator:
     """The stage under its six controllers at 5 kHz; see kernel.py for the loop.
 
-    stage: the Stage. ideal: no noise, no sensor or DAC quantisation. linear: ideal plus no
-    gap dependence, no commutation error, no saturation (exactly LTI). seed: noise seed
-    (default stage.noise.seed). feedforward: add M ref_acc to the controller output.
+    stage: the nominal Stage (what the controller, the allocation and the feedforward believe);
+    plant: the true Stage the simulator integrates (default: the stage itself, no mismatch).
+    ideal: no noise, no sensor or DAC quantisation. linear: ideal plus no gap dependence, no
+    commutation error, no saturation (exactly LTI). seed: noise seed (default the plant's
+    noise.seed). feedforward: add the feedforward wrench, M ref_acc (the nominal mass matrix)
+    plus ref_wrench, to the controller output. commutation: "measured" (the paper's loop) or
+    "predicted" (at the pose predicted for when the force acts; kernel.py); default the
+    stage's controllers.commutation.
     initial_pose (6,): start at rest there (default stage.home.pose). decimate: record every
     k-th sample (counts, summaries and faults cover every sample). substeps: plant steps per
     period with the force re-evaluated at each (1 = once per period, the default).
@@ -93,14 +100,17 @@ class Simulator:
     def __init__(self, stage: Stage, *, ideal: bool = False, linear: bool = False,
                  seed: int | None = None, feedforward: bool = False, initial_pose=None,
                  decimate: int = 1, substeps: int = 1, reuse_buffers: int = 0,
-                 record: str = "all", error_summary: bool = True, buffer_samples: int = 0):
+                 record: str = "all", error_summary: bool = True, buffer_samples: int = 0,
+                 plant: Stage | None = None, commutation: str | None = None):
         if int(decimate) != decimate or decimate < 1:
             raise ValueError(f"decimate must be a positive integer, got {decimate!r}")
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
         self.stage = stage
+        self.plant = stage if plant is None else plant
         self.mode = Mode(ideal=ideal, linear=linear)
-        self.seed = stage.noise.seed if seed is None else int(seed)
+        self.seed = self.plant.noise.seed if seed is None else int(seed)
+        self.commutation = getattr(stage.controllers, "commutation", "measured") if commutation is None else commutation
         self.feedforward = bool(feedforward)
         self.decimate = int(decimate)
         pose0 = np.array(stage.home.pose if initial_pose is None else initial_pose, dtype=float)
@@ -108,8 +118,10 @@ class Simulator:
             raise ValueError(f"initial_pose must be 6 finite numbers in AXES order, got {initial_pose!r}")
         self.error_summary = bool(error_summary)
         self.params = pack(stage, self.mode, feedforward=self.feedforward, decimate=self.decimate,
-                           substeps=int(substeps), error_summary=self.error_summary)
-        self.state = initial_state(stage, self.params, pose0, self.seed)
+                           substeps=int(substeps), error_summary=self.error_summary, plant=plant,
+                           commutation=self.commutation)
+        self.mass = Model.of(stage).mass  # the nominal M of the feedforward M a
+        self.state = initial_state(stage, self.params, pose0, self.seed, plant)
         self.fault: Fault | None = None
         if int(reuse_buffers) != reuse_buffers or reuse_buffers < 0:
             raise ValueError(f"reuse_buffers must be a count >= 0, got {reuse_buffers!r}")
@@ -146,31 +158,33 @@ class Simulator:
         self._noise_drawn += n
         return out
 
-    def run(self, ref_pos, ref_vel=None, ref_acc=None, *, noise=None) -> SimResult:
+    def run(self, ref_pos, ref_vel=None, ref_acc=None, *, noise=None, ref_wrench=None) -> SimResult:
         """Advance by len(ref_pos) periods. ref_pos (N, 6) absolute poses at 5 kHz; ref_vel is
-        checked but unused (the plant has no damping, so velocity feedforward is zero);
-        ref_acc (N, 6) is required with feedforward. noise (N, 6): this stretch's block from
-        ``draw_noise`` (drawn here when None)."""
+        checked but unused; with feedforward, ref_acc (N, 6) (times the nominal mass matrix)
+        and/or ref_wrench (N, 6) (N, N m) make the feedforward wrench. noise (N, 6): this
+        stretch's block from ``draw_noise`` (drawn here when None)."""
         if self.fault is not None:
             raise SimulatorHalted(f"the simulator stopped on a fault: {self.fault.message()}")
-        return self.advance(self.inputs(ref_pos, ref_vel, ref_acc, noise=noise))
+        return self.advance(self.inputs(ref_pos, ref_vel, ref_acc, noise=noise, ref_wrench=ref_wrench))
 
-    def inputs(self, ref_pos, ref_vel=None, ref_acc=None, *, noise=None) -> tuple:
-        """The checks of ``run``: (ref, acc, noise) arrays as the loop reads them, for
-        ``advance``. With ``noise`` given this reads no loop state, so a caller may check the
-        next stretch while another thread advances the current one (run.runner)."""
+    def inputs(self, ref_pos, ref_vel=None, ref_acc=None, *, noise=None, ref_wrench=None) -> tuple:
+        """The checks of ``run``: (ref, feedforward wrench, noise) arrays as the loop reads them,
+        for ``advance``. With ``noise`` given this reads no loop state, so a caller may check
+        the next stretch while another thread advances the current one (run.runner)."""
         ref = _as_stream("ref_pos", ref_pos, None)
         n = ref.shape[0]
         if ref_vel is not None:
             _as_stream("ref_vel", ref_vel, n)
+        acc = None if ref_acc is None else _as_stream("ref_acc", ref_acc, n)
+        extra = None if ref_wrench is None else _as_stream("ref_wrench", ref_wrench, n)
         if self.feedforward:
-            if ref_acc is None:
-                raise ValueError("feedforward=True needs ref_acc (N, 6)")
-            acc = _as_stream("ref_acc", ref_acc, n)
+            if acc is None and extra is None:
+                raise ValueError("feedforward=True needs ref_acc or ref_wrench (N, 6)")
+            ff = np.zeros((n, 6)) if acc is None else np.ascontiguousarray(acc @ self.mass.T)
+            if extra is not None:
+                ff += extra
         else:
-            if ref_acc is not None:
-                _as_stream("ref_acc", ref_acc, n)
-            acc = np.zeros((1, 6))
+            ff = _NO_FF
         if noise is None:
             g0 = self.step
             if self._noise_drawn != g0:
@@ -181,7 +195,7 @@ class Simulator:
             nzs = np.asarray(noise)
             if nzs.shape != (n, 6) or nzs.dtype != np.float64 or not nzs.flags.c_contiguous:
                 raise ValueError(f"noise must be a C-contiguous float64 ({n}, 6) block from draw_noise, got {nzs.shape}")
-        return ref, acc, nzs
+        return ref, ff, nzs
 
     def advance(self, inputs: tuple, in_position: InPosition | None = None) -> SimResult:
         """Advance by the stretch ``inputs`` (from ``inputs``; the noise blocks in the order
@@ -189,7 +203,7 @@ class Simulator:
         the result then has fewer than len(ref) steps and ``in_position.reached`` is set."""
         if self.fault is not None:
             raise SimulatorHalted(f"the simulator stopped on a fault: {self.fault.message()}")
-        ref, acc, nzs = inputs
+        ref, ff, nzs = inputs
         n = ref.shape[0]
         g0 = self.step
         d = self.decimate
@@ -202,7 +216,7 @@ class Simulator:
             ipw, ips = _NO_WINDOW, np.zeros(3, dtype=np.int64)
         else:
             ipw, ips = in_position.window, in_position.state
-        done = K.run(ref, acc, nzs, self.params.params, self.state.state, self.state.line, trace, summ, fault,
+        done = K.run(ref, ff, nzs, self.params.params, self.state.state, self.state.line, trace, summ, fault,
                      ipw, ips)
         faults = []
         if fault["code"][0] != 0:
@@ -256,8 +270,10 @@ class Simulator:
 
 def simulate(stage: Stage, ref_pos, ref_vel=None, ref_acc=None, *, initial_pose=None,
              ideal: bool = False, linear: bool = False, seed: int | None = None,
-             feedforward: bool = False, decimate: int = 1, substeps: int = 1) -> SimResult:
+             feedforward: bool = False, decimate: int = 1, substeps: int = 1, plant: Stage | None = None,
+             commutation: str | None = None, ref_wrench=None) -> SimResult:
     """Run the closed loop once over ref_pos (N, 6); see Simulator."""
     sim = Simulator(stage, ideal=ideal, linear=linear, seed=seed, feedforward=feedforward,
-                    initial_pose=initial_pose, decimate=decimate, substeps=substeps)
-    return sim.run(ref_pos, ref_vel, ref_acc)
+                    initial_pose=initial_pose, decimate=decimate, substeps=substeps, plant=plant,
+                    commutation=commutation)
+    return sim.run(ref_pos, ref_vel, ref_acc, ref_wrench=ref_wrench)

@@ -2,9 +2,9 @@
 
 Everything the loop needs per period comes from the stage's physics.model.Model, derived once
 per simulator: the controller's record from what the controller believes, the plant's and the
-sensors' from what the simulator integrates. Today both are the same model; a plant that
-differs from the controller's nominal model (issue 10) is a second Model passed to the
-plant-side builders. See records.py for the fields and kernel.py for the loop.
+sensors' from what the simulator integrates: the nominal ``stage`` and the true ``plant``
+(a Stage of its own, ``--plant``; the stage itself when not given). See records.py for the
+fields and kernel.py for the loop.
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def _reciprocal(q: float) -> float:
 def controller_record(m: Model) -> np.ndarray:
     """(1,) records.CONTROLLER: what the controller believes (the nominal model)."""
     fl = m.stage.force_law
-    return R.record(R.CONTROLLER, biquad=m.biquads, hover_N=m.stage.mass.weight_N, mass=m.mass,
+    return R.record(R.CONTROLLER, biquad=m.biquads, hover_N=m.stage.mass.weight_N,
                     lateral_inv=m.lateral_sensors_inv, vertical_inv=m.vertical_sensors_inv,
                     allocation_inv=m.allocation_inv, inv_force_constant=1.0 / fl.force_constant_NpA,
                     gamma1=fl.gamma1_per_m, motor_xy=m.motor_xy, lateral_x=m.lateral_x.astype(np.int64),
@@ -126,24 +126,32 @@ def sensors_record(m: Model) -> np.ndarray:
 
 
 def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps: int = 1,
-         error_summary: bool = True) -> KernelParams:
-    """The kernel's parameters for ``stage`` in ``mode``, read-only. Not cached: packing costs
-    a few ms (the six controller designs), far below what a simulation of any length costs."""
-    nominal = true = Model.of(stage)  # the controller's model and the simulated plant
-    se, lim = stage.sensors, stage.limits
-    nm = noise_model(stage)
+         error_summary: bool = True, plant: Stage | None = None, commutation: str = "measured") -> KernelParams:
+    """The kernel's parameters for the nominal ``stage`` (what the controller believes) and the
+    true ``plant`` (what the simulator integrates; default the stage itself) in ``mode``,
+    read-only. ``commutation``: "measured" (the paper's loop) or "predicted" (kernel.py). Not
+    cached: packing costs a few ms (the six controller designs), far below what a simulation
+    of any length costs."""
+    if commutation not in ("measured", "predicted"):
+        raise ValueError(f"commutation must be 'measured' or 'predicted', got {commutation!r}")
+    nominal = Model.of(stage)
+    true = nominal if plant is None else Model.of(plant)
+    real = true.stage
+    se, lim = real.sensors, stage.limits
+    nm = noise_model(real)
     ideal = mode.ideal or mode.linear
     quantise_sensors = not ideal and (se.interferometer_resolution_m > 0 or se.vertical_resolution_m > 0)
     if quantise_sensors and (se.interferometer_resolution_m <= 0 or se.vertical_resolution_m <= 0):
         raise ValueError("sensor resolutions must both be positive to quantise (or both zero)")
     options = R.record(
         R.OPTIONS, noise=not ideal and bool(np.any(nm.sigma > 0)), quantise_sensors=quantise_sensors,
-        quantise_dac=not ideal, gap_law=stage.force_law.gap_dependence and not mode.linear,
+        quantise_dac=not ideal, gap_law=real.force_law.gap_dependence and not mode.linear,
         commutation_error=not mode.linear, saturation=not mode.linear, feedforward=feedforward,
+        commutation_predicted=commutation == "predicted",
         error_summary=error_summary, delay=stage.controllers.computation_delay_samples, substeps=substeps,
         decimate=decimate, period_s=stage.sample_period_s)
     params = R.record(
-        R.PARAMS, controller=controller_record(nominal), drive=drive_record(stage),
+        R.PARAMS, controller=controller_record(nominal), drive=drive_record(real),
         plant=plant_record(true, mode, substeps), sensors=sensors_record(true),
         travel=R.record(R.TRAVEL, x_min=lim.x.min, x_max=lim.x.max, y_min=lim.y.min, y_max=lim.y.max),
         options=options)
@@ -170,9 +178,11 @@ class LoopState:
         return int(self.state["step"][0])
 
 
-def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed: int) -> LoopState:
+def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed: int,
+                  plant: Stage | None = None) -> LoopState:
     """At rest at ``initial_pose`` with the controllers at zero and the delay line holding
-    the hover currents (gravity bias only) commutated there, as if hovering before t = 0."""
+    the hover currents the controller commands (gravity bias only, the nominal ``stage``'s)
+    commutated there, as if hovering before t = 0; the noise of the true ``plant``."""
     pose = np.asarray(initial_pose, dtype=float)
     par = p.params[0]
     opt, drv = par["options"], par["drive"]
@@ -190,8 +200,8 @@ def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed:
     line["phase"] = ph
     line["comm"] = comm[0]
     state = R.record(R.STATE, x=np.concatenate([pose - par["plant"]["home"], np.zeros(6)]),
-                     e_hist=np.zeros((6, 2)), u_hist=np.zeros((6, 2)), comm=comm,
+                     e_hist=np.zeros((6, 2)), u_hist=np.zeros((6, 2)), comm=comm, meas_prev=pose.copy(),
                      clipped=np.zeros(9, dtype=np.int64), step=0)
     rng = seed_state(seed)
-    ar = stationary_start(noise_model(stage), np.random.default_rng(np.random.SeedSequence([int(seed), 1])))
+    ar = stationary_start(noise_model(plant or stage), np.random.default_rng(np.random.SeedSequence([int(seed), 1])))
     return LoopState(state=state, line=line, rng=rng, ar=ar)

@@ -33,7 +33,6 @@ F8, I8 = np.float64, np.int64
 CONTROLLER = np.dtype([
     ("biquad", F8, (6, 5)),  # per axis [b0, b1, b2, a1, a2]: u[n] = b0 e[n] + b1 e[n-1] + b2 e[n-2] - a1 u[n-1] - a2 u[n-2]
     ("hover_N", F8),  # M g, the hover bias added in z
-    ("mass", F8, (6, 6)),  # M, for the feedforward M a
     ("lateral_inv", F8, (3, 3)),  # S_l^-1: [x, y, phi] from the readings [x_i, y_1, y_2]
     ("vertical_inv", F8, (3, 3)),  # S_v^-1: [z, theta, psi] from the readings [z_1, z_2, z_3]
     ("allocation_inv", F8, (6, 6)),  # T^-1: motor forces u from the modal wrench w
@@ -82,7 +81,8 @@ OPTIONS = np.dtype([
     ("gap_law", np.bool_),  # the force carries e^(-gamma1 dgap)
     ("commutation_error", np.bool_),  # the force acts at the true angle, not the commutated one
     ("saturation", np.bool_),  # clip at max_current (and count it)
-    ("feedforward", np.bool_),  # add M a
+    ("feedforward", np.bool_),  # add the given feedforward wrench
+    ("commutation_predicted", np.bool_),  # commutate at the pose predicted for when the force acts
     ("error_summary", np.bool_),  # accumulate the error sums (off for callers that reduce the records)
     ("delay", I8),  # computation delay in periods
     ("substeps", I8),  # plant steps per period, the force re-evaluated at each
@@ -104,6 +104,7 @@ STATE = np.dtype([
     ("x", F8, (12,)),  # [q - home, q']
     ("e_hist", F8, (6, 2)), ("u_hist", F8, (6, 2)),  # controller e[n-1], e[n-2] and u[n-1], u[n-2]
     ("comm", COMMUTATION),  # the last commutation (its cos and sin are carried forward)
+    ("meas_prev", F8, (6,)),  # last period's measured pose (the predicted commutation's velocity)
     ("clipped", I8, (9,)),  # periods in a row each phase has been clipped
     ("step", I8),  # global index of the next period
 ], align=True)

@@ -312,12 +312,13 @@ def from_dict(data: dict[str, Any], where: str = BUILTIN_NAME) -> Stage:
     return stage
 
 
-def load_stage(path: str | Path | None = None) -> Stage:
-    """The built-in stage, or the built-in with the keys of the TOML file at ``path`` on top.
+def load_stage(path: str | Path | None = None, base: Stage | None = None) -> Stage:
+    """The built-in stage (or ``base``), with the keys of the TOML file at ``path`` on top:
+    ``--stage FILE`` on the built-in, ``--plant FILE`` on the nominal stage.
 
     Raises StageError naming the key and the file for any malformed or inconsistent value.
     """
-    base = builtin_dict()
+    base = builtin_dict() if base is None else to_dict(base)
     if path is None:
         return from_dict(base)
     where = str(path)

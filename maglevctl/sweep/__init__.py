@@ -5,8 +5,8 @@
       --store.ParquetOut--> FILE.parquet;  rows --stats--> summary, sensitivity
 
 The program is compiled once per worker (worker.py); the one place where the sampled plant
-meets the nominal stage is sample.run_sample (until --plant lands, issue 10, the overrides
-change the nominal stage too). docs/sweep.md describes the command.
+meets the nominal stage is sample.run_sample: the controller keeps the nominal stage while the
+plant varies. docs/sweep.md describes the command.
 """
 
 from maglevctl.sweep.driver import Outcome, Sweep, run

@@ -36,9 +36,9 @@ class Sweep:
         """Sample ``index``, its plant validated as a stage file is (SpecError if refused)."""
         from maglevctl.stage import StageError
 
-        params, overrides = draw(self.varies, self.seed, index, self.job.nominal)
+        params, overrides = draw(self.varies, self.seed, index, self.job.base)
         try:
-            plant_stage(self.job.nominal, overrides, f"sweep sample {index}")
+            plant_stage(self.job.base, overrides, f"sweep sample {index}")
         except StageError as exc:
             raise SpecError(f"{exc} (from {', '.join(v.text for v in self.varies)}, --seed {self.seed})") from None
         return Sample(index, params, overrides)
@@ -48,7 +48,7 @@ class Sweep:
         import hashlib
         import json
 
-        nominal = hashlib.sha256(json.dumps(self.job.nominal, sort_keys=True).encode()).hexdigest()
+        nominal = hashlib.sha256(json.dumps([self.job.nominal, self.job.plant], sort_keys=True).encode()).hexdigest()
         return {"version": FILE_VERSION, "program_sha256": self.job.source_sha256, "stage_sha256": nominal,
                 "vary": [v.text for v in self.varies], "seed": self.seed, **self.job.options.__dict__}
 

@@ -1,12 +1,10 @@
 """One sample of a sweep: the program, compiled once, run on the plant with the sample's
 overrides; the result is the row's figures (figures.py).
 
-This is the one place where the plant and the nominal stage meet. Until ``--plant`` lands
-(issue 10), the overrides change the nominal stage too: the controller, the force allocation
-and the feedforward see the sampled plant, not the nominal one. When issue 10 gives
-:func:`maglevctl.run.runner.execute` (or ``maglevctl.run_program``) a plant apart from the
-stage, :func:`run_sample` passes ``plant_stage(...)`` as the plant and the nominal
-``Stage`` as the stage; nothing else in the sweep changes.
+This is the one place where the plant and the nominal stage meet: the controller, the force
+allocation and the feedforward keep the nominal stage (``--stage``), while the simulator
+integrates the plant, the sweep's base plant (``--plant``, else the nominal stage) with the
+sample's overrides on top (run.runner.execute's ``plant``).
 """
 
 from __future__ import annotations
@@ -21,9 +19,15 @@ from maglevctl.stage.description import Stage, _merge, from_dict
 class RunOptions:
     """What ``run`` takes besides the stage: --feedforward, --ideal, --settle (m)."""
 
-    feedforward: bool = False
+    feedforward: bool | str | None = None  # None (False), "ma", or "full" (True)
     ideal: bool = False
     settle_m: float = DEFAULT_SETTLE_M
+    commutation: str | None = None  # None: the stage's
+
+    def __post_init__(self):
+        # one spelling per feedforward, so that two sweeps of the same options compare equal
+        ff = {False: None, None: None, True: "full"}.get(self.feedforward, self.feedforward)
+        object.__setattr__(self, "feedforward", ff)
 
 
 def plant_stage(nominal: dict, overrides: dict, where: str) -> Stage:
@@ -33,9 +37,11 @@ def plant_stage(nominal: dict, overrides: dict, where: str) -> Stage:
     return from_dict(_merge(nominal, overrides, where), where)
 
 
-def run_sample(stream, nominal: dict, overrides: dict, options: RunOptions, where: str = "sweep sample") -> dict:
-    """Run ``stream`` (the program's Setpoints, compiled once on the nominal stage) on the
-    plant ``nominal`` + ``overrides``; the figures of figures.figures.
+def run_sample(stream, nominal: dict, overrides: dict, options: RunOptions, where: str = "sweep sample",
+               base: dict | None = None) -> dict:
+    """Run ``stream`` (the program's Setpoints, compiled once on the nominal stage) with the
+    controller of ``nominal`` on the plant ``base`` (default ``nominal``) + ``overrides``; the
+    figures of figures.figures.
 
     The noise seed is the plant's ``noise.seed`` (vary it to vary the noise).
     """
@@ -43,8 +49,7 @@ def run_sample(stream, nominal: dict, overrides: dict, options: RunOptions, wher
     from maglevctl.run.runner import execute
     from maglevctl.sweep.figures import figures
 
-    # until --plant lands (issue 10), the overrides change the nominal stage too
-    plant = plant_stage(nominal, overrides, where)
-    result = execute(plant, stream, seed=None, ideal=options.ideal, feedforward=options.feedforward,
-                     settle_m=options.settle_m)
+    plant = plant_stage(nominal if base is None else base, overrides, where)
+    result = execute(from_dict(nominal, "nominal"), stream, plant=plant, seed=None, ideal=options.ideal,
+                     feedforward=options.feedforward, settle_m=options.settle_m, commutation=options.commutation)
     return figures(to_json(result))

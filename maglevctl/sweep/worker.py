@@ -41,11 +41,18 @@ class Job:
     nominal: dict = field(hash=False)  # the nominal stage, stage.description.to_dict
     stage_source: str = "builtin:paper"
     options: RunOptions = RunOptions()
+    plant: dict | None = field(default=None, hash=False)  # the base plant (--plant), else the nominal stage
+
+    @property
+    def base(self) -> dict:
+        """The plant the samples' overrides go on top of."""
+        return self.nominal if self.plant is None else self.plant
 
     @property
     def token(self) -> str:
         """A short digest of everything that decides the rows (names the dask plugin)."""
-        text = json.dumps([self.source, self.source_sha256, self.nominal, self.options.__dict__], sort_keys=True)
+        text = json.dumps([self.source, self.source_sha256, self.nominal, self.plant, self.options.__dict__],
+                          sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @property
@@ -110,7 +117,7 @@ class Worker:
         """The row of ``sample``: index, parameters, figures, and ``wall_s``, ``worker``."""
         t0 = time.perf_counter()
         figs = run_sample(self.stream, self.job.nominal, sample.overrides, self.job.options,
-                          where=f"sweep sample {sample.index}")
+                          where=f"sweep sample {sample.index}", base=self.job.plant)
         return {"sample": sample.index, **sample.params, **figs, "wall_s": time.perf_counter() - t0,
                 "worker": self.name}
 
@@ -129,7 +136,8 @@ def warm_up(stream, job: Job) -> None:
     if first is None:
         part = replace(part, exposures=())
     o = job.options
-    execute(from_dict(job.nominal, job.stage_source), part, ideal=o.ideal, feedforward=o.feedforward, settle_m=o.settle_m)
+    execute(from_dict(job.nominal, job.stage_source), part, ideal=o.ideal, feedforward=o.feedforward, settle_m=o.settle_m,
+            commutation=o.commutation)
 
 
 @contextmanager
