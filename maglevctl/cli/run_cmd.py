@@ -30,8 +30,15 @@ PLOT_FORMATS = (".png", ".svg", ".pdf")
               help="Write the time series (setpoint, measured, true, control, phase currents, power).")
 @click.option("--save-every", type=click.IntRange(min=1), default=None,
               help="Keep every N-th sample in --save (default 1: all).")
+@click.option("--learn", "learn_n", type=click.IntRange(1, 20), default=None, metavar="N",
+              help="Iterative learning control: run N + 1 times, learning a feedforward wrench from each "
+                   "run's error (with --feedforward unless --feedforward=ma is given); report every trial.")
+@click.option("--learned", "learned_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.npz",
+              help="Start from (or, without --learn, run with) the feedforward --save-learned wrote.")
+@click.option("--save-learned", "save_learned", type=click.Path(dir_okay=False), default=None, metavar="FILE.npz",
+              help="Write the learned feedforward the last trial ran with.")
 def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, plant_path, as_json, plot_path, save_path,
-        save_every):
+        save_every, learn_n, learned_path, save_learned):
     """Run PROGRAM on the simulated stage and report tracking error and coil power.
 
     The program is compiled and checked first; on any violation nothing runs and the
@@ -58,7 +65,12 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
     from maglevctl.run.report import to_json, to_text
     from maglevctl.run.runner import execute
 
-    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",)))
+    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",)),
+                       ("--save-learned", save_learned, (".npz",)))
+    if save_learned and not learn_n:
+        raise click.BadParameter("only applies with --learn N", param_hint="--save-learned")
+    if (learn_n or learned_path) and feedforward is None:
+        feedforward = "full"  # what is learned adds to the model feedforward
     if source.lower().endswith(".csv"):
         raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
                                  param_hint="PROGRAM|STREAM.npz")
@@ -100,10 +112,24 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
     from dataclasses import replace
 
     loop = dict(seed=seed, ideal=ideal, feedforward=feedforward, commutation=commutation, settle_m=settle_m, plant=plant)
+    learned = _learned_or_exit(learned_path, sp) if learned_path else None
     execute(stage, replace(sp.chunk(0, 1), exposures=()), **loop)
     t0 = time.perf_counter()
     load = t0 - t_load
-    result = execute(stage, sp, **loop, save_every=save_every if save_path else None, progress=progress)
+    trials = None
+    if learn_n:
+        from maglevctl.run.learn import learn, save
+
+        try:
+            trials = learn(stage, sp, learn_n, wrench=learned, **loop)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="--learn") from None
+        result = trials.trials[-1].result
+        if save_learned:
+            save(save_learned, trials.wrench, sp)
+    else:
+        result = execute(stage, sp, **loop, learned=learned, save_every=save_every if save_path else None,
+                         progress=progress)
     if progress:
         progress(len(sp), len(sp), finished=True)
     wall = time.perf_counter() - t0
@@ -124,6 +150,10 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
             plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:], title=f"{source}: {'ideal' if ideal else f'seed {result.seed}'}"
                      f"{', feedforward' if feedforward else ''}")
     out = to_json(result, source, stage.source)
+    if trials is not None:
+        from maglevctl.run.report import learning_json, learning_text
+
+        out["learning"] = learning_json(trials)
     if as_json:
         out["wall_s"] = wall
         out["load_s"] = load
@@ -132,6 +162,8 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
         out["warnings"] = [diagnostic_json(d) for d in warnings]  # as in check --json
         click.echo(json.dumps(out, indent=1, default=_np_default))
     else:
+        if trials is not None:
+            click.echo(learning_text(trials))
         click.echo(to_text(result, source, stage.source), nl=False)
         speed = result.n_run * result.period_s / max(wall, 1e-9)
         click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall"
@@ -139,6 +171,17 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
                    + f", after {load:.2f} s loading the compiled loop")
     if not out["ok"]:  # a fault, or a site that timed out or was exposed out of spec
         sys.exit(1)
+
+
+def _learned_or_exit(path, sp):
+    """The learned feedforward at ``path`` for the stream ``sp``; a usage error if it is not one."""
+    from maglevctl.run.learn import load
+
+    readable_file_or_exit(path, "learned feedforward")
+    try:
+        return load(path, sp)
+    except ValueError as exc:
+        raise click.BadParameter(f"'{path}': {exc}", param_hint="--learned") from None
 
 
 def _np_default(o):

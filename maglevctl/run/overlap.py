@@ -99,12 +99,16 @@ class PlanJob:
 class WaitJob:
     """The wait for in-position before ``exposure`` (plan.exposure.Exposure): at rest at
     ``pose`` (6,), until the measured error has been inside ``window`` (6,) for n_hold
-    periods in a row, at most n_timeout periods; ``block`` the tags of the site's sample."""
+    periods in a row, at most n_timeout periods; ``block`` the tags of the site's sample.
+    ``after`` (W, 6): a learned wrench by period since the end of the site's move (run/learn.py),
+    over the wait and then the exposure; ``index``: the wait's place among the program's."""
 
     exposure: object
     pose: np.ndarray
     window: np.ndarray
     block: Setpoints
+    after: np.ndarray | None = None
+    index: int = -1
 
 
 @dataclass
@@ -147,6 +151,7 @@ class Machine:
         self.skip_to = 0  # plan samples below this are not run (a timed-out site's exposure)
         self.stopped = False
         self._InPosition = InPosition
+        self._after = None  # (exposure, learned wrench by period since its move ended, periods waited)
 
     def run(self, job):
         """The Steps of ``job`` (a generator)."""
@@ -169,6 +174,8 @@ class Machine:
             yield Step(job, None, capped=True)
             return
         acc = _NO_FF if job.ff is None else job.ff[k:]
+        if self._after is not None:
+            acc = self._add_after(job.a + k, acc)
         res = self.sim.advance((ref, acc, self.noise.take(len(ref))))
         step = Step(job, res, ref, offset=k)
         self.stopped = step.stopped
@@ -186,6 +193,9 @@ class Machine:
                 return
             ref = np.ascontiguousarray(np.repeat(job.pose[None, :], n, axis=0))
             acc = np.zeros((n, 6)) if self.ff else _NO_FF
+            if job.after is not None and self.ff:
+                part = job.after[waited:waited + n]
+                acc[:len(part)] = part
             res = self.sim.advance((ref, acc, self.noise.take(n)), test)
             self.noise.give_back(n - res.n_steps)
             done_before, waited = waited, waited + res.n_steps
@@ -194,9 +204,26 @@ class Machine:
                 self.skip_to = max(self.skip_to, e.end)
             final = test.reached or timed_out or bool(res.faults)
             self.stopped = bool(res.faults)
+            self._after = (e, job.after, waited) if test.reached and job.after is not None else None
             yield Step(job, res, ref, offset=done_before, reached=test.reached, final=final)
             if final:
                 return
+
+
+    def _add_after(self, a: int, ff: np.ndarray) -> np.ndarray:
+        """ff (n, 6) of plan samples a .. with the learned wrench by period since the last
+        site's move ended added over its exposure (the waited periods come first)."""
+        e, after, waited = self._after
+        lo, hi = max(a, e.sample), min(a + len(ff), e.end)
+        if hi <= lo:
+            if a >= e.end:
+                self._after = None
+            return ff
+        ff = ff.copy()
+        i0 = waited + lo - e.sample
+        part = after[i0:i0 + hi - lo]
+        ff[lo - a:lo - a + len(part)] += part
+        return ff
 
 
 class Serial:

@@ -294,3 +294,43 @@ def _site_lines(r: RunResult, j: dict) -> list[str]:
 
 def _fig(v: float, axis: int) -> str:
     return f"{v * 1e9:.2f} nm" if axis < 3 else f"{v * 1e6:.3f} urad"
+
+
+def learning_json(learned) -> dict:
+    """The ``learning`` block of run --json: the law and every trial's figures."""
+    L = learned.learning
+    trials = []
+    for t in learned.trials:
+        r = t.result
+        ex = summarise(r.sites, r.period_s)
+        settles = [s.settle_s for s in r.sites if s.settle_s is not None]
+        trials.append({"trial": t.index, "error_rms": {a: t.error_rms[i] for i, a in enumerate(AXES)},
+                       "tracking": _track(r.overall) if r.overall else {},
+                       "settle_mean_s": sum(settles) / len(settles) if settles else None,
+                       "settle_max_s": max(settles) if settles else None,
+                       "duration_s": _seconds(max(r.n_run - 1, 0), r.period_s) if not r.faults else None,
+                       "exposure": exposure_json(ex), "faults": [f.as_dict() for f in r.faults]})
+    return {"alpha": L.alpha, "cutoff_hz": L.cutoff_hz, "low_hz": L.low_hz, "order": L.order, "floor": L.floor,
+            "convergence": None if learned.convergence is None
+            else {a: learned.convergence[i] for i, a in enumerate(AXES)},
+            "trials": trials}
+
+
+def learning_text(learned) -> str:
+    """The trials, one line each, before the last trial's report."""
+    L = learned.learning
+    conv = ("" if learned.convergence is None else
+            "; convergence factor max|Q(1 - alpha L SP_plant)| x " + f"{learned.convergence[0]:.3f}, y "
+            f"{learned.convergence[1]:.3f}, z {learned.convergence[2]:.3f} (< 1 converges)")
+    lines = [f"Learning control: {len(learned.trials)} trials, alpha {L.alpha:g}, Q band {L.low_hz:g}-{L.cutoff_hz:g} Hz{conv}",
+             f"  {'trial':>5} {'err x nm':>9} {'err y nm':>9} {'settle ms':>10} {'max ms':>8} {'length s':>9}  exposures"]
+    for t in learned.trials:
+        r = t.result
+        settles = [s.settle_s for s in r.sites if s.settle_s is not None]
+        ex = summarise(r.sites, r.period_s)
+        st = f"{1e3 * sum(settles) / len(settles):10.1f} {1e3 * max(settles):8.1f}" if settles else f"{'-':>10} {'-':>8}"
+        lines.append(f"  {t.index:>5} {t.error_rms[0] * 1e9:9.2f} {t.error_rms[1] * 1e9:9.2f} {st} "
+                     f"{(r.n_run - 1) * r.period_s:9.3f}  " + (verdict(ex) or "no sites")
+                     + (f"; STOPPED by a {r.faults[0].what} fault" if r.faults else ""))
+    lines.append("  (the report below is the last trial's)")
+    return "\n".join(lines) + "\n"

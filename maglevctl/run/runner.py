@@ -75,9 +75,10 @@ def execute(
     False (feedback only), "ma" (M a of the nominal mass, aligned with the delay), or True /
     "full" (M a and, with the measured-pose commutation, the wrench that cancels its lag:
     physics.feedforward.commutation_lag). ``commutation``: "measured" or "predicted" (default
-    the stage's). ``learned`` (N, 6): a wrench added to the feedforward at each plan sample
-    (run/learn.py; feedforward must be on). ``plan_error``: keep the measured error (setpoint
-    minus sensors) at each plan sample in ``result.plan_error`` (N, 6) (for learning).
+    the stage's). ``learned``: a run.learn.Signal, the wrench added to the feedforward at each
+    plan sample and after each site's move (feedforward must be on). ``plan_error``: keep the
+    measured error (setpoint minus sensors) in the same shape, ``result.plan_error`` (a
+    run.learn.Signal; for learning).
     """
     from maglevctl.plan.compile import MAX_SAMPLES
     from maglevctl.plan.exposure import Schedule
@@ -108,9 +109,16 @@ def execute(
     schedule = Schedule(N, exposures, chunk_samples)
     n_sites = max(max((e.site for e in exposures), default=-1) + 1, sp.n_sites)
     ahead = 2  # steps the loop may run ahead of the reductions
-    if learned is not None and np.shape(learned) != (N, 6):
-        raise ValueError(f"learned must be one wrench per plan sample, ({N}, 6), got {np.shape(learned)}")
-    errors = np.zeros((N, 6)) if plan_error else None
+    from maglevctl.run.learn import Signal
+
+    waits = [e for e in exposures if not e.fixed]
+    if learned is not None and (np.shape(learned.plan) != (N, 6) or len(learned.after) != len(waits)
+                                or any(a.shape != (e.n_timeout + e.n_expose, 6) for a, e in zip(learned.after, waits))):
+        raise ValueError("the learned wrench is not of this stream (its plan samples or its sites differ)")
+    errors = Signal.zeros(sp) if plan_error else None
+    wait_index = {id(e): k for k, e in enumerate(waits)}
+    waited_at = {}  # wait index -> periods it waited (known once its last step is reduced)
+    exposing = [(e.sample, e.end, wait_index[id(e)]) for e in waits]
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=ff_mode is not None,
                     plant=plant, commutation=commutation, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
                     # a step is reduced (what is kept, copied) while up to `ahead` more wait and one runs
@@ -145,7 +153,9 @@ def execute(
         if item[0] == "wait":
             e = item[1]
             c = sp.chunk(e.sample, e.sample + 1)
-            return WaitJob(e, np.array(c.pos[0], dtype=float), e.window(settle_m), c)
+            k = wait_index[id(e)]
+            return WaitJob(e, np.array(c.pos[0], dtype=float), e.window(settle_m), c,
+                           None if learned is None else learned.after[k], k)
         _, a, b, s1 = item
         c = sp.chunk(a, b)
         ff = None
@@ -162,7 +172,7 @@ def execute(
                 need[:, 2] += stage.mass.weight_N  # the motor forces carry the hover bias too
                 w += commutation_lag(nominal, pos, need, delay)
             if learned is not None:
-                w += learned[a:b]
+                w += learned.plan[a:b]
             ff = _as_stream("ref_wrench", w, b - a)
         # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not
         # in the worker. ref_vel is unused by the loop; reducer.reduce checks it
@@ -176,14 +186,19 @@ def execute(
         n = res.n_steps
         if isinstance(job, WaitJob):
             c = _rest_block(job.block, n, exposures)
+            if errors is not None and n:
+                after = errors.after[job.index]
+                e = step.ref[:n] - res.measured[:n]
+                after[step.offset:step.offset + n] = e[:max(0, len(after) - step.offset)]
+                if step.final:
+                    waited_at[job.index] = step.offset + n
         else:
             c = job.block.chunk(step.offset, len(job.block))
             if n < len(step.ref):  # a fault: the reducer sees only the samples run
                 _as_stream("ref_vel", c.vel, None)
             c = c.chunk(0, n)
             if errors is not None:
-                a0 = job.a + step.offset
-                errors[a0:a0 + n] = step.ref[:n] - res.measured[:n]
+                _file_plan_error(errors, exposing, waited_at, job.a + step.offset, step.ref[:n] - res.measured[:n])
         if not n:
             return
         t = (g0 + np.arange(n)) * T  # run time: the waits so far shift the plan
@@ -297,6 +312,23 @@ def execute(
         plan_error=errors, feedforward_mode=ff_mode, commutation=commutation,
         plant=None if plant is None else plant.source,
     )
+
+
+def _file_plan_error(errors, exposing, waited_at: dict, a0: int, e: np.ndarray) -> None:
+    """Store the measured error e (n, 6) of plan samples a0 .. in ``errors`` (run.learn.Signal):
+    in its plan, except over the exposure of a site that waited, which goes by period since
+    its move ended (after the periods it waited) into its ``after``."""
+    n = len(e)
+    errors.plan[a0:a0 + n] = e
+    for lo, hi, k in exposing:
+        if hi <= a0 or lo >= a0 + n:
+            continue
+        s0, s1 = max(lo, a0), min(hi, a0 + n)
+        errors.plan[s0:s1] = 0.0
+        if k in waited_at:  # the wait reached in-position (after a timeout nothing is exposed)
+            i0 = waited_at[k] + s0 - lo
+            after = errors.after[k]
+            after[i0:i0 + s1 - s0] = e[s0 - a0:s1 - a0][:max(0, len(after) - i0)]
 
 
 def _rest_block(site_block: Setpoints, n: int, exposures) -> Setpoints:
