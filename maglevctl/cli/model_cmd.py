@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from maglevctl.cli.common import load_stage_or_exit, stage_option
+from maglevctl.cli.common import load_plant_or_exit, load_stage_or_exit, stage_option
 
 
 @click.command("model")
@@ -18,7 +18,10 @@ from maglevctl.cli.common import load_stage_or_exit, stage_option
               help="Skip the nonlinear step simulations; step figures come from the linear 5 kHz loop.")
 @click.option("--noisy", is_flag=True, help="Also run the steps with noise on (the stage's seed).")
 @stage_option
-def model(as_json, plot_path, linear_only, noisy, stage_path):
+@click.option("--plant", "plant_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.toml",
+              help="A true plant apart from the stage (keys on top of --stage): the margins of the stage's "
+                   "controllers on it, beside the nominal loop's.")
+def model(as_json, plot_path, linear_only, noisy, stage_path, plant_path):
     """Put every figure the paper states beside the model's own, computed at run time.
 
     Constants (force constant, force quantum), hover forces, phase currents, coil power
@@ -33,6 +36,7 @@ def model(as_json, plot_path, linear_only, noisy, stage_path):
       maglevctl model --json > model.json
       maglevctl model --plot loops.png
       maglevctl model --stage heavy.toml --json
+      maglevctl model --plant examples/heavy.toml --linear-only
     """
     from maglevctl.physics.loops import LoopError
     from maglevctl.report import model as report
@@ -40,8 +44,9 @@ def model(as_json, plot_path, linear_only, noisy, stage_path):
     if plot_path is not None and not plot_path.lower().endswith(".png"):
         raise click.BadParameter(f"{plot_path!r} does not end in .png", param_hint="--plot")
     stage = load_stage_or_exit(stage_path)
+    plant = load_plant_or_exit(plant_path, stage)
     try:
-        rep = report.build(stage, nonlinear=not linear_only, noisy=noisy)
+        rep = report.build(stage, nonlinear=not linear_only, noisy=noisy, plant=plant)
     except (LoopError, ValueError) as exc:  # e.g. a loop without crossover: the stage cannot be analysed
         click.echo(f"error: stage {stage.source}: {exc}", err=True)
         sys.exit(1)

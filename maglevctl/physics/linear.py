@@ -103,6 +103,8 @@ class LinearLoop:
         m = Model.of(stage)
         p = m if plant is None else Model.of(plant)
         Ad, Bd, coupled = p.zoh(m.period_s, gap_law=False)
+        if plant is not None:  # the controller commands forces of the nominal K_f; the plant's K_f makes them
+            Bd = Bd * (plant.force_law.force_constant_NpA / stage.force_law.force_constant_NpA)
         return cls(m.biquads, Ad, Bd, m.mass, np.array(stage.home.pose, dtype=float),
                    stage.controllers.computation_delay_samples, bool(coupled))
 

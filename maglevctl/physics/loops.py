@@ -105,10 +105,12 @@ def delay_samples(stage: Stage, delay: int | None) -> int:
 
 
 def discrete_loop(stage: Stage, axis: str, delay: int | None = None, source: str | None = None,
-                  controller: controllers.DiscreteLeadLag | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(num, den) in z of L(z) = C(z) P_zoh(z) z^-d.
+                  controller: controllers.DiscreteLeadLag | None = None, gain: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(num, den) in z of L(z) = gain C(z) P_zoh(z) z^-d.
 
-    ``controller`` (a precomputed discrete controller) takes precedence over ``source``.
+    ``controller`` (a precomputed discrete controller) takes precedence over ``source``;
+    ``gain``: the actuator's gain beyond what the controller assumes (a plant whose force
+    constant differs from the nominal: K_f,plant / K_f,nominal).
     """
     ctrl = discrete_controller(stage, axis, source) if controller is None else controller
     cn, cd = ctrl.tf()
@@ -117,7 +119,7 @@ def discrete_loop(stage: Stage, axis: str, delay: int | None = None, source: str
     d = delay_samples(stage, delay)
     if d:
         den = np.concatenate([den, np.zeros(d)])
-    return np.polymul(cn, pn), den
+    return gain * np.polymul(cn, pn), den
 
 
 def s_response(num: np.ndarray, den: np.ndarray):
@@ -256,12 +258,13 @@ def z_to_s(z: np.ndarray, T: float) -> np.ndarray:
 
 
 def discrete_figures(stage: Stage, axis: str, delay: int | None = None, source: str | None = None,
-                     controller: controllers.DiscreteLeadLag | None = None) -> LoopFigures:
-    """Figures of the 5 kHz loop; ``delay``/``source``/``controller`` override the stage's choices."""
+                     controller: controllers.DiscreteLeadLag | None = None, gain: float = 1.0) -> LoopFigures:
+    """Figures of the 5 kHz loop; ``delay``/``source``/``controller`` override the stage's
+    choices; ``gain`` as discrete_loop's."""
     T = stage.sample_period_s
     d = delay_samples(stage, delay)
     ctrl = discrete_controller(stage, axis, source) if controller is None else controller
-    num, den = discrete_loop(stage, axis, d, controller=ctrl)
+    num, den = discrete_loop(stage, axis, d, controller=ctrl, gain=gain)
     w_nyq = math.pi / T
     try:
         wc, pm, gm = margins(z_response(num, den, T), 0.1, 0.999 * w_nyq)

@@ -84,6 +84,8 @@ class ModelReport:
     roots: list[loops.RootRow]
     steps: dict[str, StepRun]
     controllers: dict[str, controllers.DiscreteLeadLag] = field(default_factory=dict)
+    plant: Stage | None = None  # a true plant apart from the stage (--plant)
+    plant_loops: dict[str, loops.LoopFigures] = field(default_factory=dict)  # the stage's controllers on it
 
     def to_json(self) -> dict:
         return to_json(self)
@@ -105,11 +107,13 @@ def _pct(a: float, b: float) -> float:
 # Build
 
 
-def build(stage: Stage, nonlinear: bool = True, noisy: bool = False, step_duration_s: float = 0.3) -> ModelReport:
+def build(stage: Stage, nonlinear: bool = True, noisy: bool = False, step_duration_s: float = 0.3,
+          plant: Stage | None = None) -> ModelReport:
     """Compute the whole report for ``stage``.
 
     nonlinear: run the paper's steps on the full simulator when maglevctl.sim exists;
-    noisy: also run them with noise on (the stage's seed).
+    noisy: also run them with noise on (the stage's seed). plant: a true plant apart from the
+    stage: its 5 kHz loops with the stage's (nominal) controllers are reported beside.
     """
     ctrl = {a: loops.discrete_controller(stage, a) for a in AXES}
     cont = {a: loops.continuous_figures(stage, a) for a in AXES}
@@ -124,7 +128,11 @@ def build(stage: Stage, nonlinear: bool = True, noisy: bool = False, step_durati
     h_paper = hover.hover(stage, stage.force_law.paper_force_constant_NpA)
     roots = loops.root_mapping(stage)
     runs = _steps(stage, ctrl, nonlinear, noisy, step_duration_s)
-    rep = ModelReport(stage, [], h, h_paper, cont, disc, zoh, paper_c, roots, runs, ctrl)
+    mismatch = {}
+    if plant is not None:  # the stage's controllers, the plant's mass, springs and force constant
+        gain = plant.force_law.force_constant_NpA / stage.force_law.force_constant_NpA
+        mismatch = {a: loops.discrete_figures(plant, a, controller=ctrl[a], gain=gain) for a in AXES}
+    rep = ModelReport(stage, [], h, h_paper, cont, disc, zoh, paper_c, roots, runs, ctrl, plant, mismatch)
     rep.figures = _figures(rep)
     return rep
 
@@ -348,6 +356,8 @@ def to_json(r: ModelReport) -> dict:
         if run.error:
             d["nonlinear_error"] = run.error
         out["steps"][a] = d
+    if r.plant is not None:
+        out["plant"] = {"source": r.plant.source, "loops": {a: _loop_json(f) for a, f in r.plant_loops.items()}}
     return _clean(out)
 
 
@@ -435,8 +445,24 @@ def format_table(r: ModelReport) -> str:
         out.append(f"== {GROUP_TITLES.get(g, g)}")
         out.extend(line(row) for row in rows)
     out.append("")
+    out.extend(_plant_lines(r))
     out.extend(_footnotes(r))
     return "\n".join(out) + "\n"
+
+
+def _plant_lines(r: ModelReport) -> list[str]:
+    """The loops of the stage's controllers on a plant that differs from the stage (--plant)."""
+    if r.plant is None:
+        return []
+    out = [f"== The 5 kHz loops with the plant {r.plant.source} (the controllers of {r.stage.source})",
+           f"  {'axis':<6} {'PM deg':>8} {'nominal':>8} {'crossover Hz':>13} {'nominal':>8} {'gain margin':>12}  stable"]
+    for a in AXES:
+        m, n = r.plant_loops[a], r.discrete[a]
+        gm = "-" if m.gain_margin_db is None else f"{m.gain_margin_db:.1f} dB"
+        out.append(f"  {a:<6} {m.phase_margin_deg:8.2f} {n.phase_margin_deg:8.2f} {m.crossover_hz:13.2f} "
+                   f"{n.crossover_hz:8.2f} {gm:>12}  {'yes' if m.stable else 'NO'}")
+    out.append("")
+    return out
 
 
 def _footnotes(r: ModelReport) -> list[str]:

@@ -39,7 +39,9 @@ def has_standstill(r: RunResult) -> bool:
 def standstill_noise(r: RunResult) -> dict | None:
     """rms of the *measured* error over the longest stretch at rest (what the paper's Fig. 10
     shows): its second half, with a cubic trend (the settling tail) removed; ``trend_rms`` is
-    the rms of what was removed about its mean, so the tail's size stays visible."""
+    the rms of what was removed about its mean, so the tail's size stays visible;
+    ``true_rms`` the same of the true error (the platen's own jitter: the disturbance's share,
+    with the loop's response to the sensor noise)."""
     if not has_standstill(r):
         return None
     tail = standstill_tail(r)
@@ -50,8 +52,14 @@ def standstill_noise(r: RunResult) -> dict | None:
     f, P = spectrum(e[:, 0], r.period_s)
     hi = f >= PEAK_FROM_HZ
     t0 = r.standstill.t0_s + (len(r.standstill.err) - len(e)) * r.period_s
+    true = r.standstill.true_err
+    true_rms = None
+    if true is not None:
+        et = detrend(true[len(true) // 2:])
+        true_rms = {a: float(v) for a, v in zip(AXES, np.sqrt(np.mean(et * et, axis=0)))}
     return {"t0_s": t0, "duration_s": len(e) * r.period_s, "line": r.standstill.line,
             "measured_rms": {a: float(rms[i]) for i, a in enumerate(AXES)},
+            "true_rms": true_rms,
             "trend_rms": {a: float(trend_rms[i]) for i, a in enumerate(AXES)},
             # with --ideal the rest is still to 1e-15 m: its "peak" would be rounding noise
             "x_peak_hz": float(f[hi][np.argmax(P[hi])]) if hi.any() and rms[0] > NOISE_FLOOR_M else None}

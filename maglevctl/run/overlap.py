@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from maglevctl.plan.sample import Setpoints
+from maglevctl.sim.noise import CHANNELS
 
 _NO_FF = np.zeros((1, 6))  # what the loop reads without feedforward (Simulator.inputs)
 
@@ -60,7 +61,7 @@ class NoiseStream:
         self._blocks: list[tuple[int, np.ndarray]] = []  # (first run sample, (B, 6) rows)
         self.cursor = 0  # next run sample to hand out
         self._drawn = 0
-        self._zeros = np.zeros((0, 6))
+        self._zeros = np.zeros((0, CHANNELS))
 
     def take(self, n: int) -> np.ndarray:
         """(n, 6) rows for run samples [cursor, cursor + n); C-contiguous."""
@@ -68,7 +69,7 @@ class NoiseStream:
         self.cursor += n
         if not self.on:  # the loop reads no noise rows; Simulator.inputs wants the shape
             if len(self._zeros) < n:
-                self._zeros = np.zeros((max(n, self.block), 6))
+                self._zeros = np.zeros((max(n, self.block), CHANNELS))
             return self._zeros[:n]
         while self._drawn < g0 + n:
             self._blocks.append((self._drawn, self._draw()))

@@ -224,10 +224,13 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     ns = j["standstill_noise"]
     if ns:
         L.append("")
+        tr = ns["true_rms"]
         L.append(f"Standstill noise (measured error at rest, second half, {ns['duration_s']:.3f} s {where_line(ns['line'])};"
                  f" cubic trend removed, x {ns['trend_rms']['x'] * 1e9:.1f} nm rms of settling tail): "
                  f"x {ns['measured_rms']['x'] * 1e9:.2f} nm rms, y {ns['measured_rms']['y'] * 1e9:.2f} nm, "
-                 f"z {ns['measured_rms']['z'] * 1e9:.2f} nm; "
+                 f"z {ns['measured_rms']['z'] * 1e9:.2f} nm measured"
+                 + (f" (true motion x {tr['x'] * 1e9:.2f}, y {tr['y'] * 1e9:.2f}, z {tr['z'] * 1e9:.2f} nm)" if tr else "")
+                 + "; "
                  + (f"x spectrum peak {ns['x_peak_hz']:.0f} Hz above {PEAK_FROM_HZ:.0f} Hz" if ns["x_peak_hz"] is not None
                     else "no spectrum peak (no noise)")
                  + " (paper: 10 nm rms, ~150 Hz)")

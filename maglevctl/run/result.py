@@ -91,12 +91,14 @@ class FaultReport:
 @dataclass(frozen=True)
 class Standstill:
     """The longest stretch at rest: err (n, 6) its measured error (the last 2^15 samples),
-    from t0_s, of ``n`` samples in all, at source ``line``."""
+    from t0_s, of ``n`` samples in all, at source ``line``; true_err (n, 6) the true error of
+    the same samples (the platen's own motion, which the sensors read with their noise)."""
 
     t0_s: float
     n: int
     err: np.ndarray
     line: int
+    true_err: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -222,7 +222,7 @@ def execute(
         if series is not None:
             series.add(t=t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
                        control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
-        best_still, run_still = _track_standstill(best_still, run_still, g0, moving, meas_err, c, T)
+        best_still, run_still = _track_standstill(best_still, run_still, g0, moving, meas_err, c, T, err)
         zoom = _track_zoom(zoom, g0, r.planar_max, r.planar_at, c.pos, res.true[:n])
 
     use_threads = (os.cpu_count() or 1) > 1 if threads is None else bool(threads)
@@ -305,7 +305,7 @@ def execute(
         by_iteration=by_iter, sites=tuple(sites.sites), power=power, faults=tuple(faults),
         trace=trace.arrays() if trace.parts else {},
         standstill=None if best_still is None else Standstill(best_still["t0_s"], best_still["n"], best_still["err"],
-                                                              best_still["line"]),
+                                                              best_still["line"], best_still["true_err"]),
         statements=sp.statements,
         series=series.arrays() if series is not None and series.parts else None,
         zoom=None if zoom is None else Zoom(zoom["emax"], zoom["sample"], zoom["k"], zoom["ref"], zoom["true"]),
@@ -366,21 +366,22 @@ def _track_zoom(best: dict | None, offset: int, emax: float, k: int, ref, true) 
             "ref": np.array(ref[lo:hi, :2]), "true": np.array(true[lo:hi, :2])}
 
 
-def _track_standstill(best, run, offset, moving, meas_err, block, T, flush=False):
-    """Keep the longest stretch at rest (setpoint velocity zero) for the noise spectrum.
+def _track_standstill(best, run, offset, moving, meas_err, block, T, true_err=None, flush=False):
+    """Keep the longest stretch at rest (setpoint velocity zero) for the noise spectrum: its
+    measured error and, beside it, its true error (the platen's own motion).
 
     ``run`` is the still stretch still open at the end of the previous chunk, as
-    ``{"start": sample, "n": samples, "blocks": [err blocks]}`` (or None); a moving sample
-    closes it. The last SPECTRUM_MAX samples of a stretch are kept.
+    ``{"start": sample, "n": samples, "blocks": [(n, 12) blocks: measured | true]}`` (or
+    None); a moving sample closes it. The last SPECTRUM_MAX samples of a stretch are kept.
     """
 
     def close(run, best):
         if run is None:
             return best
         if best is None or run["n"] > best["n"]:
-            err = np.concatenate(run["blocks"])[-SPECTRUM_MAX:]
-            k0 = run["start"] + run["n"] - len(err)
-            best = {"t0_s": k0 * T, "n": run["n"], "err": err, "line": run["line"]}
+            both = np.concatenate(run["blocks"])[-SPECTRUM_MAX:]
+            k0 = run["start"] + run["n"] - len(both)
+            best = {"t0_s": k0 * T, "n": run["n"], "err": both[:, :6], "true_err": both[:, 6:], "line": run["line"]}
         return best
 
     if flush:
@@ -394,7 +395,8 @@ def _track_standstill(best, run, offset, moving, meas_err, block, T, flush=False
         if run is None:
             run = {"start": offset + int(s), "n": 0, "blocks": [], "line": int(block.line[s])}
         # keep the stretch's tail: its start still carries the settling of the last move
-        run["blocks"].append(meas_err[s:e][-SPECTRUM_MAX:].copy())  # not a view: chunks must be freed
+        # not a view: chunks must be freed
+        run["blocks"].append(np.hstack([meas_err[s:e][-SPECTRUM_MAX:], true_err[s:e][-SPECTRUM_MAX:]]))
         while sum(len(x) for x in run["blocks"]) - len(run["blocks"][0]) >= SPECTRUM_MAX:
             run["blocks"].pop(0)
         run["n"] += int(e - s)

@@ -326,10 +326,11 @@ def drive(d, o, demand, pi, st, summ):
 
 
 @njit(inline="always", cache=CACHE)
-def force(p, o, pose, ph, comm, u, f):
+def force(p, o, pose, ph, comm, dist, u, f):
     """5. f (6,): the modal wrench less the weight that phase currents ph (9,), commutated at
-    ``comm``, produce at the true pose (6,); u (6,) the motor forces [f_Ay, f_By, f_Cx, f_Az,
-    f_Bz, f_Cz]. The true angle is the commutated one plus the small angle moved since."""
+    ``comm``, produce at the true pose (6,), plus the disturbance dist (6,) from outside the
+    loop; u (6,) the motor forces [f_Ay, f_By, f_Cx, f_Az, f_Bz, f_Cz]. The true angle is the
+    commutated one plus the small angle moved since."""
     sphi_t, cphi_t = sincos(pose[5])
     for k in range(3):
         ia = p.clarke[0, 0] * ph[3 * k] + p.clarke[0, 1] * ph[3 * k + 1] + p.clarke[0, 2] * ph[3 * k + 2]
@@ -354,6 +355,9 @@ def force(p, o, pose, ph, comm, u, f):
     for i in (2, 3, 4):
         f[i] = T[i, 3] * u[3] + T[i, 4] * u[4] + T[i, 5] * u[5]
     f[2] -= p.weight_N
+    if o.disturbance:
+        for i in range(6):
+            f[i] += dist[i]
 
 
 @njit(inline="always", cache=CACHE)
@@ -467,6 +471,8 @@ def run(ref, ff, noise, params, state, line, trace, summary, fault, ipw, ips):
     measurement noise of each period in pose space (noise.draw_block; not read without noise,
     and may then have no rows). trace: a Trace of arrays with one row per recorded period;
     summary (1,) records.SUMMARY accumulates; fault (1,) records.FAULT is written on a fault.
+    noise (n, 12): columns 0-5 the sensor noise in pose space, 6-11 the force disturbance on
+    the platen (N, N m) (sim/noise.py; not read with neither on, and may then have no rows).
     ipw (6,) and ips (3,) int64: the in-position stop (module docstring; ips[0] = 0: off).
     Returns the number of periods completed (== n unless a fault or the in-position stop
     ended the run).
@@ -479,7 +485,7 @@ def run(ref, ff, noise, params, state, line, trace, summary, fault, ipw, ips):
     n = ref.shape[0]
     nslot = line.shape[0]
     wk = np.zeros(1, WORK)[0]
-    pose, tp, meas, nz, rd = wk.pose, wk.true_pose, wk.meas, wk.noise, wk.readings
+    pose, tp, meas, nz, rd, dist = wk.pose, wk.true_pose, wk.meas, wk.noise, wk.readings, wk.dist
     w, u, f, xn, ph = wk.wrench, wk.u, wk.f, wk.x_next, wk.phase
     g = st.step
     slot = g % nslot  # ring slot written this period
@@ -501,6 +507,9 @@ def run(ref, ff, noise, params, state, line, trace, summary, fault, ipw, ips):
         if o.noise:
             for i in range(6):
                 nz[i] = noise[n_i, i]
+        if o.disturbance:
+            for i in range(6):
+                dist[i] = noise[n_i, 6 + i]
         vfault = sense(s, c, o, pose, nz, meas, rd)
         tf, tval, tlim = travel(params[0].travel, pose, meas)
         if tf >= 0:
@@ -531,7 +540,7 @@ def run(ref, ff, noise, params, state, line, trace, summary, fault, ipw, ips):
             # bias the commutation by half a step of motion (tests/test_sim_substeps.py)
             for i in range(6):
                 pose[i] = p.home[i] + x[i] + p.half_step_s * x[6 + i]
-            force(p, o, pose, ph, applied.comm, u, f)
+            force(p, o, pose, ph, applied.comm, dist, u, f)
             plant_step(p, x, f, xn)
         # ---- 7. power ----------------------------------------------------------------------
         pm0 = motor_power(R, ph, 0)

@@ -22,7 +22,9 @@ def _arrays(rows, shapes) -> tuple[np.ndarray, ...]:
     return tuple(np.empty((int(r), *sh)) for r, sh in zip(rows, shapes))
 
 
-_NO_NOISE = np.zeros((0, 6))  # the kernel reads no noise rows when the noise is off
+from maglevctl.sim.noise import CHANNELS
+
+_NO_NOISE = np.zeros((0, CHANNELS))  # the kernel reads no noise rows when the noise is off
 _NO_FF = np.zeros((1, 6))  # nor feedforward rows without feedforward
 _NO_WINDOW = np.full(6, np.inf)
 
@@ -129,7 +131,8 @@ class Simulator:
         if int(buffer_samples) != buffer_samples or buffer_samples < 0:
             raise ValueError(f"buffer_samples must be a count >= 0, got {buffer_samples!r}")
         self.buffer_samples = int(buffer_samples)
-        self._noise_on = bool(self.params.options["noise"])
+        # the sensor noise and the disturbance come in one block (sim/noise.py: CHANNELS)
+        self._noise_on = bool(self.params.options["noise"] or self.params.options["disturbance"])
         self._noise_drawn = 0  # periods of noise drawn so far (>= self.step)
         if record not in ("all", "pose"):
             raise ValueError(f"record must be 'all' or 'pose', got {record!r}")
@@ -143,13 +146,14 @@ class Simulator:
         return self.state.step
 
     def draw_noise(self, n: int, out: np.ndarray | None = None) -> np.ndarray:
-        """(n, 6) the measurement noise of the next n periods not yet drawn (m, rad, in pose
-        space; zeros without noise), into ``out`` (n, 6) float64 when given. Pass the
+        """(n, CHANNELS) the sensor noise (m, rad, in pose space) and the force disturbance (N,
+        N m) of the next n periods not yet drawn (zeros without them), into ``out`` (n,
+        CHANNELS) float64 when given. Pass the
         blocks to ``run`` in the order drawn."""
         n = int(n)
         if out is None:
-            out = np.empty((n, 6))
-        elif out.shape != (n, 6) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            out = np.empty((n, CHANNELS))
+        elif out.shape != (n, CHANNELS) or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise ValueError(f"out must be a C-contiguous float64 ({n}, 6) array, got {out.shape}")
         if self._noise_on:
             draw_block(self.state.rng, self.state.ar, out, *self.params.noise)
@@ -193,8 +197,8 @@ class Simulator:
             self._noise_drawn = g0 + n
         else:
             nzs = np.asarray(noise)
-            if nzs.shape != (n, 6) or nzs.dtype != np.float64 or not nzs.flags.c_contiguous:
-                raise ValueError(f"noise must be a C-contiguous float64 ({n}, 6) block from draw_noise, got {nzs.shape}")
+            if nzs.shape != (n, CHANNELS) or nzs.dtype != np.float64 or not nzs.flags.c_contiguous:
+                raise ValueError(f"noise must be a C-contiguous float64 ({n}, {CHANNELS}) block from draw_noise, got {nzs.shape}")
         return ref, ff, nzs
 
     def advance(self, inputs: tuple, in_position: InPosition | None = None) -> SimResult:

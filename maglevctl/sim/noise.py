@@ -170,25 +170,29 @@ def fill_normal(state, out, ki, wi, fi):
     state[0], state[1], state[2], state[3] = s0, s1, s2, s3
 
 
+CHANNELS = 12
+"""Columns of a noise block: 0-5 the sensor noise in pose space (m, rad; AXES order), 6-11
+the force disturbance on the platen (N, N m; AXES order)."""
+
+
 @njit(cache=True, nogil=True)
 def draw_block(rng, ar, out, gn, phi1, phi2, sv, b1, b2, ki, wi, fi):
-    """Fill ``out`` (n, 6) with the next n periods of measurement noise in pose space.
+    """Fill ``out`` (n, CHANNELS) with the next n periods of sensor noise and disturbance.
 
-    Per period and axis i (AXES order): one unit variate v through the ARMA(2, 2) filter
-    (direct form II transposed, state ar (6, 2)), y = ar[i, 0] + sv v, scaled by gn[i] (m or
-    rad). rng (4,) uint64 and ar are advanced in place, so consecutive blocks continue one
-    stream. The noise does not depend on the loop's state, so it is drawn apart from the
-    loop (kernel.run reads ``out``) and may be drawn ahead while the loop runs (run.runner).
+    Per period and channel i: one unit variate v through channel i's ARMA(2, 2) filter (direct
+    form II transposed, state ar (CHANNELS, 2)), y = ar[i, 0] + sv[i] v, scaled by gn[i].
+    gn, phi1, phi2, sv, b1, b2 (CHANNELS,) per channel. rng (4,) uint64 and ar are advanced in
+    place, so consecutive blocks continue one stream. The noise does not depend on the loop's
+    state, so it is drawn apart from the loop (kernel.run reads ``out``) and may be drawn
+    ahead while the loop runs (run.runner).
     """
-    svb1 = sv * b1
-    svb2 = sv * b2
     s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
     for k in range(out.shape[0]):
-        for i in range(6):
+        for i in range(gn.shape[0]):
             ev, s0, s1, s2, s3 = gauss(s0, s1, s2, s3, ki, wi, fi)
-            y = ar[i, 0] + sv * ev
-            ar[i, 0] = phi1 * y + svb1 * ev + ar[i, 1]
-            ar[i, 1] = phi2 * y + svb2 * ev
+            y = ar[i, 0] + sv[i] * ev
+            ar[i, 0] = phi1[i] * y + sv[i] * b1[i] * ev + ar[i, 1]
+            ar[i, 1] = phi2[i] * y + sv[i] * b2[i] * ev
             out[k, i] = gn[i] * y
     rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
 
@@ -255,10 +259,44 @@ def innovations(phi1: float, phi2: float, c: float, f: float) -> tuple[float, fl
 
 
 def noise_model(stage: Stage) -> NoiseModel:
+    """The sensor noise (stage.noise), in pose space (m, rad)."""
     n = stage.noise
+    return _model(np.array([n.lateral_rms_m, n.lateral_rms_m, n.vertical_rms_m,
+                            n.angular_rms_rad, n.angular_rms_rad, n.angular_rms_rad]), n, stage.sample_period_s)
+
+
+def disturbance_model(stage: Stage) -> NoiseModel:
+    """The force disturbance on the platen (stage.disturbance), per axis (N, N m): a resonance
+    at peak_hz with a double zero at DC, y = sv (1 - q^-1)^2 / (1 - phi1 q^-1 - phi2 q^-2) v,
+    normalised to unit variance from its stationary covariance: a force that goes with the
+    acceleration of a vibrating floor (the second derivative of its displacement). Without
+    the zeros the process sensitivity, which peaks at the loop's crossover near 20 Hz, would
+    put most of the platen's motion there instead of at 150 Hz (docs/model.md)."""
+    d = stage.disturbance
     T = stage.sample_period_s
-    sigma = np.array([n.lateral_rms_m, n.lateral_rms_m, n.vertical_rms_m,
-                      n.angular_rms_rad, n.angular_rms_rad, n.angular_rms_rad])
+    sigma = np.array([d.lateral_N, d.lateral_N, d.vertical_N, d.angular_Nm, d.angular_Nm, d.angular_Nm])
+    w0 = 2.0 * math.pi * d.peak_hz
+    r = math.exp(-w0 * T / (2.0 * d.quality))
+    phi1, phi2 = 2.0 * r * math.cos(w0 * T), -r * r
+    unit = NoiseModel(sigma=sigma, g_nb=sigma, g_w=np.zeros(6), phi1=phi1, phi2=phi2, c=1.0, rho1=0.0,
+                      b1=-2.0, b2=1.0, sv=1.0)
+    var = autocovariance(unit, 1)[0]
+    return NoiseModel(sigma=sigma, g_nb=sigma, g_w=np.zeros(6), phi1=phi1, phi2=phi2, c=1.0, rho1=0.0,
+                      b1=-2.0, b2=1.0, sv=1.0 / math.sqrt(var))
+
+
+def channels(stage: Stage) -> tuple:
+    """draw_block's per-channel arguments (gn, phi1, phi2, sv, b1, b2), each (CHANNELS,):
+    the sensor noise's six channels, then the disturbance's."""
+    out = []
+    models = (noise_model(stage), disturbance_model(stage))
+    for name in ("sigma", "phi1", "phi2", "sv", "b1", "b2"):
+        out.append(np.concatenate([np.broadcast_to(np.asarray(getattr(m, name), dtype=float), (6,)) for m in models]))
+    return tuple(np.ascontiguousarray(a) for a in out)
+
+
+def _model(sigma: np.ndarray, n, T: float) -> NoiseModel:
+    """The model of rms ``sigma`` (6,) with the spectrum of ``n`` (peak_hz, quality, white_fraction)."""
     w0 = 2.0 * math.pi * n.peak_hz
     r = math.exp(-w0 * T / (2.0 * n.quality))
     phi1 = 2.0 * r * math.cos(w0 * T)
@@ -299,11 +337,15 @@ def stationary_covariance(model: NoiseModel) -> np.ndarray:
     return np.linalg.solve(np.eye(4) - np.kron(F, F), np.outer(G, G).ravel()).reshape(2, 2)
 
 
-def stationary_start(model: NoiseModel, rng: np.random.Generator) -> np.ndarray:
-    """(6, 2) filter state per axis drawn from its stationary law (unit-variance output).
+def stationary_start(stage: Stage, rng: np.random.Generator) -> np.ndarray:
+    """(CHANNELS, 2) filter state per channel drawn from its stationary law (unit-variance
+    output): the sensor noise's six, then the disturbance's.
 
     Drawn from a numpy Generator on a second SeedSequence branch of the seed, so the kernel's
     own stream starts untouched and no extra numba function loads at start-up.
     """
-    L = np.linalg.cholesky(stationary_covariance(model))
-    return np.ascontiguousarray(rng.standard_normal((6, 2)) @ L.T)
+    parts = []
+    for model in (noise_model(stage), disturbance_model(stage)):
+        L = np.linalg.cholesky(stationary_covariance(model))
+        parts.append(rng.standard_normal((6, 2)) @ L.T)
+    return np.ascontiguousarray(np.vstack(parts))

@@ -17,7 +17,7 @@ import numpy as np
 from maglevctl.physics.model import Model
 from maglevctl.physics.motor import commutation_angles, phase_currents_for_wrench
 from maglevctl.sim import records as R
-from maglevctl.sim.noise import noise_model, seed_state, stationary_start, ziggurat_tables
+from maglevctl.sim.noise import channels, disturbance_model, noise_model, seed_state, stationary_start, ziggurat_tables
 from maglevctl.stage.description import Stage
 
 
@@ -138,13 +138,14 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     true = nominal if plant is None else Model.of(plant)
     real = true.stage
     se, lim = real.sensors, stage.limits
-    nm = noise_model(real)
+    nm, dm = noise_model(real), disturbance_model(real)
     ideal = mode.ideal or mode.linear
     quantise_sensors = not ideal and (se.interferometer_resolution_m > 0 or se.vertical_resolution_m > 0)
     if quantise_sensors and (se.interferometer_resolution_m <= 0 or se.vertical_resolution_m <= 0):
         raise ValueError("sensor resolutions must both be positive to quantise (or both zero)")
     options = R.record(
-        R.OPTIONS, noise=not ideal and bool(np.any(nm.sigma > 0)), quantise_sensors=quantise_sensors,
+        R.OPTIONS, noise=not ideal and bool(np.any(nm.sigma > 0)), disturbance=not ideal and bool(np.any(dm.sigma > 0)),
+        quantise_sensors=quantise_sensors,
         quantise_dac=not ideal, gap_law=real.force_law.gap_dependence and not mode.linear,
         commutation_error=not mode.linear, saturation=not mode.linear, feedforward=feedforward,
         commutation_predicted=commutation == "predicted",
@@ -157,7 +158,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
         options=options)
     params.setflags(write=False)
     ki, wi, fi = ziggurat_tables()
-    noise = (nm.sigma.copy(), nm.phi1, nm.phi2, nm.sv, nm.b1, nm.b2, ki, wi, fi)
+    noise = (*channels(real), ki, wi, fi)
     return KernelParams(params=params, noise=noise)
 
 
@@ -203,5 +204,5 @@ def initial_state(stage: Stage, p: KernelParams, initial_pose: np.ndarray, seed:
                      e_hist=np.zeros((6, 2)), u_hist=np.zeros((6, 2)), comm=comm, meas_prev=pose.copy(),
                      clipped=np.zeros(9, dtype=np.int64), step=0)
     rng = seed_state(seed)
-    ar = stationary_start(noise_model(plant or stage), np.random.default_rng(np.random.SeedSequence([int(seed), 1])))
+    ar = stationary_start(plant or stage, np.random.default_rng(np.random.SeedSequence([int(seed), 1])))
     return LoopState(state=state, line=line, rng=rng, ar=ar)

@@ -77,7 +77,9 @@ SENSORS = np.dtype([
 TRAVEL = np.dtype([("x_min", F8), ("x_max", F8), ("y_min", F8), ("y_max", F8)], align=True)
 
 OPTIONS = np.dtype([
-    ("noise", np.bool_), ("quantise_sensors", np.bool_), ("quantise_dac", np.bool_),
+    ("noise", np.bool_),  # sensor noise (noise columns 0-5)
+    ("disturbance", np.bool_),  # force on the platen from outside the loop (noise columns 6-11)
+    ("quantise_sensors", np.bool_), ("quantise_dac", np.bool_),
     ("gap_law", np.bool_),  # the force carries e^(-gamma1 dgap)
     ("commutation_error", np.bool_),  # the force acts at the true angle, not the commutated one
     ("saturation", np.bool_),  # clip at max_current (and count it)
@@ -131,6 +133,7 @@ WORK = np.dtype([
     ("true_pose", F8, (6,)),  # the true pose at the sample instant, for the summaries and the trace
     ("meas", F8, (6,)),  # the measured pose
     ("noise", F8, (6,)),  # this period's measurement noise in pose space
+    ("dist", F8, (6,)),  # this period's force disturbance (N, N m)
     ("readings", F8, (3,)),  # sensor readings
     ("wrench", F8, (6,)),  # the controller's modal wrench command
     ("u", F8, (6,)),  # motor forces [f_Ay, f_By, f_Cx, f_Az, f_Bz, f_Cz]

@@ -138,6 +138,18 @@ class Noise:
 
 
 @dataclass(frozen=True, slots=True)
+class Disturbance:
+    """Force on the platen from outside the loop (the floor, the power cables): per axis a
+    seeded band-limited process, like the sensor noise (sim/noise.py), in N and N m."""
+
+    lateral_N: float
+    vertical_N: float
+    angular_Nm: float
+    peak_hz: float
+    quality: float
+
+
+@dataclass(frozen=True, slots=True)
 class LeadLag:
     """C(s) = gain (s + zero)/(s + pole) (s + integrator_zero)/s; paper_* are eq. 22/24 form."""
 
@@ -158,6 +170,7 @@ class LeadLag:
 @dataclass(frozen=True, slots=True)
 class Controllers:
     discretisation: str
+    commutation: str
     computation_delay_samples: int
     sample_period_s: float
     x: LeadLag
@@ -215,6 +228,7 @@ class Stage:
     springs: Springs
     sensors: Sensors
     noise: Noise
+    disturbance: Disturbance
     controllers: Controllers
     limits: Limits
     home: Home
@@ -424,6 +438,13 @@ def _validate(s: Stage, where: str) -> None:
     need(n.peak_hz > 0, "noise.peak_hz", f"must be positive, got {n.peak_hz}")
     need(n.quality > 0.5, "noise.quality", f"must be above 0.5, got {n.quality}")
     need(0 <= n.white_fraction <= 1, "noise.white_fraction", f"must be in [0, 1], got {n.white_fraction}")
+    d = s.disturbance
+    for key in ("lateral_N", "vertical_N", "angular_Nm"):
+        need(getattr(d, key) >= 0, f"disturbance.{key}", f"must not be negative, got {getattr(d, key)}")
+    need(d.peak_hz > 0, "disturbance.peak_hz", f"must be positive, got {d.peak_hz}")
+    need(d.quality > 0.5, "disturbance.quality", f"must be above 0.5, got {d.quality}")
+    need(s.controllers.commutation in ("measured", "predicted"), "controllers.commutation",
+         f"must be \"measured\" or \"predicted\", got {s.controllers.commutation!r}")
     ct = s.controllers
     need(ct.discretisation in ("matched", "paper"), "controllers.discretisation",
          f"must be \"matched\" or \"paper\", got {ct.discretisation!r}")
