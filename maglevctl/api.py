@@ -65,17 +65,23 @@ def load(source: str | Path, stage):
 
 
 def run_program(source: str | Path, stage=None, *, seed: int | None = None, ideal: bool = False,
-                feedforward: bool = False, settle_m: float = DEFAULT_WINDOW_M, save_every: int | None = None,
-                progress=None, threads: bool | None = None) -> ProgramRun:
+                feedforward: bool | str = False, settle_m: float = DEFAULT_WINDOW_M, save_every: int | None = None,
+                progress=None, threads: bool | None = None, plant=None, commutation: str | None = None,
+                learned=None) -> ProgramRun:
     """Compile, check and run ``source`` (a program file, or a stream .npz from ``compile``)
     on ``stage`` (default: the built-in paper stage), starting levitated at rest at the
-    stream's first pose. Options as ``maglevctl run``'s; ``save_every`` keeps the time series
-    (``result.series``). Raises DiagnosticError when the program does not pass its check."""
+    stream's first pose. Options as ``maglevctl run``'s: ``feedforward`` False, "ma" or
+    "full" (True); ``plant`` a Stage the simulator integrates in place of ``stage`` (the
+    controller and the feedforward keep ``stage``'s); ``commutation`` "measured" or
+    "predicted"; ``learned`` a run.learn.Signal of this stream. ``save_every`` keeps the time
+    series (``result.series``). Raises DiagnosticError when the program does not pass its
+    check."""
     from maglevctl.run.runner import execute
     from maglevctl.stage import load_stage
 
     stage = load_stage() if stage is None else stage
     b, stream, warnings = load(source, stage)
     result = execute(stage, stream, seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m,
-                     save_every=save_every, progress=progress, threads=threads)
+                     save_every=save_every, progress=progress, threads=threads, plant=plant,
+                     commutation=commutation, learned=learned)
     return ProgramRun(str(source), stage, b, stream, result, warnings)
