@@ -17,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Iterable, Literal
 
+from maglevctl.text import escape, split_lines
+
 Severity = Literal["error", "warning", "note"]
 
 
@@ -82,26 +84,71 @@ class Sink:
             raise DiagnosticError(self.items)
 
 
+SHOWN_COLUMNS = 120
+"""A longer source line is shown as this many characters around the caret, cut with '...':
+every diagnostic prints in bounded space, however long its line."""
+
+
 def render(diag: Diagnostic, sources: dict[str, str] | None = None) -> str:
-    """Text of one diagnostic; ``sources`` maps file name to its text for the caret line."""
-    s = diag.span
-    head = f"{s.file}:{s.line}:{s.col}: " if s else ""
-    out = [f"{head}{diag.severity}[{diag.code}]: {diag.message}"]
-    text = sources.get(s.file) if (s and sources) else None
-    if s and text is not None:
-        lines = text.splitlines()
-        if 1 <= s.line <= len(lines):
-            src = lines[s.line - 1].expandtabs(1)
-            gutter = f"{s.line:>5} | "
-            out.append(gutter + src)
-            end = s.end_col if (s.end_col and (s.end_line in (None, s.line))) else None
-            width = max(1, (end - s.col) if end else 1)
-            width = min(width, max(1, len(src) - s.col + 1))
-            out.append(" " * (len(gutter) - 2) + "| " + " " * (s.col - 1) + "^" * width)
-    for n in diag.notes:
-        out.append(f"  = note: {n}")
+    """Text of one diagnostic; ``sources`` maps file name to its text for the caret line.
+
+    Everything that comes from the user (file name, message, source line) is escaped
+    (maglevctl.text.escape), so no diagnostic spans more lines than it means to.
+    """
+    return _render(diag, _Lines(sources))
+
+
+def render_all(diags: Iterable[Diagnostic], sources: dict[str, str] | None = None, limit: int | None = None) -> str:
+    """Text of every diagnostic (at most ``limit``, then a line that counts the rest).
+
+    Each source is split into lines once, so the cost is linear in the diagnostics and the
+    source, not their product.
+    """
+    lines = _Lines(sources)
+    diags = list(diags)
+    shown = diags if limit is None else diags[:limit]
+    out = [_render(d, lines) for d in shown]
+    if len(diags) > len(shown):
+        out.append(f"... and {len(diags) - len(shown)} more diagnostics, not shown")
     return "\n".join(out)
 
 
-def render_all(diags: Iterable[Diagnostic], sources: dict[str, str] | None = None) -> str:
-    return "\n".join(render(d, sources) for d in diags)
+class _Lines:
+    """file name -> its lines (text.split_lines), split on first use."""
+
+    def __init__(self, sources: dict[str, str] | None):
+        self.sources, self.split = sources or {}, {}
+
+    def get(self, file: str, line: int) -> str | None:
+        if file not in self.split:
+            text = self.sources.get(file)
+            self.split[file] = None if text is None else split_lines(text)
+        lines = self.split[file]
+        return lines[line - 1] if lines is not None and 1 <= line <= len(lines) else None
+
+
+def _render(diag: Diagnostic, lines: _Lines) -> str:
+    s = diag.span
+    head = f"{escape(s.file)}:{s.line}:{s.col}: " if s else ""
+    out = [f"{head}{diag.severity}[{diag.code}]: {escape(diag.message)}"]
+    raw = lines.get(s.file, s.line) if s and s.line is not None else None
+    if raw is not None:
+        raw = raw.expandtabs(1)  # a tab is one column, as the parser counts it
+        end = s.end_col if (s.end_col and (s.end_line in (None, s.line))) else None
+        # columns in the escaped line: each character is as wide as its escape
+        c0 = len(escape(raw[:s.col - 1]))
+        c1 = len(escape(raw[:max(s.col, end or 0) - 1])) if end else c0 + 1
+        src = escape(raw)
+        width = min(max(1, c1 - c0), max(1, len(src) - c0))
+        if len(src) > SHOWN_COLUMNS:
+            a = max(0, min(c0 - SHOWN_COLUMNS // 3, len(src) - SHOWN_COLUMNS))
+            cut = src[a:a + SHOWN_COLUMNS]
+            src = ("..." if a else "") + cut + ("..." if a + SHOWN_COLUMNS < len(src) else "")
+            c0 = c0 - a + (3 if a else 0)
+            width = max(1, min(width, SHOWN_COLUMNS - (c0 - (3 if a else 0))))
+        gutter = f"{s.line:>5} | "
+        out.append(gutter + src)
+        out.append(" " * (len(gutter) - 2) + "| " + " " * c0 + "^" * width)
+    for n in diag.notes:
+        out.append(f"  = note: {escape(n)}")
+    return "\n".join(out)

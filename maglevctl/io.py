@@ -1,4 +1,5 @@
-"""Atomic file output: write to a temporary file beside the target, then rename."""
+"""Files in and out: reads with a size cap (read_capped); atomic output (write to a temporary
+file beside the target, then rename)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,32 @@ import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
+
+from maglevctl.text import escape
+
+
+class InputTooLarge(ValueError):
+    """An input file is longer than its cap; the message names the file and the cap."""
+
+
+def read_capped(path: str | os.PathLike, cap: int, what: str, name: str | None = None) -> bytes:
+    """The bytes of the file at ``path``; InputTooLarge when it holds more than ``cap`` bytes.
+
+    Never reads more than ``cap + 1`` bytes, so a device or a FIFO that never ends costs at
+    most the cap. ``what`` names the kind of file in the message ("program", "site file"),
+    ``name`` the file (default ``path``).
+    """
+    with open(path, "rb") as fh:
+        data = fh.read(cap + 1)
+    if len(data) > cap:
+        shown = escape(str(path) if name is None else name)
+        raise InputTooLarge(f"{what} '{shown}' is larger than the {_size(cap)} cap for {what}s")
+    return data
+
+
+def _size(n: int) -> str:
+    return f"{n / 1e6:g} MB ({n:,} bytes)" if n >= 1_000_000 else f"{n:,}-byte"
+
 
 
 @contextmanager

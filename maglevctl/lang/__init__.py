@@ -17,8 +17,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
+from maglevctl.io import InputTooLarge, read_capped
 from maglevctl.lang.lower import lower, lower_partial
 from maglevctl.lang.parser import parse, parse_partial
+from maglevctl.text import line_col
 
 __all__ = ["parse", "lower", "load_program", "compile_text"]
 
@@ -33,6 +35,10 @@ def compile_text(text: str, file: str, stage, base_dir: Path | None = None):
     return lower_partial(program, stage, base_dir=base_dir, prior=syntax)
 
 
+MAX_PROGRAM_BYTES = 8_000_000
+"""Longest program file read (docs/language.md, caps); /dev/zero stops here too."""
+
+
 def load_program(path, stage):
     """Read and compile the program file at ``path``; CSV paths in it are relative to it."""
     path = Path(path)
@@ -40,17 +46,21 @@ def load_program(path, stage):
     try:
         if path.is_dir():
             raise IsADirectoryError(21, "is a directory")
-        text = path.read_text(encoding="utf-8").removeprefix("\ufeff")  # a BOM from Windows editors
+        data = read_capped(path, MAX_PROGRAM_BYTES, "program")
+        text = data.decode("utf-8").removeprefix("\ufeff")  # a BOM from Windows editors
+    except InputTooLarge as exc:
+        _fail(name, str(exc), code="E-too-large")
     except UnicodeDecodeError as exc:
-        head = exc.object[:exc.start]  # the bytes before the bad one: its line and column
-        line, col = head.count(b"\n") + 1, exc.start - (head.rfind(b"\n") + 1) + 1
+        # the line and column of the bad byte, lines ended as the parser ends them
+        head = exc.object[:exc.start].decode("utf-8")
+        line, col = line_col(head, len(head))
         _fail(name, f"cannot read program '{name}': not UTF-8 text (byte {exc.start})", line, col)
     except OSError as exc:
         _fail(name, f"cannot read program '{name}': {exc.strerror or exc}")
     return compile_text(text, name, stage, base_dir=path.parent)
 
 
-def _fail(name: str, message: str, line: int = 1, col: int = 1):
-    err = DiagnosticError([Diagnostic("error", "E-file", message, Span(name, line, col))])
+def _fail(name: str, message: str, line: int = 1, col: int = 1, code: str = "E-file"):
+    err = DiagnosticError([Diagnostic("error", code, message, Span(name, line, col))])
     err.sources = {}  # type: ignore[attr-defined]
     raise err

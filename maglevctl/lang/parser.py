@@ -22,6 +22,7 @@ from pathlib import Path
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
 from maglevctl.io import atomic_path
 from maglevctl.lang import ast
+from maglevctl.text import split_lines
 from maglevctl.units import DIMENSIONLESS, UnitError, parse_unit
 
 MAX_DEPTH = 8
@@ -108,7 +109,7 @@ def parse_partial(text: str, file: str) -> tuple[ast.Program, list[Diagnostic]]:
     diags: list[Diagnostic] = []
     broken: set[str] = set()
     stack: list[_Block] = [_Block(None)]
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(split_lines(text), start=1):
         code = _strip_comment(line)
         if not code.strip():
             continue

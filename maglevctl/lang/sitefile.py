@@ -13,8 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from maglevctl.diagnostics import Diagnostic, Span
+from maglevctl.io import InputTooLarge, read_capped
+from maglevctl.text import split_lines
 
 MAX_SITE_FILE_BYTES = 20_000_000
+"""Longest site file read (docs/language.md, caps), whatever its st_size says."""
 REQUIRED = ("x_mm", "y_mm")
 OPTIONAL = ("col", "row")
 
@@ -56,21 +59,19 @@ def read_sites(path: Path, display: str) -> SiteFile:
         if path.is_dir():
             bad("E-file", f"cannot read site file '{display}': it is a directory")
             return out
-        size = path.stat().st_size
-        if size > MAX_SITE_FILE_BYTES:
-            bad("E-too-large", f"site file '{display}' is {size:,} bytes; the limit is {MAX_SITE_FILE_BYTES:,}")
-            return out
-        text = path.read_text(encoding="utf-8-sig")
+        text = read_capped(path, MAX_SITE_FILE_BYTES, "site file", display).decode("utf-8-sig")
+    except InputTooLarge as exc:
+        bad("E-too-large", str(exc))
+        return out
     except UnicodeDecodeError as exc:
         bad("E-file", f"cannot read site file '{display}': not UTF-8 text (byte {exc.start})")
         return out
     except OSError as exc:
         bad("E-file", f"cannot read site file '{display}': {exc.strerror or exc}")
         return out
-    out.text = text
     header: dict[str, int] | None = None
     ncols = 0
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(split_lines(text), start=1):
         if not line.strip() or line.lstrip().startswith("#"):
             continue
         fields, starts = _split(line)
@@ -83,11 +84,12 @@ def read_sites(path: Path, display: str) -> SiteFile:
                         starts[i] + 1 + len(fields[i]))
                 header.setdefault(n, i)
             missing = [c for c in REQUIRED if c not in header]
-            if missing:
+            if missing:  # not a site list: nothing of the file is echoed (it may be /etc/shadow)
                 bad("E-file", "missing column" + ("s " if len(missing) > 1 else " ")
-                    + ", ".join(f"'{m}'" for m in missing) + f"; the header must name col,row,x_mm,y_mm "
-                    f"(col and row optional), got: {line.strip()}", lineno, 1, len(line) + 1)
+                    + ", ".join(f"'{m}'" for m in missing) + " in the header; the header must name "
+                    "col,row,x_mm,y_mm (col and row optional)", lineno, 1, 2)
                 return out
+            out.text = text  # a site list: its lines may be shown under its diagnostics
             continue
         if len(fields) != ncols:
             bad("E-file", f"this row has {len(fields)} field{'s' if len(fields) != 1 else ''}, the header has {ncols}",
