@@ -42,7 +42,7 @@ def test_model_plot(tmp_path):
 def test_model_bad_plot_name_is_a_usage_error(tmp_path):
     r = run("--plot", str(tmp_path / "m.txt"))
     assert r.exit_code == 2
-    assert "does not end in .png" in r.output
+    assert "must end in .png or .svg or .pdf" in r.output
 
 
 def test_model_bad_stage_is_a_usage_error(tmp_path):

@@ -36,6 +36,30 @@ class LazyGroup(click.Group):
             with formatter.section("Commands"):
                 formatter.write_dl(rows)
 
+    def invoke(self, ctx):
+        """Run the command; what escapes it becomes one line and an exit status, never a traceback."""
+        import errno
+        import sys
+
+        from maglevctl.cli.signals import Terminated, exit_status
+        from maglevctl.io import OutputError
+        from maglevctl.text import escape
+
+        try:
+            return super().invoke(ctx)
+        except (KeyboardInterrupt, Terminated) as exc:  # the finally blocks have cleaned up
+            click.echo(f"\n{'interrupted' if isinstance(exc, KeyboardInterrupt) else 'terminated'}", err=True)
+            sys.exit(exit_status(exc))
+        except OutputError as exc:  # a full disk, a vanished folder, a closed FIFO
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(1)
+        except OSError as exc:
+            if exc.errno == errno.EPIPE:  # click's own handling: a closed pipe is no error of ours
+                raise
+            where = f" ('{escape(str(exc.filename))}')" if exc.filename else ""
+            click.echo(f"error: {escape(exc.strerror or str(exc))}{where}", err=True)
+            sys.exit(1)
+
     @staticmethod
     def _load(name):
         if name not in COMMANDS:
@@ -67,4 +91,7 @@ def cli():
 
 
 def main() -> None:
+    from maglevctl.cli.signals import install
+
+    install()
     cli(prog_name="maglevctl")

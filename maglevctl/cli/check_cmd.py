@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 import click
 
-from maglevctl.cli.common import fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit, stage_option
+from maglevctl.cli.common import (SHOWN_DIAGNOSTICS, fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit,
+                                  stage_option)
 
 
 @click.command("check")
@@ -31,9 +31,11 @@ def check(program, as_json, stage_path):
       maglevctl check programs/circle.prog --json
       maglevctl check my.prog --stage heavy.toml
     """
+    from maglevctl import strictjson
     from maglevctl.check.report import diagnostic_json
     from maglevctl.diagnostics import DiagnosticError, render_all
     from maglevctl.pipeline import build
+    from maglevctl.text import escape
 
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
@@ -43,17 +45,17 @@ def check(program, as_json, stage_path):
         if as_json:
             from maglevctl.check.report import stage_limits_json
 
-            click.echo(json.dumps({"ok": False, "duration_s": None, "samples": 0,
-                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
-                                   "limits": stage_limits_json(stage), "program_limits": None,
-                                   "peaks": None}, indent=2))
+            click.echo(strictjson.dumps({"ok": False, "duration_s": None, "samples": 0,
+                                         "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
+                                         "limits": stage_limits_json(stage), "program_limits": None,
+                                         "peaks": None}, indent=2))
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check
     if as_json:
-        click.echo(json.dumps(rep.to_json(), indent=2))
+        click.echo(strictjson.dumps(rep.to_json(), indent=2))
     else:
         if rep.diagnostics:
-            click.echo(render_all(rep.diagnostics, b.sources), err=True)
-        click.echo(f"{program}: " + rep.summary())
+            click.echo(render_all(rep.diagnostics, b.sources, limit=SHOWN_DIAGNOSTICS), err=True)
+        click.echo(f"{escape(program)}: " + rep.summary())
     sys.exit(0 if rep.ok else 1)

@@ -5,10 +5,14 @@ from __future__ import annotations
 import math
 import re
 import sys
+from pathlib import Path
 
 import click
 
 from maglevctl.diagnostics import DiagnosticError, render_all
+
+PLOT_FORMATS = (".png", ".svg", ".pdf")
+"""Suffixes a --plot may end in; the plot is written in the format its suffix names."""
 
 _BARE_NUMBER = re.compile(r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?")
 _TRAILING_UNIT = re.compile(r"[A-Za-zµμ]+$")
@@ -71,10 +75,12 @@ def load_stage_or_exit(path):
     """The effective stage; a bad stage file is a usage error (exit 2) naming key and file."""
     from maglevctl.stage import StageError, load_stage
 
+    from maglevctl.text import escape
+
     try:
         return load_stage(path)
     except StageError as exc:
-        click.echo(f"error: {exc}", err=True)
+        click.echo(f"error: {escape(str(exc))}", err=True)
         sys.exit(2)
 
 
@@ -95,14 +101,65 @@ def readable_file_or_exit(path, what: str) -> None:
         with open(path, "rb"):
             pass
     except OSError as exc:
+        from maglevctl.text import escape
+
         reason = exc.strerror or str(exc)
-        click.echo(f"error: cannot read {what} '{path}': {reason[:1].lower() + reason[1:]}", err=True)
+        click.echo(f"error: cannot read {what} '{escape(str(path))}': {reason[:1].lower() + reason[1:]}", err=True)
         sys.exit(2)
 
 
+def check_outputs(outputs, inputs=()) -> None:
+    """Refuse bad output paths as usage errors (exit 2) before any work is done.
+
+    ``outputs``: (option, path or None, allowed suffixes or None) per output option;
+    ``inputs``: the paths the command reads (None ones are skipped). Refused: an empty path,
+    a wrong suffix, a place that cannot be written (maglevctl.io.check_writable), an output
+    that is one of the inputs, or two outputs that are one file; the same file is the same
+    st_dev/st_ino, so symlinks and hard links count.
+    """
+    import os
+
+    from maglevctl.io import check_writable, is_direct, same_regular_file
+    from maglevctl.text import escape
+
+    given = [(opt, path, kinds) for opt, path, kinds in outputs if path is not None]
+    for opt, path, kinds in given:
+        shown = escape(path)
+        if not path.strip():
+            raise click.BadParameter("the path is empty", param_hint=opt)
+        if kinds and Path(path).suffix.lower() not in kinds:
+            raise click.BadParameter(f"'{shown}' must end in {' or '.join(kinds)}", param_hint=opt)
+        problem = check_writable(path)
+        if problem:
+            raise click.BadParameter(problem, param_hint=opt)
+        for src in inputs:
+            if src is not None and same_regular_file(path, src):
+                raise click.BadParameter(f"'{shown}' is the input '{escape(str(src))}': writing it would destroy "
+                                         "what is being read", param_hint=opt)
+    for i, (opt, path, _) in enumerate(given):
+        for opt2, path2, _ in given[i + 1:]:
+            same = same_regular_file(path, path2) or (
+                not is_direct(path) and os.path.realpath(path) == os.path.realpath(path2))
+            if same:
+                raise click.BadParameter(f"'{escape(path)}' is also the {opt2} output", param_hint=opt)
+
+
+def messages_to_stderr(*outputs) -> bool:
+    """True when one of ``outputs`` is this process's stdout (e.g. -o /dev/stdout): the
+    command's own report then goes to stderr, so it never lands inside the output."""
+    from maglevctl.io import is_stdout
+
+    return any(p is not None and is_stdout(p) for p in outputs)
+
+
+SHOWN_DIAGNOSTICS = 1000
+"""At most this many diagnostics are printed, then a line counts the rest (check --json
+lists them all): 200,000 bad lines would otherwise print 60 MB."""
+
+
 def fail_with_diagnostics(err: DiagnosticError, sources: dict[str, str] | None = None) -> None:
-    """Print every diagnostic to stderr and exit 1 (program errors)."""
-    click.echo(render_all(err.diagnostics, sources), err=True)
+    """Print the diagnostics to stderr (up to SHOWN_DIAGNOSTICS) and exit 1 (program errors)."""
+    click.echo(render_all(err.diagnostics, sources, limit=SHOWN_DIAGNOSTICS), err=True)
     n = sum(d.severity == "error" for d in err.diagnostics)
     click.echo(f"{n} error{'s' if n != 1 else ''}", err=True)
     sys.exit(1)
@@ -112,4 +169,4 @@ def echo_warnings(diagnostics, sources: dict[str, str] | None = None) -> None:
     """Print the warnings among ``diagnostics`` to stderr; they never change the exit code."""
     warns = [d for d in diagnostics if d.severity == "warning"]
     if warns:
-        click.echo(render_all(warns, sources), err=True)
+        click.echo(render_all(warns, sources, limit=SHOWN_DIAGNOSTICS), err=True)

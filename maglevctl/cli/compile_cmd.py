@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (echo_warnings, fail_with_diagnostics, load_stage_or_exit, readable_file_or_exit,
-                                  stage_option)
+from maglevctl.cli.common import (check_outputs, echo_warnings, fail_with_diagnostics, load_stage_or_exit,
+                                  messages_to_stderr, readable_file_or_exit, stage_option)
 
 
 @click.command("compile")
@@ -33,19 +32,12 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
       maglevctl compile programs/wafer.prog -o wafer.csv --stage heavy.toml
     """
     from maglevctl.diagnostics import DiagnosticError, render_all
+    from maglevctl.io import writing
     from maglevctl.pipeline import build
     from maglevctl.plan.export import write_stream
+    from maglevctl.text import escape
 
-    suffix = Path(output).suffix.lower()
-    if suffix not in (".npz", ".csv"):
-        raise click.UsageError(f"output must end in .npz or .csv, got '{output}'")
-    if not Path(output).resolve().parent.is_dir():
-        raise click.UsageError(f"output folder does not exist: '{Path(output).parent}'")
-    from maglevctl.io import check_writable
-
-    problem = check_writable(output)
-    if problem:
-        raise click.UsageError(problem)
+    check_outputs([("-o", output, (".npz", ".csv"))], inputs=(program, stage_path))
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
     try:
@@ -58,5 +50,7 @@ def compile(program, output, stage_path):  # noqa: A001 - the command's name
         click.echo(f"{n} error{'s' if n != 1 else ''}; nothing written", err=True)
         sys.exit(1)
     echo_warnings(b.check.diagnostics, b.sources)
-    write_stream(b.stream, output)  # block by block: a long program is never whole in memory
-    click.echo(f"{output}: {len(b.stream)} samples, {b.check.duration_s:.4f} s")
+    check_outputs([("-o", output, None)], inputs=list(b.sources))  # the site files it read, too
+    with writing(output):  # the scratch folder's writes too: a full disk is one line, exit 1
+        write_stream(b.stream, output)  # block by block: a long program is never whole in memory
+    click.echo(f"{escape(output)}: {len(b.stream)} samples, {b.check.duration_s:.4f} s", err=messages_to_stderr(output))

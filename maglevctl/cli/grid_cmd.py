@@ -6,7 +6,8 @@ import sys
 
 import click
 
-from maglevctl.cli.common import LengthParam, load_stage_or_exit, stage_option
+from maglevctl.cli.common import (PLOT_FORMATS, LengthParam, check_outputs, load_stage_or_exit, messages_to_stderr,
+                                  stage_option)
 
 FORMATS = ("csv", "json", "prog", "g85")
 UNREACHABLE_LISTED = 10  # the summary names this many unreachable sites; json lists them all
@@ -113,10 +114,10 @@ def summary_text(layout) -> str:
 # the default is maglevctl.grid.formats.DEFAULT_DWELL_S (not imported here: --help stays light)
 @click.option("--dwell", default="800ms", show_default=True, metavar="TIME", callback=_dwell,
               help="Dwell per site in prog output (settling plus exposure), e.g. 300ms.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, writable=True), default=None, metavar="FILE",
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, metavar="FILE",
               help="Write the output here (atomically); the summary then goes to stdout.")
-@click.option("--plot", type=click.Path(dir_okay=False, writable=True), default=None, metavar="PNG",
-              help="Also draw the wafer map (fields, flat/notch, edge exclusion, exposure order).")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
+              help="Also draw the wafer map (fields, flat/notch, edge exclusion, exposure order; .png, .svg or .pdf).")
 @stage_option
 def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, fmt, dwell, output, plot, stage_path):
     """Lay out the complete exposure fields of a wafer and order them for the stage.
@@ -141,14 +142,13 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
       maglevctl grid --wafer 100mm --field 10mmx12mm --scribe 0.1mm --format prog -o wafer.prog
       maglevctl grid --wafer 75mm --field 5mm --notch --format g85 -o map.xml --plot wafer.png
     """
+    from maglevctl import strictjson
     from maglevctl.grid import formats
     from maglevctl.grid.layout import GridError, plan_wafer
-    from maglevctl.io import check_writable, write_text_atomic
+    from maglevctl.io import write_text_atomic
+    from maglevctl.text import escape
 
-    for opt, path in (("-o", output), ("--plot", plot)):
-        problem = path and check_writable(path)
-        if problem:
-            raise click.BadParameter(problem, param_hint=opt)
+    check_outputs([("-o", output, None), ("--plot", plot, PLOT_FORMATS)], inputs=(stage_path,))
     stage = load_stage_or_exit(stage_path)
     try:
         layout = plan_wafer(stage, wafer, field, scribe_m=scribe, edge_m=edge, flat=flat, notch=notch,
@@ -165,7 +165,7 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
     if fmt == "csv":
         text = formats.to_csv(layout)
     elif fmt == "json":
-        text = formats.to_json(layout)
+        text = strictjson.restrict(formats.to_json(layout), indent=1) + "\n"  # --wafer-offset 1e308m gave Infinity
     elif fmt == "prog":
         text = formats.to_prog(layout, dwell_s=dwell)
         # what is written must pass `check`: the language's caps (ops, 4000 s) apply to it too
@@ -192,13 +192,14 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
         from maglevctl.grid.plot import plot_layout
         from maglevctl.io import atomic_path
 
-        with atomic_path(plot, suffix=".png") as tmp:
+        with atomic_path(plot) as tmp:  # the temporary file's suffix sets the format
             plot_layout(layout, tmp)
     if output:
         write_text_atomic(output, text)
-        click.echo(report)
+        to_stderr = messages_to_stderr(output, plot)
+        click.echo(report, err=to_stderr)
         n = f"{layout.count} fields" if fmt == "g85" else f"{len(layout.sites)} sites"
-        click.echo(f"wrote {output} ({fmt}, {n})" + (f" and {plot}" if plot else ""))
+        click.echo(f"wrote {escape(output)} ({fmt}, {n})" + (f" and {escape(plot)}" if plot else ""), err=to_stderr)
     else:
         click.echo(text, nl=False)
         click.echo(report, err=True)

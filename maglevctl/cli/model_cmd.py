@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 import click
 
-from maglevctl.cli.common import load_stage_or_exit, stage_option
+from maglevctl.cli.common import PLOT_FORMATS, check_outputs, load_stage_or_exit, messages_to_stderr, stage_option
+
 
 
 @click.command("model")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON instead of the table.")
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True), default=None,
-              metavar="FILE.png", help="Also draw Bode plots of the loops and the step responses.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
+              metavar="FILE.png", help="Also draw Bode plots of the loops and the step responses (.png, .svg or .pdf).")
 @click.option("--linear-only", is_flag=True,
               help="Skip the nonlinear step simulations; step figures come from the linear 5 kHz loop.")
 @click.option("--noisy", is_flag=True, help="Also run the steps with noise on (the stage's seed).")
@@ -34,28 +34,27 @@ def model(as_json, plot_path, linear_only, noisy, stage_path):
       maglevctl model --plot loops.png
       maglevctl model --stage heavy.toml --json
     """
+    from maglevctl import strictjson
     from maglevctl.physics.loops import LoopError
     from maglevctl.report import model as report
+    from maglevctl.text import escape
 
-    if plot_path is not None and not plot_path.lower().endswith(".png"):
-        raise click.BadParameter(f"{plot_path!r} does not end in .png", param_hint="--plot")
+    # before the model is computed: a folder that cannot be written is a usage error at once
+    check_outputs([("--plot", plot_path, PLOT_FORMATS)], inputs=(stage_path,))
     stage = load_stage_or_exit(stage_path)
     try:
         rep = report.build(stage, nonlinear=not linear_only, noisy=noisy)
     except (LoopError, ValueError) as exc:  # e.g. a loop without crossover: the stage cannot be analysed
-        click.echo(f"error: stage {stage.source}: {exc}", err=True)
+        click.echo(f"error: stage {escape(stage.source)}: {escape(str(exc))}", err=True)
         sys.exit(1)
     if plot_path is not None:
         from maglevctl.report.plots_model import plot
 
-        try:
-            plot(rep, plot_path)
-        except OSError as exc:
-            click.echo(f"error: cannot write {plot_path}: {exc.strerror or exc}", err=True)
-            sys.exit(1)
+        plot(rep, plot_path)  # an OSError is one line, exit 1 (maglevctl.io.OutputError)
+    to_stderr = messages_to_stderr(plot_path)
     if as_json:
-        click.echo(json.dumps(rep.to_json(), indent=1, allow_nan=False))
+        click.echo(strictjson.dumps(rep.to_json(), indent=1), err=to_stderr)
     else:
-        click.echo(report.format_table(rep), nl=False)
+        click.echo(report.format_table(rep), nl=False, err=to_stderr)
         if plot_path is not None:
-            click.echo(f"wrote {plot_path}")
+            click.echo(f"wrote {escape(plot_path)}", err=to_stderr)

@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (LengthParam, echo_warnings, fail_with_diagnostics, load_stage_or_exit,
-                                  readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (PLOT_FORMATS, LengthParam, check_outputs, echo_warnings, fail_with_diagnostics,
+                                  load_stage_or_exit, messages_to_stderr, readable_file_or_exit, stage_option)
 
 
-PLOT_FORMATS = (".png", ".svg", ".pdf")
+MAX_SAVE_EVERY = 20_000_000
+"""--save-every past the longest stream (4000 s at 5 kHz) keeps only sample 0 anyway; a larger
+number is a typo (10**23 was saved as a pickled object)."""
 
 
 @click.command("run")
@@ -30,8 +31,8 @@ PLOT_FORMATS = (".png", ".svg", ".pdf")
               help="Draw XY path, tracking error, coil power and the standstill noise spectrum (.png, .svg or .pdf).")
 @click.option("--save", "save_path", type=click.Path(dir_okay=False), default=None, metavar="RESULT.npz",
               help="Write the time series (setpoint, measured, true, control, phase currents, power).")
-@click.option("--save-every", type=click.IntRange(min=1), default=None,
-              help="Keep every N-th sample in --save (default 1: all).")
+@click.option("--save-every", type=click.IntRange(1, MAX_SAVE_EVERY), default=None,
+              help=f"Keep every N-th sample in --save (default 1: all; 1 to {MAX_SAVE_EVERY:,}).")
 def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_path, save_path, save_every):
     """Run PROGRAM on the simulated stage and report tracking error and coil power.
 
@@ -54,23 +55,16 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
       maglevctl run programs/backforth.prog --feedforward --plot backforth.png
       maglevctl run circle.npz --json --seed 3
     """
+    from maglevctl import strictjson
     from maglevctl.diagnostics import DiagnosticError
     from maglevctl.pipeline import build, load_stream
     from maglevctl.run.report import to_json, to_text
     from maglevctl.run.runner import execute
+    from maglevctl.text import escape
 
-    from maglevctl.io import check_writable
-
-    for opt, path, kinds in (("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",))):
-        if path is None:
-            continue
-        if not path.strip():
-            raise click.BadParameter("the path is empty", param_hint=opt)
-        if Path(path).suffix.lower() not in kinds:
-            raise click.BadParameter(f"'{path}' must end in {' or '.join(kinds)}", param_hint=opt)
-        problem = check_writable(path)
-        if problem:
-            raise click.BadParameter(problem, param_hint=opt)
+    check_outputs([("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",))],
+                  inputs=(source, stage_path))
+    to_stderr = messages_to_stderr(plot_path, save_path)  # the report must not land inside an output
     if source.lower().endswith(".csv"):
         raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
                                  param_hint="PROGRAM|STREAM.npz")
@@ -86,8 +80,8 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
         if as_json:  # machines get the diagnostics on stdout too, as check --json gives them
             from maglevctl.check.report import diagnostic_json
 
-            click.echo(json.dumps({"ok": False, "program": source, "ran": False,
-                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
+            click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
+                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
         fail_with_diagnostics(err, sources)
 
     try:
@@ -124,13 +118,14 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
         series = result.extra.get("series", {})
         with atomic_path(save_path) as tmp:
             with open(tmp, "wb") as fh:
-                np.savez(fh, every=save_every, **series)
+                np.savez(fh, every=np.int64(save_every), **series)
     if plot_path:
         from maglevctl.io import atomic_path
         from maglevctl.run.plots import plot_run
 
         with atomic_path(plot_path) as tmp:
-            plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:], title=f"{source}: {'ideal' if ideal else f'seed {result.seed}'}"
+            plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:],
+                     title=f"{escape(source)}: {'ideal' if ideal else f'seed {result.seed}'}"
                      f"{', feedforward' if feedforward else ''}")
     if as_json:
         out = to_json(result, source, stage.source)
@@ -139,25 +134,15 @@ def run(source, stage_path, seed, ideal, feedforward, settle_m, as_json, plot_pa
         from maglevctl.check.report import diagnostic_json
 
         out["warnings"] = [diagnostic_json(d) for d in warnings]  # as in check --json
-        click.echo(json.dumps(out, indent=1, default=_np_default))
+        click.echo(strictjson.dumps(out, indent=1), err=to_stderr)
     else:
-        click.echo(to_text(result, source, stage.source), nl=False)
+        click.echo(to_text(result, escape(source), escape(stage.source)), nl=False, err=to_stderr)
         speed = result.n_run * result.period_s / max(wall, 1e-9)
         click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall"
                    + (f" ({speed:.0f}x real time)" if speed >= 1 else "")
-                   + f", after {load:.2f} s loading the compiled loop")
+                   + f", after {load:.2f} s loading the compiled loop", err=to_stderr)
     if result.faults:
         sys.exit(1)
-
-
-def _np_default(o):
-    import numpy as np
-
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o))
 
 
 PROGRESS_AFTER_S = 1.0

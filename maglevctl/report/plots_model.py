@@ -8,6 +8,7 @@ paper's three steps (Figs. 8-9). matplotlib (Agg) is imported here only, inside 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -108,7 +109,7 @@ def _step(ax, rep: ModelReport, axis: str) -> None:
 
 
 def plot(rep: ModelReport, path: str) -> None:
-    """Write the figure to ``path`` (PNG, atomically)."""
+    """Write the figure to ``path`` (atomically) in the format its suffix names (png, svg, pdf)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -142,5 +143,5 @@ def plot(rep: ModelReport, path: str) -> None:
                  "open loops L = C P: continuous design (solid) and the 5 kHz loop as implemented (dashed); "
                  "steps of paper §5.2", fontsize=11, y=0.985)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", bbox_inches="tight")
+        fig.savefig(tmp, format=Path(path).suffix.lower()[1:] or "png", bbox_inches="tight")
     plt.close(fig)
