@@ -1,11 +1,14 @@
 """`maglevctl model` through click's CliRunner."""
 
 import json
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
 
 from maglevctl.cli import cli
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def run(*args):
@@ -53,12 +56,15 @@ def test_model_bad_stage_is_a_usage_error(tmp_path):
     assert "mass.mas_kg" in r.output and "Traceback" not in r.output
 
 
-def test_model_unanalysable_loop_is_a_clean_error(tmp_path):
+def test_model_unanalysable_loop_is_a_usage_error_at_load(tmp_path):
+    """A loop without crossover is refused when the stage is loaded (exit 2), by every command."""
     p = tmp_path / "weak.toml"
-    p.write_text("[controllers.x]\ngain = 1e-9\n")
-    r = run("--stage", str(p), "--linear-only")
-    assert r.exit_code == 1
-    assert "error:" in r.output and "x" in r.output and "Traceback" not in r.output
+    p.write_text("[controllers.x]\ngain = 0.01\n")
+    for cmd in (["model", "--linear-only"], ["stage"], ["check", str(ROOT / "programs" / "step_x.prog")]):
+        r = CliRunner().invoke(cli, [*cmd, "--stage", str(p)])
+        assert r.exit_code == 2, (cmd, r.output)
+        assert "key 'controllers.x' (gain 0.01" in r.output and "no gain crossover" in r.output
+        assert "Traceback" not in r.output
 
 
 def test_model_stage_file_changes_the_json(tmp_path):

@@ -79,15 +79,22 @@ def test_fifo_is_written_in_place(tmp_path, prog):
 
 
 def test_character_device_is_never_replaced(tmp_path, prog):
+    dev = tmp_path / "null"  # a node of our own: the test must not depend on (or harm) /dev/null
+    try:
+        os.mknod(dev, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    except OSError as exc:
+        pytest.skip(f"cannot make a device node here: {exc.strerror}")
     link = tmp_path / "null.npz"
-    link.symlink_to("/dev/null")
-    before = os.stat("/dev/null")
-    assert io.is_direct(link) and io.is_direct("/dev/stdout") and io.is_direct("/dev/fd/1")
-    r = invoke("compile", prog, "-o", link)
+    link.symlink_to(dev)
+    before = os.stat(dev)
+    assert io.is_direct(link) and io.is_direct(dev) and io.is_direct("/dev/stdout") and io.is_direct("/dev/fd/1")
+    r = invoke("compile", prog, "-o", link)  # through a symlink
     assert r.exit_code == 0, r.output
-    after = os.stat("/dev/null")
+    r = invoke("grid", "--wafer", "50mm", "--field", "10mm", "-o", dev)  # the node itself
+    assert r.exit_code == 0, r.output
+    after = os.stat(dev)
     assert stat.S_ISCHR(after.st_mode) and (after.st_ino, after.st_rdev) == (before.st_ino, before.st_rdev)
-    assert leftovers(tmp_path) == ["null.npz", "p.prog"]
+    assert leftovers(tmp_path) == ["null", "null.npz", "p.prog"]
 
 
 def test_dev_stdout_redirected_to_a_file_keeps_the_file(tmp_path, prog):

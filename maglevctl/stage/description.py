@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import tomllib
 import types
 import typing
@@ -19,11 +20,17 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from maglevctl.io import InputTooLarge, read_capped
+from maglevctl.stage.bounds import MAX_NAME_CHARS, show_number, leaves, out_of_bounds
+from maglevctl.text import escape
+
 AXES: tuple[str, ...] = ("x", "y", "z", "theta", "psi", "phi")
 """Axis order used everywhere: every (N, 6) array is laid out in this order."""
 
 MOTORS: tuple[str, ...] = ("A", "B", "C")
 BUILTIN_NAME = "builtin:paper"
+MAX_STAGE_FILE_BYTES = 1_000_000
+"""Longest stage file read (the built-in one is 12 kB)."""
 
 
 class StageError(ValueError):
@@ -261,6 +268,15 @@ def _did_you_mean(word: str, options) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
+def _show(value) -> str:
+    """A value for a message, bounded: a 10,000-element list or a 5000-digit integer is not echoed whole."""
+    import reprlib
+
+    if isinstance(value, int) and not isinstance(value, bool):
+        return show_number(value)
+    return escape(reprlib.repr(value))
+
+
 def _convert(tp, value, dotted: str, where: str):
     origin = typing.get_origin(tp)
     if dataclasses.is_dataclass(tp):
@@ -278,25 +294,27 @@ def _convert(tp, value, dotted: str, where: str):
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list) or len(value) != len(args):
-            raise StageError(f"{where}: key '{dotted}' must be a list of {len(args)} numbers, got {value!r}")
+            raise StageError(f"{where}: key '{dotted}' must be a list of {len(args)} numbers, got {_show(value)}")
         return tuple(_convert(a, v, f"{dotted}[{i}]", where) for i, (a, v) in enumerate(zip(args, value)))
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise StageError(f"{where}: key '{dotted}' must be a number, got {value!r}")
+            raise StageError(f"{where}: key '{dotted}' must be a number, got {_show(value)}")
+        if isinstance(value, int) and abs(value) > 1e300:  # float() would overflow
+            raise StageError(f"{where}: key '{dotted}' = {show_number(value)} is not a usable number")
         if not math.isfinite(value):
             raise StageError(f"{where}: key '{dotted}' must be finite, got {value!r}")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise StageError(f"{where}: key '{dotted}' must be an integer, got {value!r}")
+            raise StageError(f"{where}: key '{dotted}' must be an integer, got {_show(value)}")
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise StageError(f"{where}: key '{dotted}' must be true or false, got {value!r}")
+            raise StageError(f"{where}: key '{dotted}' must be true or false, got {_show(value)}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise StageError(f"{where}: key '{dotted}' must be a string, got {value!r}")
+            raise StageError(f"{where}: key '{dotted}' must be a string, got {_show(value)}")
         return value
     if isinstance(tp, types.UnionType):  # pragma: no cover - not used by the schema
         raise TypeError(tp)
@@ -304,7 +322,15 @@ def _convert(tp, value, dotted: str, where: str):
 
 
 def from_dict(data: dict[str, Any], where: str = BUILTIN_NAME) -> Stage:
-    """Build and validate a Stage from a complete dict (the built-in merged with overrides)."""
+    """Build and validate a Stage from a complete dict (the built-in merged with overrides).
+
+    Every numeric key is checked against its sane range (stage/bounds.py) first, before
+    anything is converted or derived from it.
+    """
+    for key, value in leaves(data):
+        problem = out_of_bounds(key, value)
+        if problem:
+            raise StageError(f"{where}: key '{key}'{problem}")
     stage = _convert(Stage, data, "", where)
     stage = dataclasses.replace(stage, source=where)
     _validate(stage, where)
@@ -314,14 +340,18 @@ def from_dict(data: dict[str, Any], where: str = BUILTIN_NAME) -> Stage:
 def load_stage(path: str | Path | None = None) -> Stage:
     """The built-in stage, or the built-in with the keys of the TOML file at ``path`` on top.
 
-    Raises StageError naming the key and the file for any malformed or inconsistent value.
+    Raises StageError naming the key and the file for any malformed or inconsistent value,
+    for a value outside its sane range (stage/bounds.py), and for a stage whose control loops
+    cannot be analysed (stage/loopcheck.py). The file is read up to MAX_STAGE_FILE_BYTES.
     """
     base = builtin_dict()
     if path is None:
         return from_dict(base)
-    where = str(path)
+    where = escape(str(path))
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = read_capped(path, MAX_STAGE_FILE_BYTES, "stage file").decode("utf-8")
+    except InputTooLarge as exc:
+        raise StageError(f"{where}: {exc}") from None
     except OSError as exc:
         raise StageError(f"{where}: cannot read stage file: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
@@ -330,7 +360,18 @@ def load_stage(path: str | Path | None = None) -> Stage:
         over = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StageError(f"{where}: not valid TOML: {exc}") from None
-    return from_dict(_merge(base, over, where), where)
+    except ValueError:  # an integer of more than 4300 digits (int's own conversion limit)
+        raise StageError(f"{where}: not a usable TOML file: an integer has more than "
+                         f"{sys.get_int_max_str_digits()} digits") from None
+    except RecursionError:  # arrays or inline tables nested a thousand deep
+        raise StageError(f"{where}: not a usable TOML file: values nested too deep") from None
+    stage = from_dict(_merge(base, over, where), where)
+    from maglevctl.stage.loopcheck import check_loops
+
+    problem = check_loops(stage)  # the model must be buildable from a user's stage
+    if problem:
+        raise StageError(f"{where}: {problem}")
+    return stage
 
 
 def to_dict(stage: Stage) -> dict[str, Any]:
@@ -361,11 +402,12 @@ def to_toml(stage: Stage) -> str:
                 cur = cur.unwrap() if hasattr(cur, "unwrap") else cur
                 if cur != val:
                     item = tomlkit.item(val)
-                    item.comment(f"[{stage.source}] built-in value {cur!r}")
+                    item.comment(f"[{escape(stage.source)}] built-in value {cur!r}")
                     table[key] = item
 
     put(doc, to_dict(stage))
-    return f"# effective stage, from {stage.source}\n" + tomlkit.dumps(doc)
+    # the source is a file name: escaped, a newline in it cannot start a TOML line
+    return f"# effective stage, from {escape(stage.source)}\n" + tomlkit.dumps(doc)
 
 
 # ---------------------------------------------------------------------------------------
@@ -377,6 +419,8 @@ def _validate(s: Stage, where: str) -> None:
         if not cond:
             raise StageError(f"{where}: key '{key}' {msg}")
 
+    need(len(s.name) <= MAX_NAME_CHARS and escape(s.name) == s.name, "name",
+         f"must be at most {MAX_NAME_CHARS} characters without control characters, got {_show(s.name)}")
     need(s.mass.mass_kg > 0, "mass.mass_kg", f"must be positive, got {s.mass.mass_kg}")
     need(s.mass.gravity_mps2 > 0, "mass.gravity_mps2", f"must be positive, got {s.mass.gravity_mps2}")
     for name, val in zip(("Ixx", "Iyy", "Izz"), s.mass.inertia_kgm2):
@@ -411,6 +455,9 @@ def _validate(s: Stage, where: str) -> None:
     se = s.sensors
     need(se.interferometer_resolution_m >= 0, "sensors.interferometer_resolution_m", "must not be negative")
     need(se.vertical_resolution_m >= 0, "sensors.vertical_resolution_m", "must not be negative")
+    need((se.interferometer_resolution_m > 0) == (se.vertical_resolution_m > 0), "sensors.vertical_resolution_m",
+         "and sensors.interferometer_resolution_m must both be positive (sensors quantise) or both 0 (they do not), "
+         f"got {se.vertical_resolution_m:g} and {se.interferometer_resolution_m:g}")
     need(se.y_beam_baseline_m > 0, "sensors.y_beam_baseline_m", f"must be positive, got {se.y_beam_baseline_m}")
     need(se.vertical_at_motors, "sensors.vertical_at_motors",
          "must be true: the vertical sensors are modelled at the motor force centres (MODEL.md §8)")
@@ -420,6 +467,8 @@ def _validate(s: Stage, where: str) -> None:
     for key in ("lateral_rms_m", "vertical_rms_m", "angular_rms_rad"):
         need(getattr(n, key) >= 0, f"noise.{key}", f"must not be negative, got {getattr(n, key)}")
     need(n.peak_hz > 0, "noise.peak_hz", f"must be positive, got {n.peak_hz}")
+    need(n.peak_hz < 0.5 / s.controllers.sample_period_s, "noise.peak_hz",
+         f"({n.peak_hz:g} Hz) must lie below the Nyquist frequency {0.5 / s.controllers.sample_period_s:g} Hz")
     need(n.quality > 0.5, "noise.quality", f"must be above 0.5, got {n.quality}")
     need(0 <= n.white_fraction <= 1, "noise.white_fraction", f"must be in [0, 1], got {n.white_fraction}")
     ct = s.controllers
@@ -434,7 +483,9 @@ def _validate(s: Stage, where: str) -> None:
         for key in ("gain", "zero", "pole"):
             need(getattr(ll, key) > 0, f"controllers.{a}.{key}", f"must be positive, got {getattr(ll, key)}")
         need(ll.integrator_zero >= 0, f"controllers.{a}.integrator_zero", "must not be negative")
-        need(ll.pole < nyq, f"controllers.{a}.pole", f"({ll.pole} rad/s) is beyond the Nyquist rate {nyq:.0f} rad/s")
+        for key in ("zero", "pole", "integrator_zero"):  # a root past Nyquist does not map to 5 kHz
+            v = getattr(ll, key)
+            need(v < nyq, f"controllers.{a}.{key}", f"({v:g} rad/s) is beyond the Nyquist rate {nyq:.0f} rad/s")
         if ll.has_paper_form:
             for key in ("paper_zero", "paper_pole", "paper_integrator_zero"):
                 v = getattr(ll, key)
