@@ -8,6 +8,16 @@ from pathlib import Path
 import numpy as np
 
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
+from maglevctl.npzio import NpzError, all_finite, read_npz
+from maglevctl.plan.compile import MAX_SAMPLES
+from maglevctl.text import escape
+
+STATEMENT_TABLE = ("statement_file", "statement_line", "statement_text")
+PER_SAMPLE = ("t", "pos", "vel", "acc", "jerk", "line", "stmt", "iteration", "site", "approach")
+MEMBER_CAPS = {**{k: (MAX_SAMPLES + 1) * 6 * 8 + 4096 for k in PER_SAMPLE},
+               **{k: 64 << 20 for k in (*STATEMENT_TABLE, "site_settle_index", "site_settle_m")}}
+"""The members a stream is read with, and the most bytes of each (a sample row of (N, 6)
+float64 at the planner's cap; 64 MB for the tables); any other member is never read."""
 
 
 def load_stream(path: str | Path, stage):
@@ -33,25 +43,19 @@ def load_stream(path: str | Path, stage):
     # "pickled data" about a text file: tell what the file is not instead
     if not zipfile.is_zipfile(path):
         fail("not an .npz archive of arrays (maglevctl compile -o FILE.npz writes one)")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except ValueError as exc:
-        if "allow_pickle" in str(exc):
-            fail("holds object arrays; a setpoint stream holds numeric arrays only")
-        fail(f"cannot read setpoint stream: {exc}")
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same user error
-        fail(f"cannot read setpoint stream: {exc}")
+    try:  # only the members named here, each with its cap; pos..jerk are read by rows on demand
+        data = read_npz(path, MEMBER_CAPS, lazy=("pos", "vel", "acc", "jerk"))
+    except NpzError as exc:
+        fail(str(exc))
     missing = [k for k in ("t", "pos") if k not in data]
     if missing:
         fail(f"missing array(s) {', '.join(missing)} (need t, pos; vel, acc, line optional)")
 
     def real(k, a):
-        a = np.asarray(a)
         if a.dtype.kind not in "biuf":  # strings, objects, complex: not a setpoint
             fail(f"{k} must hold real numbers, got {a.dtype} values")
-        a = a.astype(float)
-        if not np.all(np.isfinite(a)):
+        a = a.astype(float, copy=False)
+        if not all_finite(a):
             fail(f"{k} holds NaN or infinite values")
         return a
 
@@ -59,6 +63,8 @@ def load_stream(path: str | Path, stage):
     n = t.shape[0] if t.ndim == 1 else -1
     if n < 1:
         fail(f"t must be a non-empty 1-D array, got shape {data['t'].shape}")
+    if n > MAX_SAMPLES + 1:
+        fail(f"holds {n:,} samples; a stream holds at most {MAX_SAMPLES + 1:,} (the planner's cap)")
     arrs = {}
     for k in ("pos", "vel", "acc", "jerk"):
         a = real(k, data[k]) if k in data else np.zeros((n, 6))
@@ -85,7 +91,20 @@ def load_stream(path: str | Path, stage):
             fail(f"{k} must hold whole numbers, got {a.dtype} values")
         if n and (a.min() < lo or a.max() > hi):
             fail(f"{k} must lie in [{lo}, {hi}], got values from {a.min():.0f} to {a.max():.0f}")
-        return a.astype(np.int32)
+        return a.astype(np.int32, copy=False)
+
+    def statement_table(present):
+        """The statement table, checked: all three arrays or none, 1-D, of one length, file
+        and text as text, line as whole numbers (a tampered table gave KeyError, TypeError)."""
+        if len(present) != len(STATEMENT_TABLE):
+            fail(f"{', '.join(STATEMENT_TABLE)} come together; this stream has only {', '.join(present)}")
+        files, lines_, texts = (np.asarray(data[k]) for k in STATEMENT_TABLE)
+        if not (files.ndim == lines_.ndim == texts.ndim == 1 and len(files) == len(lines_) == len(texts)):
+            fail(f"{', '.join(STATEMENT_TABLE)} must be 1-D arrays of one length")
+        if files.dtype.kind != "U" or texts.dtype.kind != "U" or lines_.dtype.kind not in "iu":
+            fail("statement_file and statement_text must hold text, statement_line whole numbers, got "
+                 f"{files.dtype}, {texts.dtype}, {lines_.dtype}")
+        return files, lines_, texts
 
     # the bounds keep every index usable: -1 is "none"; a run key packs statement and
     # iteration (run.runner, iterations below 2^20); a stream cannot hold more sites or
@@ -93,11 +112,11 @@ def load_stream(path: str | Path, stage):
     line = column("line", -1, 2**31 - 1)
     extra = {"stmt": column("stmt", -1, n - 1), "iteration": column("iteration", -1, 2**20 - 2),
              "site": column("site", -1, n - 1)}
-    if "statement_text" in data and "stmt" in data:  # written by `maglevctl compile`
-        files, lines_, texts = data["statement_file"], data["statement_line"], data["statement_text"]
-        if not (len(files) == len(lines_) == len(texts)):
-            fail("statement_file, statement_line and statement_text must be of one length")
-        statements = tuple(ir.Statement(Span(str(f), int(ln), 1), str(tx)) for f, ln, tx in zip(files, lines_, texts))
+    table = [k for k in STATEMENT_TABLE if k in data]
+    if table and "stmt" in data:  # written by `maglevctl compile`
+        files, lines_, texts = statement_table(table)
+        statements = tuple(ir.Statement(Span(escape(str(f)), int(ln), 1), escape(str(tx)))
+                           for f, ln, tx in zip(files, lines_, texts))
         if extra["stmt"].max(initial=-1) >= len(statements):
             fail("stmt indexes past the statement table")
     elif "stmt" not in data:  # one pseudo-statement per source line
@@ -108,9 +127,8 @@ def load_stream(path: str | Path, stage):
         statements = tuple(ir.Statement(Span(name, ln, 1), f"(stream, line {ln})") for ln in lines)
     else:
         k = int(extra["stmt"].max()) + 1
-        first = {}
-        for i, st in enumerate(extra["stmt"].tolist()):
-            first.setdefault(st, i)
+        seen, at = np.unique(extra["stmt"], return_index=True)  # each statement's first sample
+        first = dict(zip(seen.tolist(), at.tolist()))
         statements = tuple(ir.Statement(Span(name, int(line[first[i]]) if i in first else -1, 1),
                                         f"(stream, statement {i})") for i in range(k))
     approach = None
