@@ -85,3 +85,33 @@ def test_every_bad_line_keeps_its_number(stage):
     with pytest.raises(DiagnosticError) as ei:
         compile_text("move x=1qq\v\n" * 10_000, "qq.prog", stage)
     assert [d.span.line for d in ei.value.diagnostics] == list(range(1, 10_001))
+
+
+def test_a_statement_of_too_many_words_is_refused_before_parsing():
+    from maglevctl.lang.parser import MAX_WORDS
+
+    _, diags = parse_partial("move " + "1 " * 4900 + "\nmove x=1qq\n", "f.prog")
+    assert [(d.code, d.span.line) for d in diags] == [("E-too-large", 1), ("E-unit", 2)]
+    assert diags[0].message == f"statement of 4901 words; the limit is {MAX_WORDS}"
+
+
+def test_programs_are_read_with_a_cap(stage):
+    from maglevctl.lang import MAX_PROGRAM_BYTES, load_program
+
+    with pytest.raises(DiagnosticError) as ei:
+        load_program("/dev/zero", stage)
+    (d,) = ei.value.diagnostics
+    assert d.code == "E-too-large" and f"{MAX_PROGRAM_BYTES:,} bytes" in d.message
+
+
+def test_grid_refuses_a_program_check_could_not_read(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    import maglevctl.lang
+    from maglevctl.cli import cli
+
+    monkeypatch.setattr(maglevctl.lang, "MAX_PROGRAM_BYTES", 100)
+    r = CliRunner().invoke(cli, ["grid", "--wafer", "50mm", "--field", "10mm", "--format", "prog", "-o",
+                                 str(tmp_path / "g.prog")])
+    assert r.exit_code == 1 and "past the 100-byte cap for programs" in r.stderr
+    assert not (tmp_path / "g.prog").exists()

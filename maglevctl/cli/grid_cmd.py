@@ -169,14 +169,18 @@ def grid(wafer, field, scribe, edge, flat, notch, offset, order, wafer_offset, f
     elif fmt == "prog":
         text = formats.to_prog(layout, dwell_s=dwell)
         # what is written must pass `check`: the language's caps (ops, 4000 s) apply to it too
-        from maglevctl.diagnostics import DiagnosticError
-        from maglevctl.lang import compile_text
+        from maglevctl.diagnostics import Diagnostic, DiagnosticError
+        from maglevctl.lang import MAX_PROGRAM_BYTES, compile_text
 
         try:
             compile_text(text, output or "<grid>", stage)
             errors = []
         except DiagnosticError as err:
             errors = [d for d in err.diagnostics if d.severity == "error"]
+        size = len(text.encode())
+        if size > MAX_PROGRAM_BYTES:  # check reads a program up to this size
+            errors.insert(0, Diagnostic("error", "E-too-large", f"it is {size:,} bytes, past the "
+                                        f"{MAX_PROGRAM_BYTES:,}-byte cap for programs"))
         if errors:
             click.echo(report, err=True)
             more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""

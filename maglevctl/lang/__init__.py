@@ -35,8 +35,9 @@ def compile_text(text: str, file: str, stage, base_dir: Path | None = None):
     return lower_partial(program, stage, base_dir=base_dir, prior=syntax)
 
 
-MAX_PROGRAM_BYTES = 8_000_000
-"""Longest program file read (docs/language.md, caps); /dev/zero stops here too."""
+MAX_PROGRAM_BYTES = 2_000_000
+"""Longest program file read (docs/language.md, caps); /dev/zero stops here too. The parser
+takes up to 7 us a byte on dense input, so a program at the cap parses within 15 s."""
 
 
 def load_program(path, stage):

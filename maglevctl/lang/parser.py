@@ -34,6 +34,11 @@ MAX_TUPLE_DEPTH = 8
 MAX_LINE_CHARS = 10_000
 """A longer line is refused rather than parsed (it is not a hand-written program)."""
 
+MAX_WORDS = 64
+"""A statement of more blank-separated words is refused before it is parsed. The longest
+statement (``wafer`` with every argument) has about 20; ``move 1 1 1 ...`` with 4900
+arguments cost 9 us a byte to parse and one diagnostic per argument (2 MB: a million)."""
+
 _NUM_RE = re.compile(r"^([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)(.*)$")
 _LET_RE = re.compile(r"^\s*let\s+([A-Za-z_][A-Za-z0-9_]*)")
 
@@ -117,6 +122,12 @@ def parse_partial(text: str, file: str) -> tuple[ast.Program, list[Diagnostic]]:
             diags.append(Diagnostic("error", "E-too-large",
                                     f"line is {len(line)} characters long; the limit is {MAX_LINE_CHARS}",
                                     Span(file, lineno, 1, lineno, 2)))
+            continue
+        words = len(code.split())
+        if words > MAX_WORDS:
+            diags.append(Diagnostic("error", "E-too-large",
+                                    f"statement of {words} words; the limit is {MAX_WORDS}",
+                                    _line_span(file, lineno, line)))
             continue
         node = _parse_line(line, code, lineno, file, diags)
         if node is None:  # a syntax error: keep the block structure if it was a header
@@ -237,8 +248,12 @@ def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagno
 
 @lru_cache(maxsize=256)
 def _unit(text: str):
-    """parse_unit, memoised: a program repeats a handful of units many times."""
-    return parse_unit(text)
+    """(parse_unit's result, None) or (None, the error), memoised: a program repeats a handful
+    of units many times, and a bad one's "did you mean" search (difflib) cost 0.2 ms a time."""
+    try:
+        return parse_unit(text), None
+    except (UnitError, OverflowError, ValueError) as exc:
+        return None, exc
 
 
 def _scale(value: float, factor: float) -> float:
@@ -326,9 +341,8 @@ class _Builder:
         m = _NUM_RE.match(text)
         span = self.span(tok)
         number, unit = m.group(1), m.group(2)
-        try:
-            factor, dim = _unit(unit)
-        except (UnitError, OverflowError, ValueError) as exc:
+        unit_dim, exc = _unit(unit)
+        if exc is not None:
             if not isinstance(exc, UnitError):
                 exc = "unit exponent out of range"
             ucol = tok.column + len(number)
@@ -337,4 +351,5 @@ class _Builder:
                                          ("units: m mm um nm, rad mrad urad deg, s ms us, Hz, and quotients such as mm/s, m/s^2",)))
             self.ok = False
             return ast.Quantity(float("nan"), DIMENSIONLESS, text, span)
+        factor, dim = unit_dim
         return ast.Quantity(_scale(float(number), factor), dim, text, span)
