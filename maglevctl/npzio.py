@@ -25,6 +25,7 @@ import os
 import struct
 import weakref
 import zipfile
+import zlib
 
 import numpy as np
 
@@ -127,6 +128,9 @@ class StoredRows:
 
 def blocks(a, rows: int = BLOCK_ROWS):
     """The array ``a`` (ndarray or StoredRows) in blocks of ``rows`` rows, as ndarrays."""
+    if a.ndim == 0:  # a 0-d array has no rows: it is its own block
+        yield a
+        return
     for i in range(0, len(a), rows):
         yield a[i:i + rows]
 
@@ -143,7 +147,7 @@ def _header(fh, name: str, size: int) -> tuple[tuple, np.dtype, bool, int]:
         version = fmt.read_magic(fh)
         read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
         shape, fortran, dtype = read(fh, max_header_size=MAX_NPY_HEADER_BYTES)
-    except (ValueError, SyntaxError, struct.error, OSError, zipfile.BadZipFile) as exc:
+    except (ValueError, SyntaxError, struct.error, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
         raise NpzError(f"{name} is not a readable .npy array: {exc}") from None
     if dtype.hasobject:
         raise NpzError(f"{name} holds object arrays; only numeric and text arrays are read")
@@ -200,8 +204,8 @@ def read_npz(path, caps: dict[str, int], lazy=()) -> dict[str, object]:
                                            f"together up to {_mb(MAX_INFLATED_BYTES)}; write the stream "
                                            "uncompressed (maglevctl compile does)")
                     out[name] = _read_whole(member, shape, dtype, fortran, nbytes, name)
-            except (zipfile.BadZipFile, OSError, EOFError, NotImplementedError, RuntimeError) as exc:
-                raise NpzError(f"{name} cannot be read: {exc}") from None
+            except (zipfile.BadZipFile, OSError, EOFError, NotImplementedError, RuntimeError, zlib.error) as exc:
+                raise NpzError(f"{name} cannot be read: {exc}") from None  # damaged or unsupported data
         return out
 
 

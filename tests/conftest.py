@@ -5,11 +5,17 @@ from hypothesis import settings
 
 from maglevctl.stage import load_stage
 
+from fuzzing import LONG_EXAMPLES
+
 # CI runs the same examples every time (a failure there is then reproducible); local runs
-# explore new ones and keep failures in .hypothesis/.
+# explore new ones and keep failures in .hypothesis/. HYPOTHESIS_PROFILE=long is the deep
+# fuzzing run: LONG_EXAMPLES per fuzz test (tests/fuzzing.py), 108,000 over the language,
+# stage-file and stream fuzzers.
 settings.register_profile("ci", derandomize=True, database=None)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+settings.register_profile("long", max_examples=LONG_EXAMPLES, deadline=None, database=None)
+_profile = os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else None)
+if _profile:
+    settings.load_profile(_profile)
 
 
 @pytest.fixture(scope="session")

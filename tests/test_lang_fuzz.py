@@ -3,8 +3,10 @@ diagnostic renders."""
 
 from __future__ import annotations
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
+
+from fuzzing import fuzz
 
 from maglevctl.diagnostics import DiagnosticError, render_all
 from maglevctl.ir import MotionProgram
@@ -34,7 +36,7 @@ wafer diameter=100mm field=(10mm,10mm) edge=3mm dwell=20ms
 ALPHABET = st.sampled_from(list("abcdefgmnorstuxyz0123456789.-+=(){},\"# \n\t^/µ") +
                            ["move ", "rel ", "repeat ", "let ", "mm", "um", "rad/s", "deg", "Hz", "{\n", "}\n",
                             "nan", "inf", "1e999", "circle ", "grid ", "x=", "\u2028", "\x00"])
-FAST = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = fuzz(150)
 
 
 def _run(stage, text: str) -> None:
@@ -86,13 +88,13 @@ def mutated(draw):
     return text
 
 
-@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@fuzz(250)
 @given(text=mutated())
 def test_mutated_valid_program_never_crashes(stage, text):
     _run(stage, text)
 
 
-@settings(max_examples=30, deadline=None)
+@fuzz(30)
 @given(n=st.one_of(st.integers(-1, 3), st.sampled_from([10**9, 10**30])), depth=st.integers(1, 10),
        body=st.sampled_from(["move rel x=1nm", "", "let a = 1mm", "dwell 1ms", "grid cols=30 rows=30 pitch=1um"]))
 def test_nested_repeats_fail_fast(stage, n, depth, body):
