@@ -66,6 +66,27 @@ def test_override_subset(tmp_path):
         ("[mass\n", "not valid TOML"),
         ("[mass]\nmass_kg = 12.0\n", "key 'coils.max_current_A' (1.26 A) cannot levitate the platen: at hover motor C"),
         ("[sensors]\nvertical_at_motors = false\n", "key 'sensors.vertical_at_motors' must be true"),
+        # issue 14: values outside the sane ranges (stage/bounds.py), parser limits, loops
+        ("[force_law]\npitch_m = 1e-300\n", "key 'force_law.pitch_m' = 1e-300 lies outside the sane range [0.001, 1] m"),
+        ("[mass]\nmass_kg = 1e-300\n", "key 'mass.mass_kg' = 1e-300 lies outside the sane range [0.01, 1000] kg"),
+        ("[controllers.z]\ngain = 1e300\n", "key 'controllers.z.gain' = 1e+300 lies outside"),
+        ("[controllers.theta]\ngain = 1e-300\n", "key 'controllers.theta.gain' = 1e-300 lies outside"),
+        ("[noise]\npeak_hz = 1e300\n", "key 'noise.peak_hz' = 1e+300 lies outside"),
+        ("[noise]\npeak_hz = 4000.0\n", "key 'noise.peak_hz' (4000 Hz) must lie below the Nyquist frequency 2500 Hz"),
+        ("[noise]\nquality = 1e300\n", "key 'noise.quality' = 1e+300 lies outside the sane range [0.5, 10000]"),
+        ("[noise]\nseed = -1\n", "key 'noise.seed' = -1 lies outside the sane range [0, 9223372036854775807]"),
+        ("[noise]\nlateral_rms_m = 1e300\n", "key 'noise.lateral_rms_m' = 1e+300 lies outside"),
+        ("[mass]\ninertia_kgm2 = [0.0357, 1e300, 0.0561]\n", "key 'mass.inertia_kgm2' Iyy = 1e+300 lies outside"),
+        ("[limits.x]\nvel = 1e300\n", "key 'limits.x.vel' = 1e+300 lies outside the sane range [1e-06, 10] m/s"),
+        ("[dac]\nbits = " + "9" * 30 + "\n", "key 'dac.bits' = an integer of 30 digits lies outside the sane range [1, 24]"),
+        ("[mass]\nmass_kg = " + "9" * 400 + "\n", "key 'mass.mass_kg' = an integer of 400 digits lies outside"),
+        ("[noise]\nseed = " + "1" * 5000 + "\n", "not a usable TOML file: an integer has more than 4300 digits"),
+        ("x = " + "[" * 5000 + "]" * 5000 + "\n", "not a usable TOML file: values nested too deep"),
+        ("[sensors]\ninterferometer_resolution_m = 0.0\n", "must both be positive (sensors quantise) or both 0"),
+        ("[controllers.x]\ngain = 0.01\n", "key 'controllers.x' (gain 0.01, zero 55.6904, pole 1134.22, integrator_zero 10) "
+                                         "gives the x loop no gain crossover below Nyquist (2500 Hz)"),
+        ("[controllers.z]\ngain = 1e12\n", "gives the z loop no gain crossover below Nyquist"),
+        ('name = "two\\nlines"\n', "key 'name' must be at most 200 characters without control characters"),
     ],
 )
 def test_bad_stage_files(tmp_path, text, needle):
@@ -74,6 +95,8 @@ def test_bad_stage_files(tmp_path, text, needle):
         load_stage(p)
     assert needle in str(exc.value)
     assert str(p) in str(exc.value)
+    r = CliRunner().invoke(cli, ["stage", "--stage", str(p)])  # one line, exit 2
+    assert r.exit_code == 2 and "Traceback" not in r.output and len(r.stderr.strip().splitlines()) == 1
 
 
 def test_to_toml_roundtrip(tmp_path):

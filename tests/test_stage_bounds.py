@@ -9,9 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
-from maglevctl.cli import cli
 from maglevctl.stage import StageError, load_stage, to_toml
 from maglevctl.stage.bounds import BOUNDS, bound_for, leaves
 from maglevctl.stage.description import builtin_dict
@@ -48,37 +46,6 @@ def test_the_bounds_table_of_the_docs_is_the_code_s():
     doc = (ROOT / "docs" / "model.md").read_text(encoding="utf-8")
     rows = dict(re.findall(r"^\| `([^`]+)` \| (\[.*?\][^|]*?) \|$", doc, flags=re.M))
     assert rows == {k: r.show() for k, r in BOUNDS.items()}
-
-
-@pytest.mark.parametrize("text, needle", [
-    ("[force_law]\npitch_m = 1e-300\n", "key 'force_law.pitch_m' = 1e-300 lies outside the sane range [0.001, 1] m"),
-    ("[mass]\nmass_kg = 1e-300\n", "key 'mass.mass_kg' = 1e-300 lies outside the sane range [0.01, 1000] kg"),
-    ("[controllers.z]\ngain = 1e300\n", "key 'controllers.z.gain' = 1e+300 lies outside"),
-    ("[controllers.theta]\ngain = 1e-300\n", "key 'controllers.theta.gain' = 1e-300 lies outside"),
-    ("[noise]\npeak_hz = 1e300\n", "key 'noise.peak_hz' = 1e+300 lies outside"),
-    ("[noise]\npeak_hz = 4000.0\n", "key 'noise.peak_hz' (4000 Hz) must lie below the Nyquist frequency 2500 Hz"),
-    ("[noise]\nquality = 1e300\n", "key 'noise.quality' = 1e+300 lies outside the sane range [0.5, 10000]"),
-    ("[noise]\nseed = -1\n", "key 'noise.seed' = -1 lies outside the sane range [0, 9223372036854775807]"),
-    ("[noise]\nlateral_rms_m = 1e300\n", "key 'noise.lateral_rms_m' = 1e+300 lies outside"),
-    ("[mass]\ninertia_kgm2 = [0.0357, 1e300, 0.0561]\n", "key 'mass.inertia_kgm2' Iyy = 1e+300 lies outside"),
-    ("[limits.x]\nvel = 1e300\n", "key 'limits.x.vel' = 1e+300 lies outside the sane range [1e-06, 10] m/s"),
-    ("[dac]\nbits = " + "9" * 30 + "\n", "key 'dac.bits' = an integer of 30 digits lies outside [1, 24]"),
-    ("[mass]\nmass_kg = " + "9" * 400 + "\n", "key 'mass.mass_kg' = an integer of 400 digits lies outside"),
-    ("[noise]\nseed = " + "1" * 5000 + "\n", "not a usable TOML file: an integer has more than 4300 digits"),
-    ("x = " + "[" * 5000 + "]" * 5000 + "\n", "not a usable TOML file: values nested too deep"),
-    ("[sensors]\ninterferometer_resolution_m = 0.0\n", "must both be positive (sensors quantise) or both 0"),
-    ("[controllers.x]\ngain = 0.01\n", "key 'controllers.x' (gain 0.01, zero 55.6904, pole 1134.22, integrator_zero 10) "
-                                     "gives the x loop no gain crossover below Nyquist (2500 Hz)"),
-    ("[controllers.z]\ngain = 1e12\n", "gives the z loop no gain crossover below Nyquist"),
-    ('name = "two\\nlines"\n', "key 'name' must be at most 200 characters without control characters"),
-])
-def test_hostile_stage_values_are_refused_at_load_naming_key_value_and_bound(tmp_path, text, needle):
-    p = write(tmp_path, text)
-    with pytest.raises(StageError) as ei:
-        load_stage(p)
-    assert needle.replace("lies outside [", "lies outside the sane range [") in str(ei.value)
-    r = CliRunner().invoke(cli, ["stage", "--stage", str(p)])
-    assert r.exit_code == 2 and "Traceback" not in r.output and len(r.stderr.strip().splitlines()) == 1
 
 
 def test_a_stage_file_is_read_with_a_cap(tmp_path):
