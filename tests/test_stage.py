@@ -67,6 +67,7 @@ def test_override_subset(tmp_path):
         ("[mass]\nmass_kg = 12.0\n", "key 'coils.max_current_A' (1.26 A) cannot levitate the platen: at hover motor C"),
         ("[sensors]\nvertical_at_motors = false\n", "key 'sensors.vertical_at_motors' must be true"),
         # issue 14: values outside the sane ranges (stage/bounds.py), parser limits, loops
+        ("[noise]\nwhite_fraction = 1e-300\n", "key 'noise.white_fraction' must be 0 or at least 1e-4, got 1e-300"),
         ("[force_law]\npitch_m = 1e-300\n", "key 'force_law.pitch_m' = 1e-300 lies outside the sane range [0.001, 1] m"),
         ("[mass]\nmass_kg = 1e-300\n", "key 'mass.mass_kg' = 1e-300 lies outside the sane range [0.01, 1000] kg"),
         ("[controllers.z]\ngain = 1e300\n", "key 'controllers.z.gain' = 1e+300 lies outside"),

@@ -471,6 +471,10 @@ def _validate(s: Stage, where: str) -> None:
          f"({n.peak_hz:g} Hz) must lie below the Nyquist frequency {0.5 / s.controllers.sample_period_s:g} Hz")
     need(n.quality > 0.5, "noise.quality", f"must be above 0.5, got {n.quality}")
     need(0 <= n.white_fraction <= 1, "noise.white_fraction", f"must be in [0, 1], got {n.white_fraction}")
+    # below 1e-4 the white share's innovation filter degenerates (its MA roots divide by
+    # f^2, which underflows): the stage fuzzer found 1e-8 and less crashing the simulator
+    need(n.white_fraction == 0 or n.white_fraction >= 1e-4, "noise.white_fraction",
+         f"must be 0 or at least 1e-4, got {n.white_fraction:g}")
     ct = s.controllers
     need(ct.discretisation in ("matched", "paper"), "controllers.discretisation",
          f"must be \"matched\" or \"paper\", got {ct.discretisation!r}")
