@@ -1,7 +1,10 @@
 """Physical quantities with units: ``10mm``, ``2.5mm/s``, ``0.5m/s^2``, ``20nm``.
 
-A :class:`Dim` is the exponent triple (length, angle, time). Values are converted to SI on
-parse (m, rad, s). Used by the motion language and by CLI options such as ``--settle 20nm``.
+A :class:`Dim` holds the exponents of (length, angle, time, mass). Values are converted to SI
+on parse (m, rad, s, kg). Used by the motion language and by CLI options such as
+``--settle 20nm``. Mass enters through exposure doses (``20mJ/cm^2`` is 200 J/m^2 =
+200 kg/s^2), irradiances (``400mW/cm^2``) and the platen masses of ``sweep --vary``
+(``5.91kg``, ``120g``).
 """
 
 from __future__ import annotations
@@ -16,22 +19,24 @@ class Dim:
     length: int = 0
     angle: int = 0
     time: int = 0
+    mass: int = 0
 
     def __mul__(self, o: "Dim") -> "Dim":
-        return Dim(self.length + o.length, self.angle + o.angle, self.time + o.time)
+        return Dim(self.length + o.length, self.angle + o.angle, self.time + o.time, self.mass + o.mass)
 
     def __truediv__(self, o: "Dim") -> "Dim":
-        return Dim(self.length - o.length, self.angle - o.angle, self.time - o.time)
+        return Dim(self.length - o.length, self.angle - o.angle, self.time - o.time, self.mass - o.mass)
 
     def __pow__(self, n: int) -> "Dim":
-        return Dim(self.length * n, self.angle * n, self.time * n)
+        return Dim(self.length * n, self.angle * n, self.time * n, self.mass * n)
 
     def describe(self) -> str:
         return DIM_NAMES.get(self, self.si_unit())
 
     def si_unit(self) -> str:
-        num = [u + (f"^{e}" if e != 1 else "") for u, e in (("m", self.length), ("rad", self.angle), ("s", self.time)) if e > 0]
-        den = [u + (f"^{-e}" if e != -1 else "") for u, e in (("m", self.length), ("rad", self.angle), ("s", self.time)) if e < 0]
+        exps = (("kg", self.mass), ("m", self.length), ("rad", self.angle), ("s", self.time))
+        num = [u + (f"^{e}" if e != 1 else "") for u, e in exps if e > 0]
+        den = [u + (f"^{-e}" if e != -1 else "") for u, e in exps if e < 0]
         s = "*".join(num) or "1"
         return s + ("/" + "/".join(den) if den else "")
 
@@ -47,6 +52,9 @@ JERK = Dim(length=1, time=-3)
 ANG_SPEED = Dim(angle=1, time=-1)
 ANG_ACCEL = Dim(angle=1, time=-2)
 ANG_JERK = Dim(angle=1, time=-3)
+DOSE = Dim(mass=1, time=-2)  # energy per area, J/m^2
+IRRADIANCE = Dim(mass=1, time=-3)  # power per area, W/m^2
+MASS = Dim(mass=1)
 
 DIM_NAMES = {
     DIMENSIONLESS: "a plain number",
@@ -60,6 +68,9 @@ DIM_NAMES = {
     ANG_SPEED: "an angular speed",
     ANG_ACCEL: "an angular acceleration",
     ANG_JERK: "an angular jerk",
+    DOSE: "an exposure dose (energy per area)",
+    IRRADIANCE: "an irradiance (power per area)",
+    MASS: "a mass",
 }
 
 # unit symbol -> (factor to SI, dimension)
@@ -83,6 +94,15 @@ BASE_UNITS: dict[str, tuple[float, Dim]] = {
     "μs": (1e-6, TIME),
     "Hz": (1.0, FREQUENCY),
     "kHz": (1e3, FREQUENCY),
+    # energy and power, for doses (mJ/cm^2) and irradiances (mW/cm^2) only
+    "cm": (1e-2, LENGTH),
+    "J": (1.0, Dim(length=2, time=-2, mass=1)),
+    "mJ": (1e-3, Dim(length=2, time=-2, mass=1)),
+    "W": (1.0, Dim(length=2, time=-3, mass=1)),
+    "mW": (1e-3, Dim(length=2, time=-3, mass=1)),
+    # masses, for sweep --vary mass.mass_kg=5.91kg±2%
+    "kg": (1.0, MASS),
+    "g": (1e-3, MASS),
 }
 
 _UNIT_RE = re.compile(r"^([A-Za-zµμ]+)(?:\^(-?[0-9]+))?$")
@@ -122,6 +142,17 @@ def _suggest(name: str) -> str:
 _QTY_RE = re.compile(r"^\s*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)\s*([A-Za-zµμ][A-Za-zµμ0-9^/\-]*)?\s*$")
 
 
+def scale(value: float, factor: float) -> float:
+    """value * factor, dividing by 10**k for decimal prefixes, so that 50nm is exactly 5e-08
+    (50 * 1e-9 is 5.0000000000000004e-08), as the language reads it."""
+    if 0.0 < factor < 1.0:
+        inv = 1.0 / factor
+        k = round(inv)
+        if abs(inv - k) <= 1e-9 * inv:
+            return value / k
+    return value * factor
+
+
 def parse_quantity(text: str, want: Dim | None = None) -> float:
     """'20nm' -> 2e-8. With ``want``, a value of another dimension raises UnitError."""
     m = _QTY_RE.match(text)
@@ -131,7 +162,7 @@ def parse_quantity(text: str, want: Dim | None = None) -> float:
     factor, dim = parse_unit(m.group(2) or "")
     if want is not None and dim != want:
         raise UnitError(f"'{text}' is {dim.describe()}, expected {want.describe()}")
-    return value * factor
+    return scale(value, factor)
 
 
 def fmt_length(v_m: float, digits: int | None = None) -> str:

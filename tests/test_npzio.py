@@ -106,8 +106,9 @@ def test_a_loaded_stream_reads_its_big_columns_by_rows(tmp_path, stage):
 
 def test_every_stream_member_has_a_cap():
     from maglevctl.plan.export import _columns, statement_table
+    from maglevctl.plan.exposure import TABLE_KEYS
 
-    written = set(_columns(None)) | set(statement_table(())) | {"site_settle_index", "site_settle_m"}
+    written = set(_columns(None)) | set(statement_table(())) | set(TABLE_KEYS)
     assert written <= set(MEMBER_CAPS)  # what compile writes is what run reads
 
 

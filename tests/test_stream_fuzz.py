@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from fuzzing import fuzz
 from maglevctl import strictjson
 from maglevctl.diagnostics import DiagnosticError
+from maglevctl.plan.exposure import table as exposure_table
 from maglevctl.plan.load import MEMBER_CAPS, load_stream
 from maglevctl.run import execute, to_json
 
@@ -27,8 +28,7 @@ def compiled_like(n: int) -> dict[str, np.ndarray]:
             "jerk": np.zeros((n, 6)), "line": np.ones(n, np.int32), "stmt": np.zeros(n, np.int32),
             "iteration": np.full(n, -1, np.int32), "site": np.full(n, -1, np.int32), "approach": np.zeros(n, bool),
             "statement_file": np.array(["p.prog"]), "statement_line": np.array([1], np.int32),
-            "statement_text": np.array(["dwell 1s"]), "site_settle_index": np.zeros(0, np.int32),
-            "site_settle_m": np.zeros(0)}
+            "statement_text": np.array(["dwell 1s"]), **exposure_table(())}
 
 
 ODD_ARRAYS = st.sampled_from([

@@ -64,6 +64,14 @@ class LengthParam(click.ParamType):
         return self.parse(parts[0], param, ctx, hint), self.parse(parts[1], param, ctx, hint)
 
 
+def loop_options(f):
+    """--feedforward and --settle: how the loop runs (run) or is predicted (check, compile)."""
+    f = click.option("--settle", "settle_m", type=LengthParam(positive=True), default="50nm", show_default=True,
+                     help="In-position window on x and y for the sites whose program gives no settle=.")(f)
+    return click.option("--feedforward", is_flag=True,
+                        help="Add the acceleration feedforward m*a and J*alpha to the paper's feedback loop.")(f)
+
+
 def stage_option(f):
     return click.option(
         "--stage", "stage_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.toml",
@@ -142,6 +150,12 @@ def check_outputs(outputs, inputs=()) -> None:
                 not is_direct(path) and os.path.realpath(path) == os.path.realpath(path2))
             if same:
                 raise click.BadParameter(f"'{escape(path)}' is also the {opt2} output", param_hint=opt)
+
+
+def check_output_paths(*outputs: tuple[str, str | None, tuple[str, ...]]) -> None:
+    """check_outputs for commands that name no inputs: each (option, path or None, allowed
+    suffixes)."""
+    check_outputs(list(outputs))
 
 
 def messages_to_stderr(*outputs) -> bool:

@@ -1,17 +1,12 @@
-"""Exposure-site layout on a wafer: which fields are complete, and where they sit.
+"""Exposure-site layout on a wafer: which fields are exposed, and where they sit.
 
-Coordinates (SEMI G85 / KLARF convention): the origin is the wafer centre, +x to the right,
-+y away from the flat or notch, so the flat or notch is at the bottom (-y). Lengths in m.
+Coordinates and the *complete* test are those of :mod:`maglevctl.grid.geometry` (origin at
+the wafer centre, +y away from the flat or notch, lengths in m).
 
 A field is the exposed rectangle ``field_m = (w, h)``; fields repeat at the pitch
 ``(w + scribe, h + scribe)``. Cell ``(col, row)`` has its centre at
 ``offset_m + (col * pitch_x, row * pitch_y)`` in wafer coordinates; negatives are allowed.
-
-A field is *complete* when it lies wholly on the usable wafer, the wafer eroded by the edge
-exclusion ``e``: all four corners within ``D/2 - e`` of the centre, above the flat line moved
-inward by ``e`` and, with a notch, at least ``e`` from the notch (the wafer is then not convex,
-so the distance from the whole rectangle to the notch is tested, not just the corners). A
-field is *partial* when it touches the wafer but is not complete.
+A field is *partial* when it touches the wafer but is not complete.
 
 Stage coordinates are wafer coordinates plus ``wafer_offset_m``: a site is reachable when its
 stage position lies inside ``stage.limits.x/y`` (both ends inclusive). Only reachable sites are
@@ -26,6 +21,16 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from maglevctl.grid.count import _cells, count_complete  # noqa: F401  (count_complete: re-exported)
+from maglevctl.grid.dies import PARTIAL_POLICIES, DieGrid, complete_dies, die_grid
+from maglevctl.grid.geometry import (  # noqa: F401  (re-exported: the layout's public names)
+    NOTCH_DEPTH_M,
+    GridError,
+    Wafer,
+    complete_mask,
+    touches_wafer_mask,
+)
+
 # SEMI M1 primary flat length (m) by nominal diameter (m). 200 and 300 mm wafers carry a notch.
 SEMI_M1_FLATS_M: dict[float, float] = {
     0.050: 15.88e-3,
@@ -35,68 +40,44 @@ SEMI_M1_FLATS_M: dict[float, float] = {
     0.150: 57.5e-3,
 }
 NOTCH_DIAMETERS_M = (0.200, 0.300)
-NOTCH_DEPTH_M = 1.0e-3  # SEMI M1 orientation notch: 1.00 mm deep, 90 deg included angle
 _NOMINAL_TOL_M = 0.5e-3  # a diameter within 0.5 mm of a nominal size takes that size's flat
 
 OFFSET_MODES = ("auto", "center", "half", "half-x", "half-y")
 ORDERS = ("raster", "serpentine", "fastest")
 _FINE_STEPS = 32  # --offset auto also tries a 32 x 32 grid of offsets over one pitch cell, then refines
-
-
-class GridError(ValueError):
-    """Bad wafer, field or stage input; the message names the parameter and its value."""
+_SEARCH_DIE_TESTS = 4e7
+"""Die tests an ``--offset auto`` search with dies may make (a few seconds): a field of many dies
+searches a coarser grid (:func:`search_steps`) rather than for minutes."""
 
 
 @dataclass(frozen=True, slots=True)
 class Site:
-    """One exposure site: cell index and centre position (m, stage coordinates)."""
+    """One field: cell index, centre position (m, stage coordinates), whether it is partial
+    (touches the wafer without being complete) and how many complete dies it holds."""
 
     col: int
     row: int
     x_m: float
     y_m: float
-
-
-@dataclass(frozen=True, slots=True)
-class Wafer:
-    """The wafer outline, in wafer coordinates (m). ``flat_y_m`` is the flat line, or None."""
-
-    diameter_m: float
-    edge_m: float
-    flat_m: float | None  # flat chord length, None without a flat
-    notch: bool
-
-    @property
-    def radius_m(self) -> float:
-        return 0.5 * self.diameter_m
-
-    @property
-    def usable_radius_m(self) -> float:
-        return self.radius_m - self.edge_m
-
-    @property
-    def flat_y_m(self) -> float | None:
-        if self.flat_m is None:
-            return None
-        return -math.sqrt(self.radius_m**2 - (0.5 * self.flat_m) ** 2)
-
-    @property
-    def notch_apex(self) -> tuple[float, float]:
-        """The notch tip (m): NOTCH_DEPTH_M in from the bottom of the wafer."""
-        return (0.0, -self.radius_m + NOTCH_DEPTH_M)
+    partial: bool = False
+    dies: int = 1
 
 
 @dataclass(slots=True)
 class WaferLayout:
-    """A planned wafer: complete fields in exposure order and the numbers that go with them.
+    """A planned wafer: exposed fields in exposure order and the numbers that go with them.
 
-    ``sites`` are the reachable complete fields in exposure order (stage coordinates);
-    ``unreachable`` the complete fields whose position lies outside the stage travel, in
-    raster order: they are in no exposure order and in no move time. ``count`` is every
-    complete field, reachable or not. ``partial`` are the fields that touch the wafer without
-    being complete. ``move_time_s`` is the total of the compiler's move times between
-    consecutive sites of ``order``; ``move_times_s`` holds the same total for every order that
-    was evaluated, so the orders can be compared.
+    The *exposed* fields are the complete ones and, with ``partial_policy == "expose"``, the
+    partial fields that hold at least one complete die. ``sites`` are the reachable exposed
+    fields in exposure order (stage coordinates); ``unreachable`` the exposed fields whose
+    position lies outside the stage travel, in raster order: they are in no exposure order and
+    in no move time. ``partial`` are all the fields that touch the wafer without being
+    complete, exposed or not, each with its complete dies (``Site.dies``). ``count`` is every
+    complete field, reachable or not; ``die_count`` every complete die on an exposed field.
+    ``move_time_s`` is the total of the compiler's move times between consecutive sites of
+    ``order``; ``move_times_s`` holds the same total for every order that was evaluated, so
+    the orders can be compared. ``offset_counts`` are complete fields per offset tried, or
+    complete dies on exposed fields when dies are given (``offset_metric``).
     """
 
     wafer: Wafer
@@ -105,7 +86,7 @@ class WaferLayout:
     pitch_m: tuple[float, float]
     offset_m: tuple[float, float]
     offset_mode: str  # "center", "half-x", "half-y", "half", "search" or "given"
-    offset_counts: dict[str, int]  # complete-field count of each offset tried
+    offset_counts: dict[str, int]  # complete fields (or dies, see offset_metric) of each offset tried
     wafer_offset_m: tuple[float, float]
     sites: list[Site]
     partial: list[Site]
@@ -115,12 +96,32 @@ class WaferLayout:
     move_times_s: dict[str, float]
     dpw_estimate: float
     travel_m: tuple[tuple[float, float], tuple[float, float]]  # ((xmin, xmax), (ymin, ymax))
+    dies: DieGrid  # the dies in a field; DieGrid.of_field when no die size was given
+    partial_policy: str  # "skip" or "expose"
+    offset_metric: str  # what offset_counts count: "fields" or "dies"
+    offset_steps: int  # grid steps per axis of the auto search (32, fewer for many dies), 0 without a search
+    dpw_pitch_m: tuple[float, float]  # the pitch whose area the DPW estimate divides by
     solver: str = ""  # how the order was found (for fastest: the solver and whether it improved)
 
     @property
+    def exposed(self) -> list[Site]:
+        """Every exposed field: the ordered sites, then the unreachable ones."""
+        return self.sites + self.unreachable
+
+    @property
     def count(self) -> int:
-        """Complete fields: the ordered sites plus the unreachable ones."""
-        return len(self.sites) + len(self.unreachable)
+        """Complete fields, reachable or not."""
+        return sum(not s.partial for s in self.exposed)
+
+    @property
+    def die_count(self) -> int:
+        """Complete dies on the exposed fields, reachable or not."""
+        return sum(s.dies for s in self.exposed)
+
+    @property
+    def exposed_partial(self) -> list[Site]:
+        """The partial fields that are exposed, in the order of ``exposed``."""
+        return [s for s in self.exposed if s.partial]
 
     def require_reachable(self) -> None:
         """Raise GridError when any site lies outside the stage travel."""
@@ -134,7 +135,8 @@ def unreachable_message(layout: WaferLayout) -> str:
     fits = layout.wafer.diameter_m <= min(x1 - x0, y1 - y0)
     what = "wafer placed off the stage" if fits else "wafer too big for the stage"
     return (
-        f"{what}: {len(layout.unreachable)} of {layout.count} complete fields "
+        f"{what}: {len(layout.unreachable)} of {len(layout.exposed)} "
+        f"{'complete' if layout.partial_policy == 'skip' else 'exposed'} fields "
         f"lie outside the stage travel x [{x0 * 1e3:g}, {x1 * 1e3:g}] mm, y [{y0 * 1e3:g}, {y1 * 1e3:g}] mm "
         f"(wafer centre at {layout.wafer_offset_m[0] * 1e3:g}, {layout.wafer_offset_m[1] * 1e3:g} mm)"
     )
@@ -148,124 +150,6 @@ def dpw_estimate(usable_diameter_m: float, pitch_area_m2: float) -> float:
     """
     d, s = usable_diameter_m, pitch_area_m2
     return math.pi * d * d / (4.0 * s) - math.pi * d / math.sqrt(2.0 * s)
-
-
-# --- geometry (vectorised over any array shape) -------------------------------------------
-
-
-def _point_rect_distance(px, py, x0, x1, y0, y1):
-    dx = np.maximum(np.maximum(x0 - px, 0.0), px - x1)
-    dy = np.maximum(np.maximum(y0 - py, 0.0), py - y1)
-    return np.hypot(dx, dy)
-
-
-def _point_segment_distance(px, py, ax, ay, bx, by):
-    vx, vy = bx - ax, by - ay
-    t = np.clip(((px - ax) * vx + (py - ay) * vy) / (vx * vx + vy * vy), 0.0, 1.0)
-    return np.hypot(px - (ax + t * vx), py - (ay + t * vy))
-
-
-def _segment_hits_rect(ax, ay, bx, by, x0, x1, y0, y1):
-    """Liang-Barsky: does segment a-b meet the closed rectangle?"""
-    dx, dy = bx - ax, by - ay
-    lo = np.zeros(np.broadcast(x0, y0).shape)
-    hi = np.ones_like(lo)
-    ok = np.ones(lo.shape, dtype=bool)
-    for p, q in ((-dx, ax - x0), (dx, x1 - ax), (-dy, ay - y0), (dy, y1 - ay)):
-        q = np.broadcast_to(q, lo.shape)
-        if p == 0.0:
-            ok &= q >= 0.0
-            continue
-        r = q / p
-        if p < 0.0:
-            lo = np.maximum(lo, r)
-        else:
-            hi = np.minimum(hi, r)
-    return ok & (lo <= hi)
-
-
-def _rect_segment_distance(x0, x1, y0, y1, a, b):
-    """Distance (m) from axis-aligned rectangles to segment a-b; 0 where they meet."""
-    (ax, ay), (bx, by) = a, b
-    d = np.minimum(_point_rect_distance(ax, ay, x0, x1, y0, y1), _point_rect_distance(bx, by, x0, x1, y0, y1))
-    for cx, cy in ((x0, y0), (x0, y1), (x1, y0), (x1, y1)):
-        d = np.minimum(d, _point_segment_distance(cx, cy, ax, ay, bx, by))
-    return np.where(_segment_hits_rect(ax, ay, bx, by, x0, x1, y0, y1), 0.0, d)
-
-
-def complete_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
-    """True where the w x h field centred at (cx, cy) (wafer coordinates, m) is complete."""
-    x0, x1, y0, y1 = cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h
-    # the disc is convex: the rectangle is inside when its farthest corner is
-    far_x = np.maximum(np.abs(x0), np.abs(x1))
-    far_y = np.maximum(np.abs(y0), np.abs(y1))
-    ok = far_x * far_x + far_y * far_y <= wafer.usable_radius_m**2
-    if wafer.flat_y_m is not None:
-        ok &= y0 >= wafer.flat_y_m + wafer.edge_m
-    if wafer.notch:
-        ax, ay = wafer.notch_apex
-        t = NOTCH_DEPTH_M  # the 45 deg sides reach y = -R, outside the wafer, after NOTCH_DEPTH_M
-        left, right = (ax - t, ay - t), (ax + t, ay - t)
-        e = wafer.edge_m
-        # only fields still complete and within reach of the notch need the distance test
-        ok = np.array(ok, copy=True)
-        near = ok & (y0 < ay + e) & (x0 < ax + t + e) & (x1 > ax - t - e)
-        if np.any(near):
-            b = np.broadcast_arrays(x0, x1, y0, y1)
-            nx0, nx1, ny0, ny1 = (v[near] for v in b)
-            clear = np.ones(nx0.shape, dtype=bool)
-            for end in (left, right):
-                clear &= _rect_segment_distance(nx0, nx1, ny0, ny1, (ax, ay), end) >= e
-            # a rectangle wholly inside the notch would touch neither side
-            for qx, qy in ((nx0, ny0), (nx1, ny0), (nx0, ny1), (nx1, ny1)):
-                clear &= ~(qy < ay - np.abs(qx))
-            ok[near] = clear
-    return ok
-
-
-def touches_wafer_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
-    """True where the field touches the wafer (disc above the flat; the notch is ignored)."""
-    x0, x1, y0, y1 = cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h
-    ok = _point_rect_distance(0.0, 0.0, x0, x1, y0, y1) < wafer.radius_m
-    if wafer.flat_y_m is not None:
-        ok &= y1 > wafer.flat_y_m
-    return ok
-
-
-def _cell_range(radius: float, offset: float, pitch: float, size: float) -> np.ndarray:
-    """Every cell index whose field could touch [-radius, radius] along one axis."""
-    lo = math.floor((-radius - 0.5 * size - offset) / pitch) - 1
-    hi = math.ceil((radius + 0.5 * size - offset) / pitch) + 1
-    return np.arange(lo, hi + 1)
-
-
-def _cells(wafer: Wafer, offset, pitch, field_wh):
-    cols = _cell_range(wafer.radius_m, offset[0], pitch[0], field_wh[0])
-    rows = _cell_range(wafer.radius_m, offset[1], pitch[1], field_wh[1])
-    c, r = np.meshgrid(cols, rows, indexing="xy")
-    return c.ravel(), r.ravel()
-
-
-_COUNT_BLOCK = 1 << 21
-"""Offsets x cells evaluated at once by count_complete (2 M: about 16 MB per temporary)."""
-
-
-def count_complete(wafer: Wafer, offsets: np.ndarray, pitch, field_wh) -> np.ndarray:
-    """Complete-field count for each (dx, dy) row of ``offsets`` (k, 2), all in [0, pitch).
-
-    Offsets go in blocks of at most _COUNT_BLOCK offset-cell pairs: all 1024 search offsets
-    against the 1e5 cells of a narrow field at once would need gigabytes.
-    """
-    # one cell range that covers every offset in [0, pitch)
-    c, r = _cells(wafer, (0.0, 0.0), pitch, field_wh)
-    out = np.empty(len(offsets), dtype=np.int64)
-    step = max(1, _COUNT_BLOCK // max(1, len(c)))
-    for a in range(0, len(offsets), step):
-        o = offsets[a:a + step]
-        cx = o[:, :1] + c[None, :] * pitch[0]
-        cy = o[:, 1:] + r[None, :] * pitch[1]
-        out[a:a + step] = complete_mask(wafer, cx, cy, *field_wh).sum(axis=1)
-    return out
 
 
 # --- input checks -------------------------------------------------------------------------
@@ -335,31 +219,58 @@ def _mm(v) -> str:
     return f"{f * 1e3:g} mm" if math.isfinite(f) else repr(v)
 
 
-def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, float], str, dict[str, int]]:
+def search_steps(wafer: Wafer, pitch, dies: DieGrid | None, partial: str) -> int:
+    """Grid steps per axis for ``--offset auto``: 32, or fewer (down to 4) when each offset costs
+    many die tests (partial fields exposed, many dies per field), so the search stays bounded.
+
+    Each offset costs a test of every cell, and of every die of the partial fields near the
+    usable circle: a band about two cells wide along it, roughly 2 pi R_usable (1/px + 1/py)
+    cells. One search with n steps counts n^2 + n^2 + 4 offsets (grid, refinement, the four
+    standard ones). Fields alone are counted row by row (:mod:`maglevctl.grid.count`), cheaply.
+    """
+    if dies is None or dies.is_field or partial != "expose":
+        return _FINE_STEPS
+    band = 2.0 * math.pi * wafer.usable_radius_m * (1.0 / pitch[0] + 1.0 / pitch[1])
+    cells = (wafer.diameter_m / pitch[0] + 4) * (wafer.diameter_m / pitch[1] + 4)
+    per_offset = cells + band * dies.per_field
+    n = _FINE_STEPS
+    while n > 4 and (2 * n * n + 4) * per_offset > _SEARCH_DIE_TESTS:
+        n //= 2
+    return n
+
+
+def choose_offset(wafer: Wafer, pitch, field_wh, offset, dies: DieGrid | None = None,
+                  partial: str = "skip", steps: int = _FINE_STEPS) -> tuple[tuple[float, float], str, dict[str, int]]:
     """The grid offset (m), the name of the candidate it came from, and the counts tried.
 
     ``auto`` counts the four standard candidates, then a 32 x 32 grid over one pitch cell and
-    a 16 x 16 refinement around its four best offsets;
+    a 16 x 16 refinement around its four best offsets (``steps`` x ``steps`` and half that when
+    ``steps`` is below 32);
     a searched offset replaces the best standard one only when it gives strictly more fields
     (ties keep the first standard candidate in the order centre, half-x, half-y, half).
+    With ``dies`` every count is of complete dies on the exposed fields (``count_complete``).
     """
     std = _standard_offsets(pitch)
+
+    def count(offsets):
+        return count_complete(wafer, offsets, pitch, field_wh, dies, partial)
+
     if isinstance(offset, str):
         if offset not in OFFSET_MODES:
             raise GridError(f"offset must be one of {', '.join(OFFSET_MODES)} or (dx, dy), got {offset!r}")
         if offset != "auto":
-            n = int(count_complete(wafer, np.array([std[offset]]), pitch, field_wh)[0])
+            n = int(count(np.array([std[offset]]))[0])
             return std[offset], offset, {offset: n}
         names = list(std)
-        counts = count_complete(wafer, np.array([std[k] for k in names]), pitch, field_wh)
+        counts = count(np.array([std[k] for k in names]))
         tried = {k: int(n) for k, n in zip(names, counts)}
         best = names[int(np.argmax(counts))]  # argmax keeps the first of equals
-        f = (np.arange(_FINE_STEPS) + 0.5) / _FINE_STEPS
+        f = (np.arange(steps) + 0.5) / steps
         grid = np.stack(np.meshgrid(f * pitch[0], f * pitch[1], indexing="xy"), axis=-1).reshape(-1, 2)
-        fine = count_complete(wafer, grid, pitch, field_wh)
+        fine = count(grid)
         # among the best offsets take one inside its plateau: the count must hold on the
         # 8 neighbouring grid offsets too (periodic), so a tiny shift loses no field
-        g = fine.reshape(_FINE_STEPS, _FINE_STEPS)
+        g = fine.reshape(steps, steps)
         worst = g.copy()
         for sy in (-1, 0, 1):
             for sx in (-1, 0, 1):
@@ -368,11 +279,12 @@ def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, f
         found, n_found = (float(grid[k, 0]), float(grid[k, 1])), int(fine[k])
         # refine: a plateau of more fields can be narrower than one grid step, so search a
         # finer 16 x 16 grid over +-1 step around the best few grid offsets
-        step = np.array([pitch[0], pitch[1]]) / _FINE_STEPS
-        loc = np.stack(np.meshgrid(np.linspace(-1, 1, 16), np.linspace(-1, 1, 16), indexing="xy"), axis=-1).reshape(-1, 2)
+        step = np.array([pitch[0], pitch[1]]) / steps
+        nr = 16 if steps >= _FINE_STEPS else max(2, steps // 2)
+        loc = np.stack(np.meshgrid(np.linspace(-1, 1, nr), np.linspace(-1, 1, nr), indexing="xy"), axis=-1).reshape(-1, 2)
         for c in np.argsort(-fine, kind="stable")[:4]:
             pts = np.mod(grid[c] + loc * step, [pitch[0], pitch[1]])
-            n = count_complete(wafer, pts, pitch, field_wh)
+            n = count(pts)
             j = int(np.argmax(n))
             if n[j] > n_found:
                 found, n_found = (float(pts[j, 0]), float(pts[j, 1])), int(n[j])
@@ -388,23 +300,61 @@ def choose_offset(wafer: Wafer, pitch, field_wh, offset) -> tuple[tuple[float, f
         raise GridError(f"offset must be finite, got {offset!r}")
     # counted through the same path as the candidates: reduce into [0, pitch) first
     red = np.array([[dx % pitch[0], dy % pitch[1]]])
-    return (dx, dy), "given", {"given": int(count_complete(wafer, red, pitch, field_wh)[0])}
+    return (dx, dy), "given", {"given": int(count(red)[0])}
 
 
-def layout_cells(wafer: Wafer, pitch, field_wh, offset) -> tuple[list[tuple[int, int, float, float]], list[tuple[int, int, float, float]]]:
-    """(complete, partial) cells as (col, row, cx, cy) in wafer coordinates, row-major from the
-    bottom row, left to right."""
+Cell = tuple[int, int, float, float, int]
+"""(col, row, cx, cy, complete dies): a cell of the layout, centre in wafer coordinates (m)."""
+
+
+def layout_cells(wafer: Wafer, pitch, field_wh, offset, dies: DieGrid) -> tuple[list[Cell], list[Cell]]:
+    """(complete, partial) cells, row-major from the bottom row, left to right, each with the
+    number of complete dies it holds (``dies.per_field`` for a complete field)."""
     c, r = _cells(wafer, offset, pitch, field_wh)
     cx = offset[0] + c * pitch[0]
     cy = offset[1] + r * pitch[1]
     comp = complete_mask(wafer, cx, cy, *field_wh)
     touch = touches_wafer_mask(wafer, cx, cy, *field_wh) & ~comp
-    pick = lambda m: [(int(c[i]), int(r[i]), float(cx[i]), float(cy[i])) for i in np.flatnonzero(m)]
+    held = np.zeros(len(c), dtype=np.int64)
+    held[comp] = dies.per_field
+    if not dies.is_field:  # a field that is its own die holds none unless complete
+        held[touch] = complete_dies(wafer, cx[touch], cy[touch], dies)
+    pick = lambda m: [(int(c[i]), int(r[i]), float(cx[i]), float(cy[i]), int(held[i])) for i in np.flatnonzero(m)]
     return pick(comp), pick(touch)
+
+
+def order_for_stage(stage, sites: list[Site], order: str, *, compare: bool = False, cost=None,
+                    time_limit_s: float = 2.0):
+    """(travel, unreachable, OrderResult): the sites outside the stage travel apart in raster
+    order, and ``order`` (with raster and serpentine, or every order with ``compare``) of the
+    reachable ones under ``cost`` (default: the compiler's move times). Raises GridError when
+    ``fastest`` is asked of more sites than it searches."""
+    from maglevctl.grid import order as ordering
+
+    if order not in ORDERS:
+        raise GridError(f"order must be one of {', '.join(ORDERS)}, got {order!r}")
+    lim = stage.limits
+    travel = ((lim.x.min, lim.x.max), (lim.y.min, lim.y.max))
+    tol = 1e-12  # 1 pm: a site on the travel limit stays reachable despite float rounding
+    inside = lambda s: (travel[0][0] - tol <= s.x_m <= travel[0][1] + tol
+                        and travel[1][0] - tol <= s.y_m <= travel[1][1] + tol)
+    # a site the stage cannot reach is never visited: order and time only the others
+    reachable = [s for s in sites if inside(s)]
+    unreachable = ordering.raster([s for s in sites if not inside(s)])
+    if order == "fastest" and len(reachable) > ordering.FASTEST_MAX_SITES:
+        raise GridError(f"order fastest searches at most {ordering.FASTEST_MAX_SITES} sites; this layout has "
+                        f"{len(reachable)} reachable sites (use serpentine or raster)")
+    if cost is None:
+        cost = ordering.compiler_cost(stage)
+    orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))
+    return travel, unreachable, ordering.order_sites(reachable, orders, cost, time_limit_s=time_limit_s)
 
 
 MAX_CELLS = 300_000
 """Cap on the grid cells a layout examines (about a 300 mm wafer with 0.55 mm fields), so memory stays small."""
+MAX_DIES = 2_000_000
+"""Cap on the dies of those cells (cells x dies per field): the E142 die map and the die list
+stay tens of MB."""
 
 
 def plan_wafer(
@@ -419,6 +369,9 @@ def plan_wafer(
     order: str = "raster",
     wafer_offset_m: Sequence[float] = (0.0, 0.0),
     *,
+    die_m=None,
+    die_scribe_m: float = 0.0,
+    partial: str = "skip",
     compare: bool = False,
     cost: Callable[[Site, Site], float] | None = None,
     time_limit_s: float = 2.0,
@@ -429,7 +382,11 @@ def plan_wafer(
     flat for 50-150 mm wafers, a notch for 200 and 300 mm, none otherwise), "none" or a chord
     length (m). ``offset`` is "auto", "center", "half", "half-x", "half-y" or (dx, dy) (m),
     the centre of cell (0, 0) relative to the wafer centre. ``wafer_offset_m`` places the
-    wafer centre on the stage. ``cost`` is the pair move time (Site, Site) -> s; by default
+    wafer centre on the stage. ``die_m`` ((w, h), one length or None: the field is one die)
+    and ``die_scribe_m`` lay out the dies in the field (:mod:`maglevctl.grid.dies`);
+    ``partial`` is the partial-field policy, "skip" or "expose" (a partial field holding at
+    least one complete die is exposed). With dies, ``offset="auto"`` maximises the complete
+    dies on the exposed fields. ``cost`` is the pair move time (Site, Site) -> s; by default
     the compiler's own jerk-limited line move (``maglevctl.plan.ptp.line_move_duration``).
     With ``compare`` the move time of every order is computed (``fastest`` runs a fixed
     routing search capped at ``time_limit_s``), otherwise only raster, serpentine and ``order``.
@@ -438,8 +395,6 @@ def plan_wafer(
     the orders and the move times and listed in ``.unreachable`` (call
     ``require_reachable()`` where they must not occur).
     """
-    from maglevctl.grid import order as ordering
-
     w, h = _field_pair(field_m)
     if not isinstance(scribe_m, (int, float)) or not math.isfinite(scribe_m) or scribe_m < 0.0:
         raise GridError(f"scribe must be zero or a positive length, got {_mm(scribe_m)}")
@@ -454,39 +409,37 @@ def plan_wafer(
         wox, woy = (float(v) for v in wafer_offset_m)
     except (TypeError, ValueError):
         raise GridError(f"wafer offset must be a (dx, dy) pair, got {wafer_offset_m!r}") from None
+    if partial not in PARTIAL_POLICIES:
+        raise GridError(f"partial must be one of {', '.join(PARTIAL_POLICIES)}, got {partial!r}")
+    dies = die_grid((w, h), die_m, die_scribe_m)
 
     pitch = (w + scribe_m, h + scribe_m)
     cells = (diameter_m / pitch[0] + 2) * (diameter_m / pitch[1] + 2)
     if cells > MAX_CELLS:
         raise GridError(f"a {w * 1e3:g} x {h * 1e3:g} mm field on a {diameter_m * 1e3:g} mm wafer gives about "
                         f"{cells:.3g} cells; at most {MAX_CELLS:,} are laid out (fields of a few mm and up are usual)")
-    off, mode, tried = choose_offset(wafer, pitch, (w, h), offset)
-    complete, partial = layout_cells(wafer, pitch, (w, h), off)
-    if not complete:
+    if cells * dies.per_field > MAX_DIES:
+        raise GridError(f"{dies.per_field:,} dies per field on about {cells:.3g} cells give about "
+                        f"{cells * dies.per_field:.3g} dies; at most {MAX_DIES:,} are laid out")
+    by_die = None if dies.is_field else dies
+    steps = search_steps(wafer, pitch, by_die, partial)
+    off, mode, tried = choose_offset(wafer, pitch, (w, h), offset, by_die, partial, steps)
+    complete, partial_cells = layout_cells(wafer, pitch, (w, h), off, dies)
+    to_site = lambda t, p: Site(t[0], t[1], t[2] + wox, t[3] + woy, p, t[4])
+    edge = [to_site(t, True) for t in partial_cells]
+    sites = [to_site(t, False) for t in complete]
+    if partial == "expose":
+        sites += [s for s in edge if s.dies > 0]
+    if not sites:
+        held = "" if partial == "skip" or dies.is_field else " and no partial field holds a complete die"
         raise GridError(
             f"no complete {w * 1e3:g} x {h * 1e3:g} mm field fits on the {wafer.diameter_m * 1e3:g} mm wafer "
-            f"with {wafer.edge_m * 1e3:g} mm edge exclusion (usable radius {wafer.usable_radius_m * 1e3:g} mm)"
+            f"with {wafer.edge_m * 1e3:g} mm edge exclusion (usable radius {wafer.usable_radius_m * 1e3:g} mm){held}"
         )
-    to_site = lambda t: Site(t[0], t[1], t[2] + wox, t[3] + woy)
-    sites = [to_site(t) for t in complete]
-    lim = stage.limits
-    travel = ((lim.x.min, lim.x.max), (lim.y.min, lim.y.max))
-    tol = 1e-12  # 1 pm: a site on the travel limit stays reachable despite float rounding
-    inside = lambda s: (travel[0][0] - tol <= s.x_m <= travel[0][1] + tol
-                        and travel[1][0] - tol <= s.y_m <= travel[1][1] + tol)
-
-    # a site the stage cannot reach is never visited: order and time only the others
-    reachable = [s for s in sites if inside(s)]
-    unreachable = ordering.raster([s for s in sites if not inside(s)])
-
-    if order == "fastest" and len(reachable) > ordering.FASTEST_MAX_SITES:
-        raise GridError(f"order fastest searches at most {ordering.FASTEST_MAX_SITES} sites; this layout has "
-                        f"{len(reachable)} reachable sites (use serpentine or raster)")
-    if cost is None:
-        cost = ordering.compiler_cost(stage)
-    orders = ORDERS if compare else tuple(dict.fromkeys(("raster", "serpentine", order)))
-    result = ordering.order_sites(reachable, orders, cost, time_limit_s=time_limit_s)
+    travel, unreachable, result = order_for_stage(stage, sites, order, compare=compare, cost=cost,
+                                                  time_limit_s=time_limit_s)
     path = result.paths[order]
+    dpw_pitch = pitch if dies.is_field else dies.pitch_m  # gross dies: the die pitch, when there are dies
     return WaferLayout(
         wafer=wafer,
         field_m=(w, h),
@@ -497,12 +450,17 @@ def plan_wafer(
         offset_counts=tried,
         wafer_offset_m=(wox, woy),
         sites=path,
-        partial=[to_site(t) for t in partial],
+        partial=edge,
         unreachable=unreachable,
         order=order,
         move_time_s=result.times_s[order],
         move_times_s=dict(result.times_s),
-        dpw_estimate=dpw_estimate(2.0 * wafer.usable_radius_m, pitch[0] * pitch[1]),
+        dpw_estimate=dpw_estimate(2.0 * wafer.usable_radius_m, dpw_pitch[0] * dpw_pitch[1]),
         travel_m=travel,
+        dies=dies,
+        partial_policy=partial,
+        offset_metric="fields" if dies.is_field else "dies",
+        offset_steps=steps if offset == "auto" else 0,
+        dpw_pitch_m=dpw_pitch,
         solver=result.solver,
     )

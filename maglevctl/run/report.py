@@ -1,37 +1,32 @@
-"""The run report: JSON for machines, a text table for people. Pure formatting of RunResult."""
+"""The run report: JSON for machines, a text table for people. Pure formatting of a RunResult
+(run/result.py); the signal analysis it shows is in run/analysis.py (standstill noise) and
+run/exposure.py (the sites' totals)."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 
-from maglevctl.run.runner import RunResult
+from maglevctl.run.analysis import PEAK_FROM_HZ, standstill_noise
+from maglevctl.run.exposure import PERCENTILE, summarise, verdict
+from maglevctl.run.result import RunResult
 from maglevctl.stage.description import AXES
 from maglevctl.units import fmt_length
 
 LINEAR = ("x", "y", "z")
 
 
-def _track(summary: dict) -> dict:
+def _track(stats) -> dict:
+    """run.result.ErrorStats as the report's tracking block."""
     out = {}
     for i, a in enumerate(AXES):
         u = "m" if a in LINEAR else "rad"
-        out[a] = {f"rms_{u}": float(summary["rms"][i]), f"max_{u}": float(summary["max"][i])}
+        out[a] = {f"rms_{u}": stats.rms[i], f"max_{u}": stats.max[i]}
     return out
 
 
 def _num(v):
     return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
-
-
-_MEASURED_POWER = ("mean_W", "peak_W", "energy_J", "w_per_n", "peak_phase_A", "rms_phase_A")
-
-
-def _no_power(p: dict) -> dict:
-    """The power block of a run that stopped before its first sample: null figures (not 0 W),
-    the limits kept."""
-    return {**p, **dict.fromkeys(_MEASURED_POWER), "per_motor": {m: dict.fromkeys(v) for m, v in p["per_motor"].items()}}
 
 
 def _seconds(n, period_s: float) -> float:
@@ -46,141 +41,86 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
     for stmt in sorted(k for k in set(r.by_statement) | set(r.by_approach) if k >= 0):
         st = r.statements[stmt]
         s = r.by_statement.get(stmt)
-        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": _seconds(s["n"], T) if s else 0.0,
-               "tracking": _track(s) if s else {}, "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]} if s else {}}
+        row = {"line": st.span.line, "file": st.span.file, "text": st.text, "duration_s": _seconds(s.n, T) if s else 0.0,
+               "tracking": _track(s) if s else {}, "power": {"mean_W": s.mean_W, "peak_W": s.peak_W} if s else {}}
         if stmt in r.by_approach:  # a pattern's automatic approach move, reported apart
             ap = r.by_approach[stmt]
-            row["approach"] = {"duration_s": _seconds(ap["n"], T), "tracking": _track(ap),
-                               "power": {"mean_W": ap["mean_W"], "peak_W": ap["peak_W"]}}
+            row["approach"] = {"duration_s": _seconds(ap.n, T), "tracking": _track(ap),
+                               "power": {"mean_W": ap.mean_W, "peak_W": ap.peak_W}}
         iters = sorted(it for (k, it) in r.by_iteration if k == stmt and it >= 0)
         if iters:
-            row["iterations"] = [{"iteration": it, "duration_s": _seconds(r.by_iteration[(stmt, it)]["n"], T),
+            row["iterations"] = [{"iteration": it, "duration_s": _seconds(r.by_iteration[(stmt, it)].n, T),
                                   "tracking": _track(r.by_iteration[(stmt, it)])} for it in iters]
         statements.append(row)
     if -1 in r.by_statement:  # samples that belong to no statement (the final hold)
         s = r.by_statement[-1]
-        statements.append({"line": None, "text": "(end of program hold)", "duration_s": _seconds(s["n"], T),
-                           "tracking": _track(s), "power": {"mean_W": s["mean_W"], "peak_W": s["peak_W"]}})
-    sites = [{"index": s.index, "line": s.line, "x_m": s.x_m, "y_m": s.y_m, "move_s": s.move_s,
-              "settle_s": _num(s.settle_s), "dwell_s": s.dwell_s, "ma_m": _num(s.ma_m), "msd_m": _num(s.msd_m),
-              "window_m": _num(s.window_m)}
-             for s in r.sites]
+        statements.append({"line": None, "text": "(end of program hold)", "duration_s": _seconds(s.n, T),
+                           "tracking": _track(s), "power": {"mean_W": s.mean_W, "peak_W": s.peak_W}})
+    sites = [site_json(s) for s in r.sites]
+    ex = summarise(r.sites, T)
     out = {
-        "ok": not r.faults,
+        "ok": not r.faults and (ex is None or ex.ok),
         "program": program,
         "stage": stage_source,
-        "duration_s": _seconds(max(r.n_samples - 1, 0), T),  # the program's, t of the last sample: as check and compile say
+        # the run's own length: the plan's plus the waits for in-position (t of the last sample,
+        # as check predicts it); planned_s is the plan alone, as compile writes it
+        "duration_s": _seconds(max(r.n_run - 1, 0), T) if not r.faults else None,
+        "planned_s": _seconds(max(r.n_samples - 1, 0), T),
         "simulated_s": _seconds(r.n_run, T),
-        "samples": r.n_samples,
+        "samples": r.n_run,
+        "planned_samples": r.n_samples,
         "seed": r.seed,
         "ideal": r.ideal,
         "feedforward": r.feedforward,
         "error_definition": "actual (true) pose minus setpoint",
         "tracking": _track(r.overall) if r.overall else {},
-        "power": r.power if r.n_run else _no_power(r.power),
+        "power": r.power.as_dict(),
         "statements": statements,
         "sites": sites,
-        "site_totals": site_totals(r),
+        "exposure": exposure_json(ex),
+        "verdict": verdict_text(r),
         "settle_window_m": r.settle_window_m,
         "standstill_noise": standstill_noise(r),
-        "faults": r.faults,
+        "faults": [f.as_dict() for f in r.faults],
     }
     return out
 
 
-def site_totals(r: RunResult) -> dict | None:
-    if not r.sites:
+def _axes(v) -> dict | None:
+    return None if v is None else {a: float(v[i]) for i, a in enumerate(AXES)}
+
+
+def site_json(s) -> dict:
+    """One site of ``sites`` in --json (README: the run report's keys)."""
+    return {"index": s.index, "line": s.line, "x_m": s.x_m, "y_m": s.y_m, "move_s": s.move_s,
+            "settle_s": s.settle_s, "wait_s": s.wait_s, "expose_start_s": s.expose_start_s, "expose_s": s.expose_s,
+            "status": s.status, "mode": s.mode, "ma": _axes(s.ma), "msd": _axes(s.msd), "window_m": _num(s.window_m),
+            "dose_mJcm2": None if s.dose_Jm2 is None else s.dose_Jm2 / 10.0, "focus_m": s.focus_m,
+            "beyond_spec": [{"figure": f, "axis": AXES[i], "value": v, "limit": lim} for f, i, v, lim in s.beyond]}
+
+
+def exposure_json(ex) -> dict | None:
+    if ex is None:
         return None
-    settled = [s.settle_s for s in r.sites if s.settle_s is not None]
-    T = r.period_s
-
-    def total(f):  # summed as period counts (each site's figure is a whole number of periods)
-        return _seconds(sum(round(f(s) / T) for s in r.sites), T)
-
-    return {
-        "sites": len(r.sites),
-        "move_s": total(lambda s: s.move_s),
-        "dwell_s": total(lambda s: s.dwell_s),
-        "settled": len(settled),
-        "never_settled": sum(1 for s in r.sites if s.settle_s is None and s.dwell_s > 0),
-        "no_dwell": sum(1 for s in r.sites if s.dwell_s == 0),
-        "mean_settle_s": float(np.mean(settled)) if settled else None,
-        "max_settle_s": float(np.max(settled)) if settled else None,
-        "site_time_s": total(lambda s: s.move_s + s.dwell_s),
-        "sites_per_hour": 3600.0 * len(r.sites) / ((r.n_samples - 1) * r.period_s) if r.n_samples > 1 else None,
-    }
+    stats = (lambda d: None if d is None else
+             {a: {"mean": v.mean, "max": v.max, f"p{PERCENTILE:g}": v.p997} for a, v in d.items()})
+    return {"sites": ex.sites, "exposed": ex.exposed, "out_of_spec": ex.out_of_spec, "timed_out": ex.timed_out,
+            "visited": ex.visited, "wafer_time_s": ex.wafer_time_s, "move_s": ex.move_s, "settle_s": ex.settle_s,
+            "expose_s": ex.expose_s, "sites_per_hour": ex.sites_per_hour, "wafers_per_hour": ex.wafers_per_hour,
+            "ma_abs": stats(ex.ma), "msd": stats(ex.msd),
+            "timed_out_sites": list(ex.timed_out_sites), "out_of_spec_sites": list(ex.out_of_spec_sites)}
 
 
-MIN_STANDSTILL_TAIL_S = 0.1
-"""Shortest analysed rest (the second half of the longest one) for a noise figure: 10 Hz
-bins. A shorter rest, e.g. the 50 ms dwell of backforth.prog, is mostly the settling tail."""
-
-PEAK_FROM_HZ = 20.0
-"""The spectrum peak is sought above this: below it the slow settling tail (the pole near
--10 rad/s) still shows through the detrend."""
-
-NOISE_FLOOR_M = 1e-12
-"""Below this rms (1 pm, far under the 0.6 nm sensor resolution) a rest has no noise to
-find a spectrum peak in: --ideal leaves about 1e-15 m of rounding."""
-
-DETREND_DEGREE = 3
-"""Polynomial removed from a rest before its noise figure. In ``maglevctl run
-programs/wafer.prog`` the second half of a 700 ms dwell after a 10 mm step still carries a
-156 nm rms settling tail: a quadratic left x at 20.2 nm rms, a cubic gives 11.97 nm. Over
-rests of seconds the degree moves the figure by under 0.01 nm: 12.12 nm for
-programs/step_50nm.prog, 11.45 nm for a program of ``dwell 5s``."""
-
-
-def has_standstill(r: RunResult) -> bool:
-    """True when the longest rest is long enough for the noise figures and spectrum."""
-    return bool(r.standstill) and len(r.standstill["err"]) // 2 * r.period_s >= MIN_STANDSTILL_TAIL_S
-
-
-def standstill_noise(r: RunResult) -> dict | None:
-    """rms of the *measured* error over the longest stretch at rest (what the paper's Fig. 10
-    shows): its second half, with a cubic trend (the settling tail) removed; ``trend_rms`` is
-    the rms of what was removed about its mean, so the tail's size stays visible."""
-    if not has_standstill(r):
-        return None
-    tail = standstill_tail(r)
-    e = detrend(tail)
-    rms = np.sqrt(np.mean(e * e, axis=0))
-    trend = tail - e
-    trend_rms = np.sqrt(np.mean((trend - trend.mean(axis=0)) ** 2, axis=0))
-    f, P = spectrum(e[:, 0], r.period_s)
-    hi = f >= PEAK_FROM_HZ
-    t0 = r.standstill["t0_s"] + (len(r.standstill["err"]) - len(e)) * r.period_s
-    return {"t0_s": t0, "duration_s": len(e) * r.period_s, "line": r.standstill["line"],
-            "measured_rms": {a: float(rms[i]) for i, a in enumerate(AXES)},
-            "trend_rms": {a: float(trend_rms[i]) for i, a in enumerate(AXES)},
-            # with --ideal the rest is still to 1e-15 m: its "peak" would be rounding noise
-            "x_peak_hz": float(f[hi][np.argmax(P[hi])]) if hi.any() and rms[0] > NOISE_FLOOR_M else None}
-
-
-def standstill_tail(r: RunResult) -> np.ndarray:
-    """The second half of the longest stretch at rest: the first half still settles."""
-    e = r.standstill["err"]
-    return e[len(e) // 2:]
-
-
-def detrend(e: np.ndarray, degree: int = DETREND_DEGREE) -> np.ndarray:
-    """(n, k) with a least-squares polynomial of ``degree`` removed per column.
-
-    A stretch at rest often still carries the slow settling tail of the move before it
-    (the loop's pole near -10 rad/s); removing a cubic leaves the noise (DETREND_DEGREE).
-    """
-    t = np.linspace(-1.0, 1.0, len(e))
-    V = np.vander(t, degree + 1)
-    coef, *_ = np.linalg.lstsq(V, e, rcond=None)
-    return e - V @ coef
-
-
-def spectrum(x: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided amplitude spectrum (Hann window) of x: (f Hz, amplitude in x's unit)."""
-    n = len(x)
-    w = np.hanning(n)
-    X = np.fft.rfft((x - x.mean()) * w)
-    return np.fft.rfftfreq(n, T), 2.0 * np.abs(X) / w.sum()
+def verdict_text(r: RunResult) -> str:
+    """The line that leads the report: a fault, then the exposures, else ok."""
+    parts = []
+    if r.faults:
+        f = r.faults[0]
+        parts.append(f"STOPPED by a {f.what} fault at t = {f.t_s:.4f} s, {where_line(f.line, 'line')}")
+    v = verdict(summarise(r.sites, r.period_s))
+    if v:
+        parts.append(v)
+    return "; ".join(parts) if parts else "ok: the program ran to its end"
 
 
 # ---------------------------------------------------------------------------------------
@@ -225,19 +165,21 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     j = to_json(r, program, stage_source)
     L = []
     mode = "ideal (no noise, no quantisation)" if r.ideal else f"noise on, seed {r.seed}"
-    L.append(f"maglevctl run  {program or ''}")
+    L.append(f"maglevctl run {program or ''}: {j['verdict']}")
     L.append(f"  stage {stage_source}; {mode}; {'acceleration feedforward' if r.feedforward else 'feedback only (paper loop)'}")
-    L.append(f"  duration {j['duration_s']:.4f} s, {r.n_samples} sample{'' if r.n_samples == 1 else 's'} at {1 / r.period_s:.0f} Hz"
-             f" (one control period each: the rows below add up to {r.n_samples * r.period_s:.4f} s)"
-             + ("" if r.n_run == r.n_samples else f"; STOPPED after {r.n_run * r.period_s:.4f} s"))
+    waited = r.n_run - r.n_samples if not r.faults else None
+    L.append(f"  ran {r.n_run * r.period_s:.4f} s, {r.n_run} period{'' if r.n_run == 1 else 's'} at {1 / r.period_s:.0f} Hz"
+             + (f" (STOPPED; the plan is {r.n_samples * r.period_s:.4f} s)" if r.faults else
+                f": the plan's {r.n_samples * r.period_s:.4f} s" + (f" and {waited * r.period_s:.4f} s waiting for in-position"
+                                                                    if waited else "")))
     L.append(f"  tracking error = {j['error_definition']}")
     L.append("")
     if r.overall:
         L.append("Tracking error           x nm      y nm      z nm  theta urad  psi urad  phi urad")
-        L.append("  rms            " + "".join(_nm(r.overall["rms"][i]) + " " for i in range(3))
-                 + "".join(_urad(r.overall["rms"][i]) + "   " for i in range(3, 6)))
-        L.append("  max            " + "".join(_nm(r.overall["max"][i]) + " " for i in range(3))
-                 + "".join(_urad(r.overall["max"][i]) + "   " for i in range(3, 6)))
+        L.append("  rms            " + "".join(_nm(r.overall.rms[i]) + " " for i in range(3))
+                 + "".join(_urad(r.overall.rms[i]) + "   " for i in range(3, 6)))
+        L.append("  max            " + "".join(_nm(r.overall.max[i]) + " " for i in range(3))
+                 + "".join(_urad(r.overall.max[i]) + "   " for i in range(3, 6)))
         L.append("")
     p = j["power"]
     L.append("Coil power")
@@ -265,25 +207,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
         it = f" x{len(row['iterations'])}" if row.get("iterations") else ""
         L.append(table_row(line, text + it, row["duration_s"], row["tracking"], row["power"]["mean_W"]))
     if r.sites:
-        L.append("")
-        own = any(s.window_m != r.settle_window_m for s in r.sites)  # some statement gives settle=
-        win = (f"+-{r.settle_window_m * 1e9:.0f} nm unless the program's settle= gives another (column 'window')"
-               if own else f"+-{r.settle_window_m * 1e9:.0f} nm")
-        L.append(f"Step and repeat (settle window {win} on x and y; MA, MSD: norms over x, y of the mean and std of the error over the dwell after settling)")
-        L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'MA nm':>7} {'MSD nm':>7}"
-                 + (f" {'window nm':>9}" if own else ""))
-        for s in r.sites:
-            st = "no dwell" if s.dwell_s == 0 else ("never" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}")
-            ma = "-" if math.isnan(s.ma_m) else f"{s.ma_m * 1e9:.2f}"
-            msd = "-" if math.isnan(s.msd_m) else f"{s.msd_m * 1e9:.2f}"
-            L.append(f"  {s.index:>4} {s.x_m * 1e3:9.3f} {s.y_m * 1e3:9.3f} {s.move_s * 1e3:8.1f} {st:>9}"
-                     f" {ma:>7} {msd:>7}" + (f" {s.window_m * 1e9:9.0f}" if own else ""))
-        tot = j["site_totals"]
-        ms = "n/a" if tot["mean_settle_s"] is None else f"{tot['mean_settle_s'] * 1e3:.1f} ms"
-        L.append(f"  {tot['sites']} sites: moves {tot['move_s']:.3f} s, dwells {tot['dwell_s']:.3f} s, "
-                 f"settled {tot['settled']} (mean {ms}), never {tot['never_settled']}"
-                 + (f", no dwell {tot['no_dwell']}" if tot["no_dwell"] else "") + "; "
-                 f"throughput {tot['sites_per_hour']:.0f} sites/h")
+        L.extend(_site_lines(r, j))
     ns = j["standstill_noise"]
     if ns:
         L.append("")
@@ -297,7 +221,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     if r.faults:
         L.append("")
         L.append("FAULTS")
-        for f in r.faults:
+        for f in (f.as_dict() for f in r.faults):
             where = f.get("axis") or (f"motor {f['motor']}" if f.get("motor") else "")
             if f["what"] == "vertical_range" and f.get("motor"):  # a sensor's reading, not the z of the platen
                 where = f"the vertical sensor at motor {f['motor']} reads"
@@ -309,3 +233,51 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
             L.append(f"  t = {f['t_s']:.4f} s  {where_line(f['line'], 'line')}: {f['what']} fault, {where}"
                      f" {_fault_value(f, 'value')} against the limit {_fault_value(f, 'limit')}{past}")
     return "\n".join(L) + "\n"
+
+
+def _site_lines(r: RunResult, j: dict) -> list[str]:
+    """The step-and-repeat table and its totals."""
+    L = [""]
+    own = any(s.window_m != r.settle_window_m for s in r.sites if s.mode)  # some statement gives settle=
+    win = (f"+-{r.settle_window_m * 1e9:.0f} nm unless the program's settle= gives another (column 'window')"
+           if own else f"+-{r.settle_window_m * 1e9:.0f} nm")
+    L.append(f"Step and repeat (in-position window {win} on x and y, measured error; settle: end of move to shutter "
+             "open; MA, MSD: mean and std of the true error over the exposure)")
+    L.append(f"  {'site':>4} {'x mm':>9} {'y mm':>9} {'move ms':>8} {'settle ms':>9} {'expose ms':>9} "
+             f"{'MA x nm':>8} {'MA y nm':>8} {'MSD x':>6} {'MSD y':>6} {'MA z':>6} {'MSD z':>6}  status"
+             + (f" {'window nm':>9}" if own else ""))
+    for s in r.sites:
+        st = "-" if s.settle_s is None else f"{s.settle_s * 1e3:.1f}"
+        if s.ma is None:
+            figs = f"{'-':>8} {'-':>8} {'-':>6} {'-':>6} {'-':>6} {'-':>6}"
+        else:
+            figs = (f"{s.ma[0] * 1e9:8.2f} {s.ma[1] * 1e9:8.2f} {s.msd[0] * 1e9:6.2f} {s.msd[1] * 1e9:6.2f}"
+                    f" {s.ma[2] * 1e9:6.2f} {s.msd[2] * 1e9:6.2f}")
+        L.append(f"  {s.index:>4} {s.x_m * 1e3:9.3f} {s.y_m * 1e3:9.3f} {s.move_s * 1e3:8.1f} {st:>9}"
+                 f" {s.expose_s * 1e3:9.1f} {figs}  {s.status}" + (f" {s.window_m * 1e9:9.0f}" if own and s.mode else ""))
+    ex = j["exposure"]
+    if ex["sites"]:
+        L.append(f"  {ex['sites']} sites: exposed in spec {ex['exposed']}, out of spec {ex['out_of_spec']}, "
+                 f"timed out {ex['timed_out']}" + (f"; {ex['visited']} only visited" if ex["visited"] else ""))
+        L.append(f"  wafer time {ex['wafer_time_s']:.3f} s: moves {ex['move_s']:.3f} s, settling {ex['settle_s']:.3f} s, "
+                 f"exposure {ex['expose_s']:.3f} s; "
+                 + (f"{ex['sites_per_hour']:.0f} sites/h, {ex['wafers_per_hour']:.2f} wafers/h (in spec only)"
+                    if ex["sites_per_hour"] is not None else "no throughput (no time)"))
+        if ex["ma_abs"]:
+            p = f"p{PERCENTILE:g}"
+            L.append("  over the exposed sites (mean / max / " + p + "): "
+                     + ", ".join(f"|MA {a}| {ex['ma_abs'][a]['mean'] * 1e9:.2f} / {ex['ma_abs'][a]['max'] * 1e9:.2f} / "
+                                 f"{ex['ma_abs'][a][p] * 1e9:.2f} nm" for a in ("x", "y", "z"))
+                     + "; " + ", ".join(f"MSD {a} {ex['msd'][a]['mean'] * 1e9:.2f} / {ex['msd'][a]['max'] * 1e9:.2f} / "
+                                        f"{ex['msd'][a][p] * 1e9:.2f} nm" for a in ("x", "y", "z")))
+        bad = [s for s in r.sites if s.beyond][:5]
+        for s in bad:
+            L.append(f"  site {s.index} out of spec: " + ", ".join(
+                f"{'|MA|' if f == 'ma' else 'MSD'} {AXES[i]} {_fig(abs(v), i)} > {_fig(lim, i)}" for f, i, v, lim in s.beyond))
+    else:
+        L.append(f"  {ex['visited']} sites visited, none asks for an exposure; moves {ex['move_s']:.3f} s")
+    return L
+
+
+def _fig(v: float, axis: int) -> str:
+    return f"{v * 1e9:.2f} nm" if axis < 3 else f"{v * 1e6:.3f} urad"

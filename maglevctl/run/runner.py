@@ -2,7 +2,7 @@
 
 ``execute`` drives :class:`maglevctl.sim.Simulator` with chunks of ``chunk_samples`` samples
 (default 50,000 = 10 s of stage time; growing from at most 5,000 by doubling at the start
-and shrinking the same way at the end, run/overlap.chunk_bounds), sampled from the
+and shrinking the same way at the end, plan/exposure.chunk_bounds), sampled from the
 trajectory block by block when the stream is long (plan.sample.LazySetpoints), and feeds
 each chunk to the streaming accumulators.
 
@@ -24,15 +24,16 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
+from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats
-from maglevctl.run.overlap import Chunk, LoopThread, Serial, chunk_bounds
-from maglevctl.stage.description import AXES, MOTORS, Stage
+from maglevctl.run.overlap import LoopThread, Machine, NoiseFeed, PlanJob, Serial, Step, WaitJob
+from maglevctl.run.result import ErrorStats, FaultReport, MotorPower, Power, RunResult, Standstill, Zoom
+from maglevctl.stage.description import MOTORS, Stage
 
 DEFAULT_SETTLE_M = 50e-9
 """Default settle window: +-50 nm on x and y, five times the paper's 10 nm rms noise."""
@@ -43,30 +44,6 @@ RECORD_HUGE_SAMPLES = 40_331
 """Periods whose pose records (measured, true: 6 each, power: 1; float64) fill 4 MiB, the
 size numpy marks for transparent huge pages (maglevctl.arrays): the record sets are at
 least this long, so their first touch is a few 2 MiB faults."""
-
-
-@dataclass
-class RunResult:
-    """Everything a report needs; arrays are decimated traces, figures are exact reductions."""
-
-    n_samples: int
-    n_run: int  # samples executed (< n_samples when a fault stopped the run)
-    period_s: float
-    seed: int
-    ideal: bool
-    feedforward: bool
-    settle_window_m: float
-    overall: dict  # GroupStats.summary of all samples
-    by_statement: dict  # stmt -> summary of the statement itself (its approach move apart)
-    by_iteration: dict  # (stmt, iteration) -> summary, without approach moves
-    by_approach: dict  # stmt -> summary of the automatic approach move of a pattern statement
-    sites: list  # run.sites.SiteResult, in time order
-    power: dict
-    faults: list[dict]
-    trace: dict[str, np.ndarray]
-    standstill: dict | None  # {"t0_s", "err": (n, 6) measured error at rest, "line"}
-    statements: tuple = ()
-    extra: dict = field(default_factory=dict)
 
 
 def execute(
@@ -82,34 +59,46 @@ def execute(
     save_every: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     threads: bool | None = None,
+    max_samples: int | None = None,
 ) -> RunResult:
     """Run ``sp`` on the stage starting levitated at rest at the stream's first pose.
 
-    ``save_every`` keeps a full-rate (1) or decimated (k) time series in ``extra["series"]``.
-    ``threads``: run the loop in a worker thread, overlapped with the reductions (default:
-    when the machine has more than one core); the results are the same either way.
+    Sites with ``expose=`` wait for in-position before their exposure, as the machine does
+    (plan/exposure.py): the wait is run on the loop until the measured error has held inside
+    the window, so everything after a site depends on when it settled. ``save_every`` keeps
+    a full-rate (1) or decimated (k) time series in ``extra["series"]``. ``threads``: run the
+    loop in a worker thread, overlapped with the reductions (default: when the machine has
+    more than one core); the results are the same either way. ``max_samples``: the run stops
+    there (default the planner's cap, plan.MAX_SAMPLES), however long its sites wait.
     """
+    from maglevctl.plan.compile import MAX_SAMPLES
+    from maglevctl.plan.exposure import Schedule
     from maglevctl.run.fused import ChunkReducer  # numba: imported when a run starts, as the kernel is
     from maglevctl.run.sites import SiteTracker
     from maglevctl.sim import Simulator
     from maglevctl.sim.loop import _as_stream
 
     seed = stage.noise.seed if seed is None else int(seed)
+    cap = MAX_SAMPLES if max_samples is None else int(max_samples)
     N = len(sp)
     delay = stage.controllers.computation_delay_samples
     T = sp.sample_period_s
-    bounds = chunk_bounds(N, chunk_samples)
+    # a stream cut short (Setpoints.chunk keeps the whole table) holds only its own sites' waits
+    exposures = tuple(e for e in getattr(sp, "exposures", ()) or () if e.sample < N)
+    schedule = Schedule(N, exposures, chunk_samples)
+    n_sites = max(max((e.site for e in exposures), default=-1) + 1, sp.n_sites)
+    ahead = 2  # steps the loop may run ahead of the reductions
     sim = Simulator(stage, ideal=ideal, seed=seed, feedforward=feedforward, initial_pose=tuple(sp.chunk(0, 1).pos[0]),
-                    # two buffer sets: chunk k is reduced (what is kept, copied) while k + 1 runs
-                    reuse_buffers=2,
+                    # a step is reduced (what is kept, copied) while up to `ahead` more wait and one runs
+                    reuse_buffers=ahead + 2,
                     # sized for the longest chunk to come, and at least 4 MiB so it gets huge pages
-                    buffer_samples=max(RECORD_HUGE_SAMPLES, max((b - a for a, b in bounds), default=0)),
+                    buffer_samples=max(RECORD_HUGE_SAMPLES, min(N, chunk_samples)),
                     record="all" if save_every else "pose",  # the rest comes from the kernel's summary
                     error_summary=False)  # the reducer takes the error per statement from the records
     n_iter = 1 << 20  # key = stmt * n_iter + iteration + 1; iterations stay far below 2^20 (lang caps ops at 2e5)
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
-    sites = SiteTracker(settle_m, T, getattr(sp, "site_settle_m", None))  # a program's settle= wins for its sites
+    sites = SiteTracker(exposures, settle_m, T, n_sites)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
     weight = stage.mass.weight_N
@@ -120,100 +109,130 @@ def execute(
     best_still: dict | None = None
     zoom: dict | None = None  # full-rate xy around the largest planar error, for the plot's inset
     run_still = None  # the still stretch open at the end of the last chunk
-    done = 0
-    # block k in k % 2; one allocation, so at 50,000 samples (4.8 MB) it gets huge pages (maglevctl.arrays)
-    noise_bufs = list(np.empty((2, min(N, chunk_samples), 6)))
+    g_done = 0  # run samples done
+    p_done = 0  # plan samples done
+    disagree = []  # sites where the loop's in-position stop and the tracker's rule differ
 
-    def prepare(k: int) -> Chunk:
-        """Chunk k's setpoints, feedforward and noise block, checked (this thread, while the
-        loop runs earlier chunks)."""
-        a, b = bounds[k]
-        look = sp.chunk(a, b + delay + 1)  # the feedforward looks `delay` + 1 samples ahead
-        ff = aligned_feedforward(look.acc, delay, end=N - a)[: b - a] if feedforward else None
-        c = look.chunk(0, b - a)
-        noise = sim.draw_noise(b - a, noise_bufs[k % 2][: b - a])
+    def prepare(item):
+        """A schedule item as a job: plan samples [a, b) of the stretch that ends at s1 (a
+        wait, or the stream's end), with setpoints and the feedforward, which looks ahead
+        only inside the stretch (what follows a wait depends on when the stage settles; at a
+        wait it rests: zero acceleration); or a wait."""
+        if item[0] == "wait":
+            e = item[1]
+            c = sp.chunk(e.sample, e.sample + 1)
+            return WaitJob(e, np.array(c.pos[0], dtype=float), e.window(settle_m), c)
+        _, a, b, s1 = item
+        c = sp.chunk(a, b)
+        ff = None
+        if feedforward:
+            acc = sp.chunk(a, min(b + delay + 1, s1)).acc
+            if s1 < N and len(acc) < b - a + delay + 1:  # a wait follows: at rest there
+                acc = np.vstack([acc, np.zeros((b - a + delay + 1 - len(acc), 6))])
+            ff = _as_stream("ref_acc", aligned_feedforward(acc, delay, end=N - a)[: b - a], b - a)
         # the loop wants C-contiguous (n, 6); a stream's columns may be strided: copy here, not
         # in the worker. ref_vel is unused by the loop; reducer.reduce checks it
-        pos = np.ascontiguousarray(c.pos, dtype=float)
-        return Chunk(a, b, look, c, sim.inputs(pos, None, ff, noise=noise))
+        ref = _as_stream("ref_pos", np.ascontiguousarray(c.pos, dtype=float), None)
+        return PlanJob(a, b, c, ref, ff)
+
+    def reduce(step: Step, g0: int) -> None:
+        """Fold one step of the loop into the accumulators; g0 is its first run sample."""
+        nonlocal best_still, run_still, zoom
+        res, job = step.result, step.job
+        n = res.n_steps
+        if isinstance(job, WaitJob):
+            c = _rest_block(job.block, n, exposures)
+        else:
+            c = job.block.chunk(step.offset, len(job.block))
+            if n < len(step.ref):  # a fault: the reducer sees only the samples run
+                _as_stream("ref_vel", c.vel, None)
+            c = c.chunk(0, n)
+        if not n:
+            return
+        t = (g0 + np.arange(n)) * T  # run time: the waits so far shift the plan
+        p = res.power[:n]
+        ref = step.ref[:n]
+        r = reducer.reduce(res.true[:n], res.measured[:n], ref, np.ascontiguousarray(c.vel), c.stmt,
+                           c.iteration, c.approach, p)
+        err, meas_err, moving = r.err, r.meas_err, r.moving
+        for j, key in enumerate(r.keys.tolist()):
+            stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
+        sites.add(c.site, c.line, ref, err, meas_err, g0, -1 if isinstance(job, WaitJob) else job.a + step.offset)
+        summ = res.summary  # the kernel's own reductions over every sample of the chunk
+        acc_p["sum"] += summ.power_mean_W * summ.n
+        acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
+        acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
+        acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], summ.motor_power_peak_W)
+        acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
+        acc_p["dac_sat"] += int(res.dac_saturations)
+        acc_p["cur_sat"] += int(res.current_saturations)
+        trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
+        if series is not None:
+            series.add(t=t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
+                       control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
+        best_still, run_still = _track_standstill(best_still, run_still, g0, moving, meas_err, c, T)
+        zoom = _track_zoom(zoom, g0, r.planar_max, r.planar_at, c.pos, res.true[:n])
 
     use_threads = (os.cpu_count() or 1) > 1 if threads is None else bool(threads)
-    worker = LoopThread(sim) if use_threads and len(bounds) > 1 else Serial(sim)
-    # two chunks in flight: chunk k + 2 is prepared (into k's noise block) and sent once the
-    # loop is done with k and k is reduced (the loop then writes k + 2 into k's record buffers)
-    prepared = {}
+    threaded = use_threads and N > chunk_samples // 10
+    block = min(max(N, 1), chunk_samples)
+    machine = Machine(sim, block, cap, feedforward, NoiseFeed(sim, block) if threaded else None)
+    worker = LoopThread(machine, ahead) if threaded else Serial(machine)
+    items = iter(schedule)
+    outstanding = 0  # jobs sent whose last step has not come back
     try:
-        for k in range(min(2, len(bounds))):
-            prepared[k] = prepare(k)
-            worker.send(prepared[k])
-        for k in range(len(bounds)):
-            res = worker.receive()
-            cur = prepared.pop(k)
-            a, b = cur.a, cur.b
-            n = res.n_steps
-            stop = bool(res.faults) or n < b - a
-            look, c = cur.look, cur.sp
-            if n < b - a:  # a fault: the reducer sees only the samples run, so check all of ref_vel here
-                _as_stream("ref_vel", c.vel, None)
-            if n:
-                c = c.chunk(0, n)
-                p = res.power[:n]
-                # the setpoints as C arrays (the loop's own copy, and one of vel): a stream's columns
-                # are F or strided by chunk, and each layout is another compiled version to load
-                ref = cur.inputs[0][:n]
-                r = reducer.reduce(res.true[:n], res.measured[:n], ref, np.ascontiguousarray(c.vel), c.stmt,
-                                   c.iteration, c.approach, p)
-                err, meas_err, moving = r.err, r.meas_err, r.moving
-                for j, key in enumerate(r.keys.tolist()):
-                    stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
-                sites.add(c.site, c.line, ref, moving, err)
-                summ = res.summary  # the kernel's own reductions over every sample of the chunk
-                acc_p["sum"] += summ.power_mean_W * summ.n
-                acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
-                acc_p["peak_phase"] = max(acc_p["peak_phase"], float(summ.phase_peak_A.max()))
-                acc_p["peak_motor"] = np.maximum(acc_p["peak_motor"], summ.motor_power_peak_W)
-                acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
-                acc_p["dac_sat"] += int(res.dac_saturations)
-                acc_p["cur_sat"] += int(res.current_saturations)
-                trace.add(t=c.t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
-                if series is not None:
-                    series.add(t=c.t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
-                               control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
-                best_still, run_still = _track_standstill(best_still, run_still, a, moving, meas_err, c, T)
-                zoom = _track_zoom(zoom, a, err, c.pos, res.true[:n])
-            done = a + n
-            if progress:
-                progress(done, N)
-            for f in res.faults:
-                i = min(max(int(f.sample) - a, 0), len(look) - 1)  # Fault.sample counts from the run's start
-                faults.append({"t_s": float(look.t[i]), "what": f.what, "axis": f.axis, "motor": f.motor,
-                               "value": float(f.value), "limit": float(f.limit), "line": int(look.line[i])})
-            if stop:
+        while True:
+            # keep the machine fed: it runs ahead while this thread reduces
+            while outstanding < ahead + 1:
+                item = next(items, None)
+                if item is None:
+                    break
+                worker.send(prepare(item))
+                outstanding += 1
+            if not outstanding:
                 break
-            if k + 2 < len(bounds):
-                prepared[k + 2] = prepare(k + 2)
-                worker.send(prepared[k + 2])
+            step = worker.receive()
+            outstanding -= step.final
+            if step.capped:
+                faults.append(_cap_fault(cap, T, step.job.block))
+                break
+            if step.result is None:  # skipped: inside a timed-out site's exposure
+                continue
+            g0, n = g_done, step.result.n_steps
+            g_done += n
+            reduce(step, g0)
+            if isinstance(step.job, PlanJob):
+                p_done = step.job.a + step.offset + n
+            elif step.reached and sites.open_count < step.job.exposure.n_hold:  # the tracker's rule agrees?
+                disagree.append(step.job.exposure.site)
+            for f in step.result.faults:
+                i = min(max(int(f.sample) - g0, 0), max(n - 1, 0))
+                line = step.job.block.line
+                faults.append(FaultReport(_secs(int(f.sample), T), f.what, f.axis, f.motor, float(f.value), float(f.limit),
+                                          int(line[min(step.offset + i, len(line) - 1)] if isinstance(step.job, PlanJob)
+                                              else line[0]) if len(line) else -1))
+            if step.stopped:
+                break
+            if progress:
+                progress(p_done, N)
     finally:
         worker.close()
-    best_still, _ = _track_standstill(best_still, run_still, done, np.ones(1, bool), None, None, T, flush=True)
+    best_still, _ = _track_standstill(best_still, run_still, g_done, np.ones(1, bool), None, None, T, flush=True)
     sites.close()
-    n_run = max(done, 1)
-    power = {
-        "mean_W": acc_p["sum"] / n_run,
-        "peak_W": acc_p["peak"],
-        "energy_J": acc_p["sum"] * T,
-        "w_per_n": acc_p["sum"] / n_run / weight,
-        "peak_phase_A": acc_p["peak_phase"],
-        "rms_phase_A": float(np.sqrt(acc_p["sum_i2"].max() / n_run)),
-        "max_phase_A": stage.coils.max_current_A,
-        "nominal_phase_A": stage.coils.nominal_current_A,
-        "dac_saturations": acc_p["dac_sat"],
-        "current_saturations": acc_p["cur_sat"],
-        "per_motor": {m: {"mean_W": float(R * acc_p["sum_i2"][3 * k:3 * k + 3].sum() / n_run),
-                          "peak_W": float(acc_p["peak_motor"][k]),
-                          "rms_phase_A": float(np.sqrt(acc_p["sum_i2"][3 * k:3 * k + 3].max() / n_run))}
-                      for k, m in enumerate(MOTORS)},
-    }
+    if disagree:  # pragma: no cover - a bug, not a user error
+        raise RuntimeError(f"in-position stop and site tracker disagree at sites {disagree}")
+    n_run = max(g_done, 1)
+    power = Power(
+        mean_W=acc_p["sum"] / n_run, peak_W=acc_p["peak"], energy_J=acc_p["sum"] * T,
+        w_per_n=acc_p["sum"] / n_run / weight, peak_phase_A=acc_p["peak_phase"],
+        rms_phase_A=float(np.sqrt(acc_p["sum_i2"].max() / n_run)), max_phase_A=stage.coils.max_current_A,
+        nominal_phase_A=stage.coils.nominal_current_A, dac_saturations=acc_p["dac_sat"],
+        current_saturations=acc_p["cur_sat"],
+        per_motor={m: MotorPower(float(R * acc_p["sum_i2"][3 * k:3 * k + 3].sum() / n_run), float(acc_p["peak_motor"][k]),
+                                 float(np.sqrt(acc_p["sum_i2"][3 * k:3 * k + 3].max() / n_run)))
+                   for k, m in enumerate(MOTORS)})
+    if not g_done:  # stopped before its first sample: no power figures at all
+        power = power.without_samples()
     # key = ((stmt + 1) * n_iter + iteration + 1) * 2 + approach
     def stmt_of(k):
         return k // 2 // n_iter - 1
@@ -224,53 +243,55 @@ def execute(
     stats_all = stats_iter.regroup(lambda k: 0)
     by_iter = {}
     for key in main.n:
-        by_iter[(stmt_of(key), key // 2 % n_iter - 1)] = main.summary(key)
+        by_iter[(stmt_of(key), key // 2 % n_iter - 1)] = ErrorStats.of(main.summary(key))
     return RunResult(
-        n_samples=N, n_run=done, period_s=T, seed=seed, ideal=ideal, feedforward=feedforward,
+        n_samples=N, n_run=g_done, period_s=T, seed=seed, ideal=ideal, feedforward=feedforward,
         settle_window_m=settle_m,
-        overall=stats_all.summary(0) if stats_all.n else {},
-        by_statement={k: stats_stmt.summary(k) for k in stats_stmt.n},
-        by_approach={k: approach.summary(k) for k in approach.n},
-        by_iteration=by_iter, sites=sites.sites, power=power, faults=faults,
-        trace=trace.arrays() if trace.parts else {}, standstill=best_still, statements=sp.statements,
-        extra={**({"series": series.arrays()} if series is not None and series.parts else {}),
-               **({"zoom": zoom} if zoom is not None else {})},
+        overall=ErrorStats.of(stats_all.summary(0)) if stats_all.n else None,
+        by_statement={k: ErrorStats.of(stats_stmt.summary(k)) for k in stats_stmt.n},
+        by_approach={k: ErrorStats.of(approach.summary(k)) for k in approach.n},
+        by_iteration=by_iter, sites=tuple(sites.sites), power=power, faults=tuple(faults),
+        trace=trace.arrays() if trace.parts else {},
+        standstill=None if best_still is None else Standstill(best_still["t0_s"], best_still["n"], best_still["err"],
+                                                              best_still["line"]),
+        statements=sp.statements,
+        series=series.arrays() if series is not None and series.parts else None,
+        zoom=None if zoom is None else Zoom(zoom["emax"], zoom["sample"], zoom["k"], zoom["ref"], zoom["true"]),
     )
 
 
-def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> np.ndarray:
-    """(n, 6) acceleration feedforward aligned with when its force acts.
+def _rest_block(site_block: Setpoints, n: int, exposures) -> Setpoints:
+    """n samples at rest with the tags of ``site_block``'s one sample (a wait for in-position)."""
+    c = site_block
+    pos = np.repeat(c.pos, n, axis=0)
+    z = np.zeros((n, 6))
+    return Setpoints(np.zeros(n), pos, z, z, z, np.repeat(c.stmt, n), np.repeat(c.line, n), np.repeat(c.iteration, n),
+                     np.repeat(c.site, n), c.statements, c.sample_period_s, np.zeros(n, bool), exposures)
 
-    The command computed at sample k reaches the coils ``delay`` samples later and is held
-    for one period, so the force it should carry is the mean planned acceleration over
-    [t_(k+d), t_(k+d+1)]; for the piecewise-linear acceleration of a jerk-limited plan that is
-    (a[k+d] + a[k+d+1]) / 2 exactly. ``acc`` may run ahead of the samples wanted; past
-    ``end`` (the stream's end) the last acceleration is held. Without this alignment the
-    feedforward lags by 1.5 samples and leaves more error (tests/test_run.py measures both).
-    """
-    end = len(acc) if end is None else min(end, len(acc))
-    acc = acc[:end]
-    n = len(acc)
-    pad = np.vstack([acc, np.repeat(acc[-1:], delay + 1, axis=0)])
-    return 0.5 * (pad[delay:delay + n] + pad[delay + 1:delay + 1 + n])
+
+def _secs(n: int, T: float) -> float:
+    return n / (1.0 / T)
+
+
+def _cap_fault(cap: int, T: float, block) -> FaultReport:
+    """The run reached the duration cap (its sites waited too long in all)."""
+    return FaultReport(_secs(cap, T), "duration_cap", None, None, _secs(cap, T), _secs(cap, T),
+                       int(block.line[0]) if len(block) else -1)
 
 
 ZOOM_HALF = 500
 """Samples kept either side of the largest planar error (0.1 s at 5 kHz) for the plot's zoom."""
 
 
-def _track_zoom(best: dict | None, offset: int, err, ref, true) -> dict | None:
-    """Keep the full-rate setpoint and actual (x, y) around the largest planar error so far:
-    {"emax", "sample", "k" (its row), "ref", "true" ((m, 2) m)}. The decimated trace is too
-    sparse at speed (a point every few ms) to show the error vector itself."""
-    if not len(err):
+def _track_zoom(best: dict | None, offset: int, emax: float, k: int, ref, true) -> dict | None:
+    """Keep the full-rate setpoint and actual (x, y) around the largest planar error so far
+    (``emax`` at row ``k`` of this chunk): {"emax", "sample", "k" (its row), "ref", "true"
+    ((m, 2) m)}. The decimated trace is too sparse at speed (a point every few ms) to show
+    the error vector itself."""
+    if not len(ref) or (best is not None and not emax > best["emax"]):
         return best
-    ep = np.hypot(err[:, 0], err[:, 1])
-    k = int(np.argmax(ep))
-    if best is not None and not ep[k] > best["emax"]:
-        return best
-    lo, hi = max(0, k - ZOOM_HALF), min(len(ep), k + ZOOM_HALF + 1)
-    return {"emax": float(ep[k]), "sample": offset + k, "k": k - lo,
+    lo, hi = max(0, k - ZOOM_HALF), min(len(ref), k + ZOOM_HALF + 1)
+    return {"emax": emax, "sample": offset + k, "k": k - lo,
             "ref": np.array(ref[lo:hi, :2]), "true": np.array(true[lo:hi, :2])}
 
 
@@ -294,7 +315,7 @@ def _track_standstill(best, run, offset, moving, meas_err, block, T, flush=False
     if flush:
         return close(run, best), None
     still = ~moving
-    edges = np.flatnonzero(np.diff(np.r_[False, still, False].astype(np.int8)))
+    edges = np.flatnonzero(np.diff(np.concatenate(([False], still, [False])).astype(np.int8)))
     starts, ends = edges[::2], edges[1::2]
     if run is not None and (len(starts) == 0 or starts[0] > 0):
         best, run = close(run, best), None

@@ -133,6 +133,8 @@ CASES: list[Case] = [
          "is not in the range 1<=x<=20000000"),
     Case("model-plot-unwritable", ("model", "--plot", "/proc/maglevctl-model.png"), 2, "cannot write"),
     Case("plot-suffix", ("run", STEP, "--plot", "{tmp}/x.jpg"), 2, "must end in .png or .svg or .pdf"),
+    Case("grid-300mm-0.55mm-plot", ("grid", "--wafer", "300mm", "--field", "0.55mm", "--plot", "{tmp}/w.png"), 0,
+         "unreachable"),  # 43 s before the grid part of issue 15
     # --- issue 14's other part (lowering, planner, grid layout): strict xfails until it lands
     Case("start-1e300rad", ("check", "{h}/programs/start_1e300.prog"), 1, "error[E-", lowering=True),
     Case("start-1e15rad", ("check", "{h}/programs/start_1e15.prog"), 1, "error[E-", lowering=True),
@@ -156,6 +158,4 @@ CASES: list[Case] = [
                                       "1e308m,1e308m", "--format", "json"), 2, "--wafer-offset", lowering=True),
     Case("grid-prog-dwell-73.6s", ("grid", "--wafer", "100mm", "--field", "10mm", "--format", "prog", "--dwell",
                                    "73.6s", "-o", "{tmp}/g.prog"), 1, "would not pass check", lowering=True),
-    Case("grid-300mm-0.55mm-plot", ("grid", "--wafer", "300mm", "--field", "0.55mm", "--plot", "{tmp}/w.png"), 0,
-         "unreachable", lowering=True),
 ]
