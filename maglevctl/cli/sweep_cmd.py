@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import sys
 import time
@@ -11,6 +9,7 @@ from pathlib import Path
 
 import click
 
+from maglevctl import strictjson
 from maglevctl.cli.common import (check_output_paths, echo_warnings, fail_with_diagnostics, load_stage_or_exit,
                                   loop_options, readable_file_or_exit, stage_option)
 
@@ -116,7 +115,7 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, settle_m, execu
         with atomic_path(plot_path) as tmp:
             plot_sweep(doc, tmp, fmt=Path(plot_path).suffix.lower()[1:])
     if as_json:
-        click.echo(json.dumps(_strict(doc), indent=1, allow_nan=False))
+        click.echo(strictjson.dumps(doc, indent=1))
     else:
         from maglevctl.sweep.text import report
 
@@ -140,8 +139,8 @@ def _build_or_exit(source: str, stage, as_json: bool):
         if as_json:  # machines get the diagnostics on stdout too, as run --json gives them
             from maglevctl.check.report import diagnostic_json
 
-            click.echo(json.dumps({"ok": False, "program": source, "ran": False,
-                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
+            click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
+                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
         fail_with_diagnostics(err, getattr(err, "sources", None))
     if b is not None:
         echo_warnings(b.check.diagnostics, b.sources)
@@ -229,17 +228,6 @@ def _main_thread() -> bool:
     import threading
 
     return threading.current_thread() is threading.main_thread()
-
-
-def _strict(o):
-    """``o`` with every non-finite float as None, for json.dumps(allow_nan=False)."""
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _strict(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_strict(v) for v in o]
-    return o
 
 
 def _progress(total: int):
