@@ -170,7 +170,8 @@ def read_npz(path, caps: dict[str, int], lazy=()) -> dict[str, object]:
                            f"with at most {MAX_MEMBERS:,} members and {_mb(MAX_DIRECTORY_BYTES)} of directory")
         try:
             zf = zipfile.ZipFile(fh)
-        except (zipfile.BadZipFile, OSError, ValueError) as exc:
+        except (zipfile.BadZipFile, OSError, ValueError, NotImplementedError, EOFError, RuntimeError,
+                struct.error) as exc:  # a damaged directory: zipfile says so in any of these
             raise NpzError(f"not an .npz archive of arrays: {exc}") from None
         shared = None
         inflated = 0

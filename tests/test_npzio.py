@@ -126,3 +126,15 @@ def test_a_tampered_statement_table_is_an_error(tmp_path, stage, extra, message)
              **extra)
     r = CliRunner().invoke(cli, ["run", str(p)])
     assert r.exit_code == 1 and message in r.stderr and "Traceback" not in r.output, r.output
+
+
+def test_a_directory_from_a_future_zip_version_is_an_npz_error(tmp_path):
+    """zipfile raises NotImplementedError for it (the stream fuzzer found it)."""
+    p = tmp_path / "s.npz"
+    np.savez(p, t=np.arange(3.0))
+    data = bytearray(p.read_bytes())
+    cd = data.rfind(b"PK\x01\x02")
+    data[cd + 6:cd + 8] = (99).to_bytes(2, "little")  # version needed to extract: 9.9
+    p.write_bytes(bytes(data))
+    with pytest.raises(npzio.NpzError, match="not an .npz archive of arrays: zip file version 9.9"):
+        npzio.read_npz(p, CAPS)
