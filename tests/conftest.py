@@ -9,8 +9,8 @@ from fuzzing import LONG_EXAMPLES
 
 # CI runs the same examples every time (a failure there is then reproducible); local runs
 # explore new ones and keep failures in .hypothesis/. HYPOTHESIS_PROFILE=long is the deep
-# fuzzing run: LONG_EXAMPLES per fuzz test (tests/fuzzing.py), 108,000 over the language,
-# stage-file and stream fuzzers.
+# fuzzing run: LONG_EXAMPLES per fuzz test (tests/fuzzing.py), over 100,000 across the
+# language, stage-file and stream fuzzers.
 settings.register_profile("ci", derandomize=True, database=None)
 settings.register_profile("long", max_examples=LONG_EXAMPLES, deadline=None, database=None)
 _profile = os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else None)
