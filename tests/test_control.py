@@ -178,8 +178,9 @@ def test_without_the_disturbance_the_platen_moves_far_less(tmp_path):
 
 @pytest.mark.parametrize("key, value, words", [
     ("disturbance.peak_hz", -1.0, "must be positive"),
-    ("disturbance.lateral_N", -0.1, "must not be negative"),
-    ("disturbance.quality", 0.2, "must be above 0.5"),
+    ("disturbance.peak_hz", 3000.0, "must lie below the Nyquist frequency 2500 Hz"),
+    ("disturbance.lateral_N", -0.1, "lies outside the sane range [0, 1000] N"),
+    ("disturbance.quality", 0.2, "lies outside the sane range [0.5, 10000]"),
     ("controllers.commutation", "guessed", "must be \"measured\" or \"predicted\""),
 ])
 def test_new_stage_keys_are_validated_by_name(stage, key, value, words):

@@ -1,4 +1,6 @@
-"""The physics layers import one way: stage <- physics <- sim (lazy imports inside functions count too)."""
+"""The physics layers import one way: (io, text) <- stage <- physics <- sim (lazy imports inside
+functions count too). io and text are the base every layer may use: reading files with caps,
+escaping what is shown; they import nothing else of the package."""
 
 import ast
 from pathlib import Path
@@ -7,10 +9,12 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "maglevctl"
 
+BASE = {"io", "text"}
+
 ALLOWED = {
-    "stage": {"stage"},
-    "physics": {"stage", "physics"},
-    "sim": {"stage", "physics", "sim"},
+    "stage": {"stage"} | BASE,
+    "physics": {"stage", "physics"} | BASE,
+    "sim": {"stage", "physics", "sim"} | BASE,
 }
 
 
@@ -34,6 +38,11 @@ def _imports(path: Path) -> set[str]:
 def test_package_imports_only_below_it(package):
     bad = {f.name: sorted(_imports(f) - ALLOWED[package]) for f in sorted((PKG / package).glob("*.py"))}
     assert not {k: v for k, v in bad.items() if v}, f"maglevctl.{package} imports outside {sorted(ALLOWED[package])}"
+
+
+@pytest.mark.parametrize("module", sorted(BASE))
+def test_the_base_modules_import_only_each_other(module):
+    assert _imports(PKG / f"{module}.py") <= BASE
 
 
 def test_the_scan_sees_lazy_imports(tmp_path):

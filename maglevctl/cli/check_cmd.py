@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 import click
 
-from maglevctl.cli.common import (fail_with_diagnostics, load_plant_or_exit, load_stage_or_exit, loop_options,
-                                  readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (SHOWN_DIAGNOSTICS, fail_with_diagnostics, load_plant_or_exit, load_stage_or_exit,
+                                  loop_options, readable_file_or_exit, stage_option)
 
 
 @click.command("check")
@@ -37,9 +36,11 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
       maglevctl check programs/circle.prog --json
       maglevctl check my.prog --stage heavy.toml
     """
+    from maglevctl import strictjson
     from maglevctl.check.report import diagnostic_json
     from maglevctl.diagnostics import DiagnosticError, render_all
     from maglevctl.pipeline import build
+    from maglevctl.text import escape
 
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
@@ -50,17 +51,17 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
         if as_json:
             from maglevctl.check.report import stage_limits_json
 
-            click.echo(json.dumps({"ok": False, "duration_s": None, "samples": 0,
-                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
-                                   "limits": stage_limits_json(stage), "program_limits": None,
-                                   "peaks": None}, indent=2))
+            click.echo(strictjson.dumps({"ok": False, "duration_s": None, "samples": 0,
+                                         "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
+                                         "limits": stage_limits_json(stage), "program_limits": None,
+                                         "peaks": None}, indent=2))
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check
     if as_json:
-        click.echo(json.dumps(rep.to_json(), indent=2))
+        click.echo(strictjson.dumps(rep.to_json(), indent=2))
     else:
         if rep.diagnostics:
-            click.echo(render_all(rep.diagnostics, b.sources), err=True)
-        click.echo(f"{program}: " + rep.summary())
+            click.echo(render_all(rep.diagnostics, b.sources, limit=SHOWN_DIAGNOSTICS), err=True)
+        click.echo(f"{escape(program)}: " + rep.summary())
     sys.exit(0 if rep.ok else 1)

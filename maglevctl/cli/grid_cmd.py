@@ -7,7 +7,8 @@ import sys
 import click
 from click.core import ParameterSource
 
-from maglevctl.cli.common import LengthParam, load_stage_or_exit, stage_option
+from maglevctl.cli.common import (PLOT_FORMATS, LengthParam, check_outputs, load_stage_or_exit, messages_to_stderr,
+                                  stage_option)
 
 FORMATS = ("csv", "json", "prog", "g85", "e142", "asml")
 LISTS = ("fields", "dies", "marks")
@@ -206,10 +207,11 @@ def _check_combinations(ctx, p) -> None:
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="csv", show_default=True, help="Output format.")
 @click.option("--list", "list_", type=click.Choice(LISTS), default=None,
               help="What --format csv lists: the sites (fields, the default), the complete dies on them, or the marks.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, writable=True), default=None, metavar="FILE",
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, metavar="FILE",
               help="Write the output here (atomically); the summary then goes to stdout.")
-@click.option("--plot", type=click.Path(dir_okay=False, writable=True), default=None, metavar="PNG",
-              help="Also draw the wafer map (fields, dies, partial fields, marks, FEM values, exposure order).")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
+              help="Also draw the wafer map (fields, dies, partial fields, marks, FEM values, exposure order; "
+                   ".png, .svg or .pdf).")
 @stage_option
 @click.pass_context
 def grid(ctx, **p):
@@ -238,12 +240,8 @@ def grid(ctx, **p):
       maglevctl grid --from map.xml --order fastest --format prog -o wafer.prog
     """
     _check_combinations(ctx, p)
-    from maglevctl.io import check_writable
-
-    for opt, path in (("-o", p["output"]), ("--plot", p["plot"])):
-        problem = path and check_writable(path)
-        if problem:
-            raise click.BadParameter(problem, param_hint=opt)
+    check_outputs([("-o", p["output"], None), ("--plot", p["plot"], PLOT_FORMATS)],
+                  inputs=(p["stage_path"], p["map_path"]))
     stage = load_stage_or_exit(p["stage_path"])
     job = _job_or_exit(stage, p)
     text = _render_or_exit(job, p, stage)
@@ -261,12 +259,13 @@ def _job_or_exit(stage, p):
             from maglevctl.cli.common import readable_file_or_exit
             from maglevctl.grid.layout import layout_from_map
             from maglevctl.grid.maps import MapError, read_map
+            from maglevctl.text import escape
 
             readable_file_or_exit(p["map_path"], "map")
             try:
                 site_map = read_map(p["map_path"])
             except MapError as exc:
-                click.echo(f"error: {p['map_path']}: {exc}", err=True)
+                click.echo(f"error: {escape(p['map_path'])}: {escape(str(exc))}", err=True)
                 sys.exit(1)
             layout = layout_from_map(stage, site_map, order=p["order"], wafer_offset_m=p["wafer_offset"],
                                      compare=True)
@@ -289,8 +288,10 @@ def _render_or_exit(job, p, stage) -> str:
     fmt, layout = p["fmt"], job.layout
     if fmt == "csv":
         return formats.to_csv(job, p["list_"] or "fields")
-    if fmt == "json":
-        return formats.to_json(job)
+    if fmt == "json":  # strict: --wafer-offset 1e308m gave Infinity
+        from maglevctl import strictjson
+
+        return strictjson.restrict(formats.to_json(job), indent=1) + "\n"
     if fmt == "g85":
         from maglevctl.grid.g85 import to_g85
 
@@ -310,14 +311,18 @@ def _render_or_exit(job, p, stage) -> str:
         sys.exit(1)
     text = formats.to_prog(job, dwell_s=p["dwell"])
     # what is written must pass `check`: the language's caps (ops, 4000 s) apply to it too
-    from maglevctl.diagnostics import DiagnosticError
-    from maglevctl.lang import compile_text
+    from maglevctl.diagnostics import Diagnostic, DiagnosticError
+    from maglevctl.lang import MAX_PROGRAM_BYTES, compile_text
 
     try:
         compile_text(text, p["output"] or "<grid>", stage)
         errors = []
     except DiagnosticError as err:
         errors = [d for d in err.diagnostics if d.severity == "error"]
+    size = len(text.encode())
+    if size > MAX_PROGRAM_BYTES:  # check reads a program up to this size
+        errors.insert(0, Diagnostic("error", "E-too-large", f"it is {size:,} bytes, past the "
+                                    f"{MAX_PROGRAM_BYTES:,}-byte cap for programs"))
     if errors:
         click.echo(report, err=True)
         more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
@@ -331,24 +336,27 @@ def _write(job, text: str, p) -> None:
     from maglevctl.grid import formats
     from maglevctl.grid.summary import summary_text
     from maglevctl.io import atomic_path, write_text_atomic
+    from maglevctl.text import escape
 
     layout, fmt, out = job.layout, p["fmt"], p["output"]
     report = summary_text(job, p["dwell"] if fmt == "prog" else None)
     if p["plot"]:
         from maglevctl.grid.plot import plot_layout
 
-        with atomic_path(p["plot"], suffix=".png") as tmp:
+        with atomic_path(p["plot"]) as tmp:  # the temporary file's suffix sets the format
             plot_layout(job, tmp)
     if out:
         write_text_atomic(out, text)
-        click.echo(report)
+        to_stderr = messages_to_stderr(out, p["plot"])  # -o /dev/stdout: the report must not land inside
+        click.echo(report, err=to_stderr)
         if fmt == "csv" and p["list_"] in ("dies", "marks"):
             n = f"{text.count(chr(10)) - 1} {p['list_']}"
         elif fmt in ("g85", "e142", "asml"):
             n = f"{len(layout.exposed)} exposed fields"
         else:
             n = f"{len(layout.sites)} sites"
-        click.echo(f"wrote {out} ({fmt}, {n})" + (f" and {p['plot']}" if p["plot"] else ""))
+        click.echo(f"wrote {escape(out)} ({fmt}, {n})" + (f" and {escape(p['plot'])}" if p["plot"] else ""),
+                   err=to_stderr)
     else:
         click.echo(text, nl=False)
         click.echo(report, err=True)

@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (check_output_paths, echo_warnings, fail_with_diagnostics, load_plant_or_exit, loop_options,
-                                  load_stage_or_exit, readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (PLOT_FORMATS, check_outputs, echo_warnings, fail_with_diagnostics,
+                                  load_plant_or_exit, load_stage_or_exit, loop_options, messages_to_stderr,
+                                  readable_file_or_exit, stage_option)
 
 
-PLOT_FORMATS = (".png", ".svg", ".pdf")
+MAX_SAVE_EVERY = 20_000_000
+"""--save-every past the longest stream (4000 s at 5 kHz) keeps only sample 0 anyway; a larger
+number is a typo (10**23 was saved as a pickled object)."""
 
 
 @click.command("run")
@@ -28,8 +30,8 @@ PLOT_FORMATS = (".png", ".svg", ".pdf")
               help="Draw XY path, tracking error, coil power and the standstill noise spectrum (.png, .svg or .pdf).")
 @click.option("--save", "save_path", type=click.Path(dir_okay=False), default=None, metavar="RESULT.npz",
               help="Write the time series (setpoint, measured, true, control, phase currents, power).")
-@click.option("--save-every", type=click.IntRange(min=1), default=None,
-              help="Keep every N-th sample in --save (default 1: all).")
+@click.option("--save-every", type=click.IntRange(1, MAX_SAVE_EVERY), default=None,
+              help=f"Keep every N-th sample in --save (default 1: all; 1 to {MAX_SAVE_EVERY:,}).")
 @click.option("--learn", "learn_n", type=click.IntRange(1, 20), default=None, metavar="N",
               help="Iterative learning control: run N + 1 times, learning a feedforward wrench from each "
                    "run's error (with --feedforward unless --feedforward=ma is given); report every trial.")
@@ -60,13 +62,17 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
       maglevctl run programs/backforth.prog --feedforward --plot backforth.png
       maglevctl run circle.npz --json --seed 3
     """
+    from maglevctl import strictjson
     from maglevctl.diagnostics import DiagnosticError
     from maglevctl.pipeline import build, load_stream
     from maglevctl.run.report import to_json, to_text
     from maglevctl.run.runner import execute
+    from maglevctl.text import escape
 
-    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",)),
-                       ("--save-learned", save_learned, (".npz",)))
+    check_outputs([("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",)),
+                   ("--save-learned", save_learned, (".npz",))],
+                  inputs=(source, stage_path, plant_path, learned_path))
+    to_stderr = messages_to_stderr(plot_path, save_path, save_learned)  # the report must not land inside an output
     if save_learned and not learn_n:
         raise click.BadParameter("only applies with --learn N", param_hint="--save-learned")
     if (learn_n or learned_path) and feedforward is None:
@@ -87,8 +93,8 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
         if as_json:  # machines get the diagnostics on stdout too, as check --json gives them
             from maglevctl.check.report import diagnostic_json
 
-            click.echo(json.dumps({"ok": False, "program": source, "ran": False,
-                                   "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
+            click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
+                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
         fail_with_diagnostics(err, sources)
 
     try:
@@ -141,13 +147,14 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
         series = result.series or {}
         with atomic_path(save_path) as tmp:
             with open(tmp, "wb") as fh:
-                np.savez(fh, every=save_every, **series)
+                np.savez(fh, every=np.int64(save_every), **series)
     if plot_path:
         from maglevctl.io import atomic_path
         from maglevctl.run.plots import plot_run
 
         with atomic_path(plot_path) as tmp:
-            plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:], title=f"{source}: {'ideal' if ideal else f'seed {result.seed}'}"
+            plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:],
+                     title=f"{escape(source)}: {'ideal' if ideal else f'seed {result.seed}'}"
                      f"{', feedforward' if feedforward else ''}")
     out = to_json(result, source, stage.source)
     if trials is not None:
@@ -160,15 +167,15 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
         from maglevctl.check.report import diagnostic_json
 
         out["warnings"] = [diagnostic_json(d) for d in warnings]  # as in check --json
-        click.echo(json.dumps(out, indent=1, default=_np_default))
+        click.echo(strictjson.dumps(out, indent=1), err=to_stderr)
     else:
         if trials is not None:
-            click.echo(learning_text(trials))
-        click.echo(to_text(result, source, stage.source), nl=False)
+            click.echo(learning_text(trials), err=to_stderr)
+        click.echo(to_text(result, escape(source), escape(stage.source)), nl=False, err=to_stderr)
         speed = result.n_run * result.period_s / max(wall, 1e-9)
         click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall"
                    + (f" ({speed:.0f}x real time)" if speed >= 1 else "")
-                   + f", after {load:.2f} s loading the compiled loop")
+                   + f", after {load:.2f} s loading the compiled loop", err=to_stderr)
     if not out["ok"]:  # a fault, or a site that timed out or was exposed out of spec
         sys.exit(1)
 
@@ -182,16 +189,6 @@ def _learned_or_exit(path, sp):
         return load(path, sp)
     except ValueError as exc:
         raise click.BadParameter(f"'{path}': {exc}", param_hint="--learned") from None
-
-
-def _np_default(o):
-    import numpy as np
-
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o))
 
 
 PROGRESS_AFTER_S = 1.0

@@ -19,6 +19,7 @@ from functools import lru_cache
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
 from maglevctl.lang import ast
 from maglevctl.lang.tables import line_parser
+from maglevctl.text import split_lines
 from maglevctl.units import DIMENSIONLESS, UnitError, parse_unit
 
 MAX_DEPTH = 8
@@ -29,6 +30,11 @@ MAX_TUPLE_DEPTH = 8
 
 MAX_LINE_CHARS = 10_000
 """A longer line is refused rather than parsed (it is not a hand-written program)."""
+
+MAX_WORDS = 64
+"""A statement of more blank-separated words is refused before it is parsed. The longest
+statement (``wafer`` with every argument) has about 20; ``move 1 1 1 ...`` with 4900
+arguments cost 9 us a byte to parse and one diagnostic per argument (2 MB: a million)."""
 
 _NUM_RE = re.compile(r"^([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)(.*)$")
 _LET_RE = re.compile(r"^\s*let\s+([A-Za-z_][A-Za-z0-9_]*)")
@@ -64,7 +70,7 @@ def parse_partial(text: str, file: str) -> tuple[ast.Program, list[Diagnostic]]:
     diags: list[Diagnostic] = []
     broken: set[str] = set()
     stack: list[_Block] = [_Block(None)]
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(split_lines(text), start=1):
         code = _strip_comment(line)
         if not code.strip():
             continue
@@ -72,6 +78,12 @@ def parse_partial(text: str, file: str) -> tuple[ast.Program, list[Diagnostic]]:
             diags.append(Diagnostic("error", "E-too-large",
                                     f"line is {len(line)} characters long; the limit is {MAX_LINE_CHARS}",
                                     Span(file, lineno, 1, lineno, 2)))
+            continue
+        words = len(code.split())
+        if words > MAX_WORDS:
+            diags.append(Diagnostic("error", "E-too-large",
+                                    f"statement of {words} words; the limit is {MAX_WORDS}",
+                                    _line_span(file, lineno, line)))
             continue
         node = _parse_line(line, code, lineno, file, diags)
         if node is None:  # a syntax error: keep the block structure if it was a header
@@ -192,8 +204,12 @@ def _parse_line(line: str, code: str, lineno: int, file: str, diags: list[Diagno
 
 @lru_cache(maxsize=256)
 def _unit(text: str):
-    """parse_unit, memoised: a program repeats a handful of units many times."""
-    return parse_unit(text)
+    """(parse_unit's result, None) or (None, the error), memoised: a program repeats a handful
+    of units many times, and a bad one's "did you mean" search (difflib) cost 0.2 ms a time."""
+    try:
+        return parse_unit(text), None
+    except (UnitError, OverflowError, ValueError) as exc:
+        return None, exc
 
 
 def _scale(value: float, factor: float) -> float:
@@ -281,9 +297,8 @@ class _Builder:
         m = _NUM_RE.match(text)
         span = self.span(tok)
         number, unit = m.group(1), m.group(2)
-        try:
-            factor, dim = _unit(unit)
-        except (UnitError, OverflowError, ValueError) as exc:
+        unit_dim, exc = _unit(unit)
+        if exc is not None:
             if not isinstance(exc, UnitError):
                 exc = "unit exponent out of range"
             ucol = tok.column + len(number)
@@ -292,4 +307,5 @@ class _Builder:
                                          ("units: m mm um nm, rad mrad urad deg, s ms us, Hz, and quotients such as mm/s, m/s^2",)))
             self.ok = False
             return ast.Quantity(float("nan"), DIMENSIONLESS, text, span)
+        factor, dim = unit_dim
         return ast.Quantity(_scale(float(number), factor), dim, text, span)
