@@ -1,4 +1,4 @@
-"""Loop figures against MODEL.md §7's table and against independent computations."""
+"""Loop figures against docs/model.md §Controllers' table and against independent computations."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 
 from maglevctl.physics import controllers, loops
 
-# MODEL.md §7: (PM deg, crossover Hz, dominant upper pole or None)
+# docs/model.md §Controllers: (PM deg, crossover Hz, dominant upper pole or None)
 MODEL_MD = {
     "z": (48.5, 60.0, (-289.3, 192.1)),
     "x": (57.6, 22.8, None),
@@ -88,7 +88,7 @@ def test_discrete_loses_margin_for_zoh_and_delay(cont, disc):
     zoh, delayed = disc
     for a in MODEL_MD:
         c, z, d = cont[a].phase_margin_deg, zoh[a].phase_margin_deg, delayed[a].phase_margin_deg
-        # MODEL.md §7: ZOH loses about 1-2 deg, a one-sample delay another 2-4 deg
+        # docs/model.md §Controllers: ZOH loses about 1-2 deg, a one-sample delay another 2-4 deg
         assert 0.5 < c - z < 2.5, a
         assert 1.3 < z - d < 4.5, a
         assert zoh[a].crossover_hz == pytest.approx(cont[a].crossover_hz, rel=0.01)

@@ -1,4 +1,4 @@
-"""Hover figures: allocation, phase currents, power and W/N (MODEL.md §3, §5; paper eq. 18)."""
+"""Hover figures: allocation, phase currents, power and W/N (docs/model.md §Geometry, §Power; paper eq. 18)."""
 
 import numpy as np
 import pytest

@@ -61,7 +61,8 @@ def test_table_lists_every_figure(base):
     text = report.format_table(base)
     for f in base.figures:
         assert f.name in text
-    assert "paper" in text and "MODEL.md" in text and "model" in text
+    assert "paper" in text and "derived" in text and "model" in text
+    assert "docs/model.md" in text
     assert "2 % of the step" in text
 
 

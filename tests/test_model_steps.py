@@ -65,7 +65,7 @@ def test_linear_step_agrees_with_dlsim_of_the_closed_loop(stage):
 
 
 def test_linear_z_step_matches_model_md(stage):
-    # MODEL.md §7: linear z loop rise 2.6-2.9 ms, overshoot about 30 %, 2 % settling ~17 ms
+    # docs/model.md §Controllers: linear z loop rise 2.6-2.9 ms, overshoot about 30 %, 2 % settling ~17 ms
     t, y = steps.linear_step(stage, "z", 10e-6, 0.3, delay=0)
     m = steps.step_metrics(t, y, 0.0, 0.0, 10e-6)
     assert 2.6e-3 <= m.rise_s <= 2.9e-3

@@ -34,7 +34,7 @@ def compile(program, output, stage_path, feedforward, commutation, settle_m, pla
     \b
     Examples:
       maglevctl compile programs/circle.prog -o circle.npz
-      maglevctl compile programs/wafer.prog -o wafer.csv --stage heavy.toml
+      maglevctl compile programs/wafer.prog -o wafer.csv --stage examples/heavy.toml
     """
     from maglevctl.diagnostics import DiagnosticError, render_all
     from maglevctl.io import writing

@@ -36,7 +36,7 @@ def model(as_json, plot_path, linear_only, noisy, stage_path, plant_path):
       maglevctl model
       maglevctl model --json > model.json
       maglevctl model --plot loops.png
-      maglevctl model --stage heavy.toml --json
+      maglevctl model --stage examples/heavy.toml --json
       maglevctl model --plant examples/heavy.toml --linear-only
     """
     from maglevctl import strictjson

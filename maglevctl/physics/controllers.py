@@ -6,7 +6,7 @@ Discrete, two readings selectable by ``controllers.discretisation``:
 
 * ``matched``: pole-zero mapping z = exp(sT) of every root, the integrator pole going to
   z = 1. The gain is matched at the crossover frequency of the continuous loop, where
-  python-control's ``c2d(method='matched')`` would return NaN for the integrator (MODEL.md §7).
+  python-control's ``c2d(method='matched')`` would return NaN for the integrator (docs/model.md §Controllers).
 * ``paper``: the printed coefficients of eqs. 22 and 24 where the paper prints them (z, theta,
   psi); axes without a printed form fall back to ``matched``.
 

@@ -3,12 +3,12 @@
 At hover the allocation (geometry.hover_forces) asks each motor for a vertical force only;
 DQ commutation turns that into |i_dq| = f / K_f, which the dq->abc transform of
 ``coils.transform`` spreads over three phases with rms ``phase_rms_factor * |i_dq|``.
-Power is sum(i_rms^2 R) over the nine phases (MODEL.md §5), W/N is power per newton of
+Power is sum(i_rms^2 R) over the nine phases (docs/model.md §Power), W/N is power per newton of
 levitated weight.
 
 ``force_constant_NpA`` lets the same computation run with the paper's quoted K_f
-(20.3695 N/A) beside the model's eq. 4 value (about 20.14 N/A), which is how MODEL.md §5
-reaches its 52.6 W and 0.907 W/N.
+(20.3695 N/A) beside the model's eq. 4 value (about 20.14 N/A), which is how docs/model.md
+§Power reaches its 52.6 W and 0.907 W/N by hand.
 """
 
 from __future__ import annotations

@@ -279,7 +279,7 @@ def discrete_figures(stage: Stage, axis: str, delay: int | None = None, source: 
 
 
 # ---------------------------------------------------------------------------------------
-# Discrete root mapping (MODEL.md §7)
+# Discrete root mapping (docs/model.md §Controllers)
 
 
 @dataclass(frozen=True, slots=True)

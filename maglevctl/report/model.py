@@ -5,8 +5,8 @@
 readable table. Units in the JSON are SI (s, m, Hz, deg, N, A, W, rad/s); the table shows
 ms / um / nm where that reads better and says so in its unit column.
 
-Columns: ``paper`` is the paper's printed figure (references.py), ``model_md`` MODEL.md's
-reading where it gives one, ``model`` ours. ``relation`` says how to read the paper's
+Columns: ``paper`` is the paper's printed figure (references.py), ``derived`` the figure that
+docs/model.md's "Readings of the paper" works out by hand where it gives one, ``model`` ours. ``relation`` says how to read the paper's
 figure: "=" printed value, "<" an upper bound, "~" an approximate figure.
 """
 
@@ -33,16 +33,16 @@ class Figure:
     unit: str  # SI unit of paper/model
     paper: float | list | None
     model: float | list | None
-    model_md: float | list | None = None
+    derived: float | list | None = None
     relation: str = "="
     note: str = ""
-    source: str = ""  # where the paper (or MODEL.md) states its figure
+    source: str = ""  # where the paper (or docs/model.md) states its figure
 
     def to_json(self) -> dict:
         d = {"key": self.key, "group": self.group, "name": self.name, "unit": self.unit,
              "paper": self.paper, "model": self.model}
-        if self.model_md is not None:
-            d["model_md"] = self.model_md
+        if self.derived is not None:
+            d["derived"] = self.derived
         if self.relation != "=":
             d["relation"] = self.relation
         if self.note:
@@ -204,7 +204,7 @@ def _hover_figures(r: ModelReport) -> list[Figure]:
     for k, m in enumerate(MOTORS):
         F.append(Figure(f"hover.motor_force_N.{m}", "hover", f"hover force motor {m}", "N", None,
                         float(h.motor_force_N[k]), ref.MD_HOVER_FORCE_N[m],
-                        note="allocation T^-1 [0,0,Mg,0,0,0]", source="MODEL.md §3"))
+                        note="allocation T^-1 [0,0,Mg,0,0,0]", source="docs/model.md §Geometry"))
     tr = s.coils.transform.replace("_", "-")
     for k, m in enumerate(MOTORS):
         F.append(Figure(f"hover.phase_rms_A.{m}", "hover", f"hover phase rms current {m}", "A",
@@ -218,9 +218,9 @@ def _hover_figures(r: ModelReport) -> list[Figure]:
                     note="hover power / weight", source="paper eq. 18"))
     F.append(Figure("hover.paper_kf.power_W", "hover", "hover coil power, paper's K_f", "W", ref.POWER_W,
                     hp.power_W, ref.MD_POWER_W,
-                    note=f"MODEL.md §5's reading: K_f = {hp.force_constant_NpA:g} N/A", source="MODEL.md §5"))
+                    note=f"docs/model.md §Power's reading: K_f = {hp.force_constant_NpA:g} N/A", source="docs/model.md §Power"))
     F.append(Figure("hover.paper_kf.w_per_n", "hover", "hover W/N, paper's K_f", "W/N", ref.W_PER_N,
-                    hp.w_per_n, ref.MD_W_PER_N, source="MODEL.md §5"))
+                    hp.w_per_n, ref.MD_W_PER_N, source="docs/model.md §Power"))
     F.append(Figure("hover.eq18.power_W", "hover", "eq. 18: 9 i_nom^2 R", "W", ref.POWER_W,
                     hover.paper_power_W(s), note="the paper's own arithmetic on the stage's coils",
                     source="paper eq. 18"))
@@ -429,8 +429,8 @@ def format_table(r: ModelReport) -> str:
         if f.paper is not None and f.relation != "=":
             paper = f"{'<' if f.relation == '<' else '~'} {paper}"
         rows_by_group.setdefault(f.group, []).append(
-            [f.name, unit or "-", paper, _fmt(f.model_md, scale, exact=True), _fmt(f.model, scale), f.note])
-    head = ["figure", "unit", "paper", "MODEL.md", "model", "note"]
+            [f.name, unit or "-", paper, _fmt(f.derived, scale, exact=True), _fmt(f.model, scale), f.note])
+    head = ["figure", "unit", "paper", "derived", "model", "note"]
     allrows = [head] + [row for rows in rows_by_group.values() for row in rows]
     widths = [max(len(row[i]) for row in allrows) for i in range(5)]
 
@@ -469,6 +469,7 @@ def _footnotes(r: ModelReport) -> list[str]:
     s = r.stage
     d = s.controllers.computation_delay_samples
     notes = [
+        "derived: the figure worked out by hand from the paper in docs/model.md, \"Readings of the paper\".",
         f"{_rate(s)} loop: exact ZOH plant x {s.controllers.discretisation} controller x z^-{d} "
         f"(computation delay {d} sample{'s' if d != 1 else ''}); the paper gives continuous-design figures only.",
         "Dominant poles: the complex closed-loop pair with the largest real part, after dropping poles within "

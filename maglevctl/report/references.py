@@ -1,8 +1,10 @@
-"""The figures the paper prints, and MODEL.md's readings, that the model report sits beside.
+"""The figures the paper prints, and the figures derived from it by hand, that the model report sits beside.
 
-These are citations of two fixed documents, not model inputs: nothing in the model reads
-them. Every model figure is computed from the Stage at run time (report.model).
-Paper: shared/seeds/000_a30f34a349e0b530.txt; MODEL.md: shared/MODEL.md.
+These are citations, not model inputs: nothing in the model reads them. Every model figure
+is computed from the Stage at run time (the report's ``build``). Paper: Kim & Hu, "Controller
+design and implementation of six-degree-of-freedom magnetically levitated positioning system
+with high precision"; the derived figures (``MD_*``, ``md_*``) and their reasoning:
+docs/model.md, "Readings of the paper".
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True, slots=True)
 class LoopRef:
-    """The paper's design figures for one loop (§4) and MODEL.md §7's table."""
+    """The paper's design figures for one loop (§4) and the derived figures of docs/model.md §Controllers."""
 
     phase_margin_deg: float
     crossover_hz: float
@@ -48,7 +50,7 @@ KZ_NPM = 2382.0
 # [paper §4.1, Fig. 7] resonance peak of the z loop at 3.18 Hz.
 Z_RESONANCE_HZ = 3.18
 
-# [MODEL.md §3, §5] hover allocation and power-invariant hover figures with K_f = 20.3695.
+# [docs/model.md §Geometry, §Power] hover allocation and power-invariant hover figures with K_f = 20.3695.
 MD_HOVER_FORCE_N = {"A": 19.74, "B": 18.12, "C": 20.12}
 MD_PHASE_RMS_A = {"A": 0.560, "B": 0.514, "C": 0.570}
 MD_POWER_W = 52.6
@@ -60,5 +62,5 @@ STEP_RISE_MAX_S = 3e-3
 STEP_OVERSHOOT_PCT = 20.0
 STEP_SETTLING_S = 0.1
 STEP_SSE_M = 0.0
-# [MODEL.md §7] linear z loop: rise 2.6-2.9 ms, overshoot about 30 %, 2 % settling about 17 ms.
+# [docs/model.md §Controllers] linear z loop: rise 2.6-2.9 ms, overshoot about 30 %, 2 % settling about 17 ms.
 MD_Z_STEP = {"rise_s": (2.6e-3, 2.9e-3), "overshoot_pct": 30.0, "settling_s": 17e-3}

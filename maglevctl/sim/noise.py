@@ -1,6 +1,6 @@
 """Seeded measurement noise: model, normalisation and the in-kernel random generator.
 
-Model (per axis i in AXES order, MODEL.md §8, paper Fig. 10):
+Model (per axis i in AXES order, docs/model.md "Noise and disturbance", paper Fig. 10):
 
     n_i[k] = sigma_i * ( sqrt(1 - f^2) * s_i[k] + f * w_i[k] )
 

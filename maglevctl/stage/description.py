@@ -470,7 +470,7 @@ def _validate(s: Stage, where: str) -> None:
          f"got {se.vertical_resolution_m:g} and {se.interferometer_resolution_m:g}")
     need(se.y_beam_baseline_m > 0, "sensors.y_beam_baseline_m", f"must be positive, got {se.y_beam_baseline_m}")
     need(se.vertical_at_motors, "sensors.vertical_at_motors",
-         "must be true: the vertical sensors are modelled at the motor force centres (MODEL.md §8)")
+         "must be true: the vertical sensors are modelled at the motor force centres (docs/model.md §Sensors)")
     need(se.vertical_range_m[0] < se.vertical_range_m[1], "sensors.vertical_range_m",
          f"must be [low, high] with low < high, got {list(se.vertical_range_m)}")
     n = s.noise

@@ -1,6 +1,6 @@
 """Geometry derived from the stage description: allocation, sensors, mass matrix.
 
-Sign conventions, fixed here once (MODEL.md §3):
+Sign conventions, fixed here once (docs/model.md §Geometry):
 
 * Platen frame origin at the CM; x, y planar, z up; theta about x, psi about y, phi about z,
   all right-handed.
