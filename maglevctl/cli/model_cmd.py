@@ -41,7 +41,7 @@ def model(as_json, plot_path, linear_only, noisy, stage_path, plant_path):
     """
     from maglevctl import strictjson
     from maglevctl.physics.loops import LoopError
-    from maglevctl.report import model as report
+    from maglevctl.paper import compare as report
     from maglevctl.text import escape
 
     # before the model is computed: a folder that cannot be written is a usage error at once
@@ -54,7 +54,7 @@ def model(as_json, plot_path, linear_only, noisy, stage_path, plant_path):
         click.echo(f"error: stage {escape(stage.source)}: {escape(str(exc))}", err=True)
         sys.exit(1)
     if plot_path is not None:
-        from maglevctl.report.plots_model import plot
+        from maglevctl.paper.plots import plot
 
         plot(rep, plot_path)  # an OSError is one line, exit 1 (maglevctl.io.OutputError)
     to_stderr = messages_to_stderr(plot_path)

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from maglevctl.physics.plant import axis_inertia
-from maglevctl.report import model as report
+from maglevctl.paper import compare as report
 from maglevctl.stage import load_stage
 
 

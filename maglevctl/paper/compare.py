@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from maglevctl.physics import controllers, hover, loops, steps
-from maglevctl.report import references as ref
+from maglevctl.paper import references as ref
 from maglevctl.sim import steps as sim_steps
 from maglevctl.stage.description import AXES, MOTORS, Stage
 from maglevctl.stage.geometry import stiffness_vector

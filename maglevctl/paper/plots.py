@@ -14,7 +14,7 @@ import numpy as np
 
 from maglevctl.io import atomic_path
 from maglevctl.physics import loops
-from maglevctl.report.model import ModelReport
+from maglevctl.paper.compare import ModelReport
 
 C_CONT = "#1f4e9c"
 C_DISC = "#d1495b"

@@ -1,1 +1,0 @@
-"""Reports built from the library: figures beside their references, plots."""
