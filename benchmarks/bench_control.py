@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     stage = load_stage()
     heavy = _heavier(stage, 1.02)
-    _, sp, _ = load(args.program, stage)
+    sp = load(args.program, stage).stream
     exposures = [e for e in sp.exposures if not e.fixed]
     if not exposures:
         print(f"{args.program}: no site waits for in-position (expose=); nothing to settle")
@@ -114,7 +114,7 @@ def _paths(stage, program: Path) -> None:
     from maglevctl.physics.model import Model
     from maglevctl.sim import simulate
 
-    _, sp, _ = load(program, stage)
+    sp = load(program, stage).stream
     modes = {"feedback only": dict(feedforward=False), "M a": dict(feedforward="ma"),
              "M a + lag term": dict(feedforward="full"),
              "predicted commutation + M a": dict(feedforward="ma", commutation="predicted")}

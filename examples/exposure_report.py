@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from maglevctl.api import load, run_program
 from maglevctl.check.predict import predict
-from maglevctl.pipeline import build
-from maglevctl.run import execute
+from maglevctl.diagnostics import DiagnosticError
 from maglevctl.run.exposure import summarise
 from maglevctl.stage import load_stage
 
@@ -29,19 +29,20 @@ def settle_ms(sites) -> tuple[float, float]:
 
 def main(path: str = str(ROOT / "programs" / "wafer.prog")) -> int:
     stage = load_stage()
-    b = build(path, stage)
-    if not b.check.ok:
+    try:
+        prog = load(path, stage)  # compiled and checked once, run four times below
+    except DiagnosticError:
         print("program violates a limit; run `maglevctl check` for the diagnostics")
         return 1
     T = stage.sample_period_s
-    print(f"{path}: {len(b.stream.exposures)} exposures")
+    print(f"{path}: {len(prog.stream.exposures)} exposures")
     print(f"  {'':40} {'settle mean ms':>14} {'max ms':>8} {'length s':>9} {'in spec':>8}")
     for ff in (False, True):
         tag = "feedforward" if ff else "feedback only"
-        p = predict(stage, b.stream, feedforward=ff)
+        p = predict(stage, prog.stream, feedforward=ff)
         rows = [("check's linear prediction", p.sites, p.samples),
-                ("run --ideal", *_run(stage, b.stream, ff, ideal=True)),
-                ("run (noise, seed 0)", *_run(stage, b.stream, ff, ideal=False))]
+                ("run --ideal", *_run(stage, prog, ff, ideal=True)),
+                ("run (noise, seed 0)", *_run(stage, prog, ff, ideal=False))]
         for name, sites, n in rows:
             mean, top = settle_ms(sites)
             ex = summarise(sites, T)
@@ -52,8 +53,8 @@ def main(path: str = str(ROOT / "programs" / "wafer.prog")) -> int:
     return 0
 
 
-def _run(stage, sp, ff, ideal):
-    r = execute(stage, sp, seed=0, ideal=ideal, feedforward=ff)
+def _run(stage, prog, ff, ideal):
+    r = run_program(prog, stage, seed=0, ideal=ideal, feedforward=ff).result
     return r.sites, r.n_run
 
 

@@ -5,7 +5,7 @@
 
 __version__ = "0.1.0"
 
-__all__ = ["run_program", "ProgramRun"]
+__all__ = ["run_program", "ProgramRun", "Program"]
 
 
 def __getattr__(name):

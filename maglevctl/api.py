@@ -4,23 +4,48 @@
     r = run_program("programs/wafer.prog", seed=0)
     r.result.exposure.exposed, r.result.power.w_per_n, r.report()["sites"][0]
 
-``run_program`` compiles and checks the program (pipeline.build), refuses it with a
-DiagnosticError when the check fails, and runs it on the simulated closed loop
-(run.runner.execute). The CLI's ``run`` command, the examples and the tests go through it.
+``run_program`` compiles and checks the program (``load``: pipeline.build), refuses it with
+a DiagnosticError when the check fails, and runs it on the simulated closed loop
+(run.runner.execute, or run.learn.learn's trials). This is the one place where building and
+running meet: the CLI's ``run`` (and so ``grid``'s round trip through it), the examples and
+the tests go through it. A caller that needs the stream before the run (a progress bar, a
+prediction) calls ``load`` first and passes the Program.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from maglevctl.ir import DEFAULT_WINDOW_M
 
 
 @dataclass(frozen=True)
+class Program:
+    """A program compiled and checked, or a compiled stream loaded: what ``run_program`` runs.
+
+    source: the path; build: pipeline.Build (None for a stream); stream: the plan.Setpoints
+    to run; warnings: the check's warnings (Diagnostics)."""
+
+    source: str
+    build: object
+    stream: object
+    warnings: tuple = ()
+
+    @property
+    def sources(self) -> dict[str, str] | None:
+        """file -> text of the program and the files it reads, for rendering diagnostics."""
+        return None if self.build is None else self.build.sources
+
+
+@dataclass(frozen=True)
 class ProgramRun:
     """source: the path run; stage: the Stage; build: pipeline.Build (None for a stream);
-    stream: the setpoints run; result: run.result.RunResult; warnings: the check's warnings."""
+    stream: the setpoints run; result: run.result.RunResult (the last trial's with ``learn``);
+    warnings: the check's warnings; trials: run.learn.Learned with ``learn``, else None;
+    load_s: wall time (s) of the warm-up sample (0 without ``warm_up``); wall_s: wall time (s)
+    of the run itself."""
 
     source: str
     stage: object
@@ -28,6 +53,9 @@ class ProgramRun:
     stream: object
     result: object
     warnings: tuple = ()
+    trials: object = None
+    load_s: float = 0.0
+    wall_s: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -47,41 +75,58 @@ class ProgramRun:
         return to_text(self.result, self.source, self.stage.source)
 
 
-def load(source: str | Path, stage):
-    """(build, stream, warnings) of a program path, or (None, stream, ()) of a compiled
-    ``.npz`` stream. Raises DiagnosticError (with ``.sources``) when the program does not
-    pass its check or the stream is malformed."""
+def load(source: str | Path, stage) -> Program:
+    """The Program of a program path (compiled and checked), or of a compiled ``.npz`` stream.
+    Raises DiagnosticError (with ``.sources``) when the program does not pass its check or
+    the stream is malformed."""
     from maglevctl.diagnostics import DiagnosticError
     from maglevctl.pipeline import build, load_stream
 
     if str(source).lower().endswith(".npz"):
-        return None, load_stream(source, stage), ()
+        return Program(str(source), None, load_stream(source, stage))
     b = build(source, stage)
     if not b.check.ok:
         err = DiagnosticError(list(b.check.diagnostics))
         err.sources = b.sources  # type: ignore[attr-defined]
         raise err
-    return b, b.stream, tuple(d for d in b.check.diagnostics if d.severity == "warning")
+    return Program(str(source), b, b.stream, tuple(d for d in b.check.diagnostics if d.severity == "warning"))
 
 
-def run_program(source: str | Path, stage=None, *, seed: int | None = None, ideal: bool = False,
+def run_program(source: str | Path | Program, stage=None, *, seed: int | None = None, ideal: bool = False,
                 feedforward: bool | str = False, settle_m: float = DEFAULT_WINDOW_M, save_every: int | None = None,
                 progress=None, threads: bool | None = None, plant=None, commutation: str | None = None,
-                learned=None) -> ProgramRun:
-    """Compile, check and run ``source`` (a program file, or a stream .npz from ``compile``)
-    on ``stage`` (default: the built-in paper stage), starting levitated at rest at the
-    stream's first pose. Options as ``maglevctl run``'s: ``feedforward`` False, "ma" or
-    "full" (True); ``plant`` a Stage the simulator integrates in place of ``stage`` (the
-    controller and the feedforward keep ``stage``'s); ``commutation`` "measured" or
-    "predicted"; ``learned`` a run.learn.Signal of this stream. ``save_every`` keeps the time
-    series (``result.series``). Raises DiagnosticError when the program does not pass its
-    check."""
+                learned=None, learn: int | None = None, warm_up: bool = False) -> ProgramRun:
+    """Compile, check and run ``source`` (a program file, a stream .npz from ``compile``, or a
+    Program from ``load``) on ``stage`` (default: the built-in paper stage), starting
+    levitated at rest at the stream's first pose. Options as ``maglevctl run``'s:
+    ``feedforward`` False, "ma" or "full" (True); ``plant`` a Stage the simulator integrates in
+    place of ``stage`` (the controller and the feedforward keep ``stage``'s); ``commutation``
+    "measured" or "predicted"; ``learned`` a run.learn.Signal of this stream; ``learn`` N runs
+    N + 1 learning trials (run.learn.learn; ``save_every`` and ``progress`` do not apply);
+    ``warm_up`` runs one sample first, so that ``wall_s`` leaves out loading the compiled loop.
+    ``save_every`` keeps the time series (``result.series``). Raises DiagnosticError when the
+    program does not pass its check, ValueError when ``learn`` cannot learn this run."""
     from maglevctl.run.runner import execute
     from maglevctl.stage import load_stage
 
     stage = load_stage() if stage is None else stage
-    b, stream, warnings = load(source, stage)
-    result = execute(stage, stream, seed=seed, ideal=ideal, feedforward=feedforward, settle_m=settle_m,
-                     save_every=save_every, progress=progress, threads=threads, plant=plant,
-                     commutation=commutation, learned=learned)
-    return ProgramRun(str(source), stage, b, stream, result, warnings)
+    prog = source if isinstance(source, Program) else load(source, stage)
+    sp = prog.stream
+    loop = dict(seed=seed, ideal=ideal, feedforward=feedforward, commutation=commutation, settle_m=settle_m,
+                plant=plant, threads=threads)
+    load_s = 0.0
+    if warm_up:  # loads the compiled loop and reductions (numba's cache, or a compile after an install)
+        t_load = time.perf_counter()
+        execute(stage, replace(sp.chunk(0, 1), exposures=()), **loop)
+        load_s = time.perf_counter() - t_load
+    t0 = time.perf_counter()
+    trials = None
+    if learn:
+        from maglevctl.run.learn import learn as run_trials
+
+        trials = run_trials(stage, sp, learn, wrench=learned, **loop)
+        result = trials.trials[-1].result
+    else:
+        result = execute(stage, sp, **loop, learned=learned, save_every=save_every, progress=progress)
+    return ProgramRun(prog.source, stage, prog.build, sp, result, prog.warnings, trials, load_s,
+                      time.perf_counter() - t0)

@@ -1,5 +1,6 @@
 """The scripts in examples/ run as a user would run them, and say what they should."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -10,7 +11,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def run(script, *args, cwd=ROOT):
-    r = subprocess.run([sys.executable, str(ROOT / "examples" / script), *args], cwd=cwd,
+    # a script's own folder comes first on sys.path, not the repository: point it at this
+    # checkout's package, not at whichever one is installed
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / script), *args], cwd=cwd, env=env,
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     return r.stdout

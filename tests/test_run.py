@@ -580,3 +580,41 @@ def test_run_program_is_the_run_command(tmp_path):
     assert run.ok and run.result.exposure.exposed == 1 and run.build.check.ok
     with pytest.raises(DiagnosticError):
         run_program(write(tmp_path, "move x=70mm\n", "bad.prog"))
+
+
+def test_the_run_command_goes_through_run_program(tmp_path, monkeypatch):
+    """The CLI's run builds and executes through the library entry point, once, with the
+    options it was given (the join of build and execute lives in api.py alone)."""
+    from maglevctl import api
+
+    calls = []
+    real = api.run_program
+
+    def spy(source, stage=None, **kw):
+        calls.append((source, kw))
+        return real(source, stage, **kw)
+
+    monkeypatch.setattr(api, "run_program", spy)
+    p = write(tmp_path, "move x=1mm\nmove x=0mm\n")
+    r = CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "4", "--ideal"])
+    assert r.exit_code == 0, r.output
+    assert len(calls) == 1
+    source, kw = calls[0]
+    assert isinstance(source, api.Program) and source.source == str(p)
+    assert kw["seed"] == 4 and kw["ideal"] is True and kw["warm_up"] is True and not kw["learn"]
+
+
+def test_run_program_takes_a_loaded_program_and_learns(tmp_path):
+    """load + run_program is run_program on the path; learn runs the trials as --learn does."""
+    from maglevctl.api import load, run_program
+    from maglevctl.stage import load_stage
+
+    stage = load_stage()
+    p = write(tmp_path, "move x=1mm\nmove x=0mm\n")
+    prog = load(p, stage)
+    a, b = run_program(prog, stage, seed=2), run_program(p, stage, seed=2)
+    assert a.report() == b.report() and a.trials is None and a.load_s == 0.0
+    learned = run_program(prog, stage, seed=2, feedforward="full", learn=1)
+    assert len(learned.trials.trials) == 2 and learned.result is learned.trials.trials[-1].result
+    with pytest.raises(ValueError, match="'ma' or 'full'"):
+        run_program(prog, stage, learn=1)  # learning adds to the model feedforward

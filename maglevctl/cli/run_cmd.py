@@ -63,10 +63,9 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
       maglevctl run circle.npz --json --seed 3
     """
     from maglevctl import strictjson
+    from maglevctl.api import load, run_program
     from maglevctl.diagnostics import DiagnosticError
-    from maglevctl.pipeline import build, load_stream
     from maglevctl.run.report import to_json, to_text
-    from maglevctl.run.runner import execute
     from maglevctl.text import escape
 
     check_outputs([("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",)),
@@ -87,7 +86,6 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
     readable_file_or_exit(source, "stream" if is_stream else "program")
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)
-    warnings = []
 
     def refuse(err: DiagnosticError, sources) -> None:
         if as_json:  # machines get the diagnostics on stdout too, as check --json gives them
@@ -98,47 +96,30 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
         fail_with_diagnostics(err, sources)
 
     try:
-        if is_stream:
-            sp = load_stream(source, stage)
-        else:
-            b = build(source, stage)
-            if not b.check.ok:
-                refuse(DiagnosticError(b.check.diagnostics), b.sources)
-            echo_warnings(b.check.diagnostics, b.sources)
-            warnings = [d for d in b.check.diagnostics if d.severity == "warning"]
-            sp = b.stream
+        prog = load(source, stage)
     except DiagnosticError as err:
         refuse(err, getattr(err, "sources", None))
+    echo_warnings(prog.warnings, prog.sources)
+    warnings, sp = prog.warnings, prog.stream
 
     # on an interactive terminal, a progress bar once the run has taken a second
     progress = _progress_bar(len(sp)) if sys.stderr.isatty() else None
-    t_load = time.perf_counter()
-    # one sample first: it loads the compiled loop and reductions (numba's cache, or a compile
-    # on the first run after an install), so the speed printed below is the simulation's own
-    from dataclasses import replace
-
-    loop = dict(seed=seed, ideal=ideal, feedforward=feedforward, commutation=commutation, settle_m=settle_m, plant=plant)
     learned = _learned_or_exit(learned_path, sp) if learned_path else None
-    execute(stage, replace(sp.chunk(0, 1), exposures=()), **loop)
-    t0 = time.perf_counter()
-    load = t0 - t_load
-    trials = None
-    if learn_n:
-        from maglevctl.run.learn import learn, save
+    try:  # warm_up: one sample first, so that the speed printed below is the simulation's own
+        ran = run_program(prog, stage, seed=seed, ideal=ideal, feedforward=feedforward, commutation=commutation,
+                          settle_m=settle_m, plant=plant, learned=learned, learn=learn_n, warm_up=True,
+                          save_every=save_every if save_path else None, progress=progress)
+    except ValueError as exc:
+        if not learn_n:
+            raise
+        raise click.BadParameter(str(exc), param_hint="--learn") from None
+    result, trials, load, wall = ran.result, ran.trials, ran.load_s, ran.wall_s
+    if save_learned:
+        from maglevctl.run.learn import save
 
-        try:
-            trials = learn(stage, sp, learn_n, wrench=learned, **loop)
-        except ValueError as exc:
-            raise click.BadParameter(str(exc), param_hint="--learn") from None
-        result = trials.trials[-1].result
-        if save_learned:
-            save(save_learned, trials.wrench, sp)
-    else:
-        result = execute(stage, sp, **loop, learned=learned, save_every=save_every if save_path else None,
-                         progress=progress)
+        save(save_learned, trials.wrench, sp)
     if progress:
         progress(len(sp), len(sp), finished=True)
-    wall = time.perf_counter() - t0
     if save_path:
         import numpy as np
 

@@ -136,7 +136,7 @@ def _build_or_exit(source: str, stage, as_json: bool):
     from maglevctl.diagnostics import DiagnosticError
 
     try:
-        b, stream, _ = load(source, stage)
+        prog = load(source, stage)
     except DiagnosticError as err:
         if as_json:  # machines get the diagnostics on stdout too, as run --json gives them
             from maglevctl.check.report import diagnostic_json
@@ -144,9 +144,8 @@ def _build_or_exit(source: str, stage, as_json: bool):
             click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
                                           "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
         fail_with_diagnostics(err, getattr(err, "sources", None))
-    if b is not None:
-        echo_warnings(b.check.diagnostics, b.sources)
-    return stream
+    echo_warnings(prog.warnings, prog.sources)
+    return prog.stream
 
 
 def _run(sw, executor, workers, address, out_path, resume, stream, source, stage_source) -> dict:

@@ -89,7 +89,7 @@ def compile_stream(job: Job):
     if digest != job.source_sha256:
         raise SweepError(f"worker {where} reads another '{job.source}' than the client (SHA-256 differs)")
     try:
-        return load(job.source, stage)[1]  # compiled and checked as run_program does
+        return load(job.source, stage).stream  # compiled and checked as run_program does
     except DiagnosticError as err:
         errors = [d for d in err.diagnostics if d.severity == "error"]
         raise SweepError(render_all(errors, getattr(err, "sources", None))) from None
