@@ -105,11 +105,37 @@ def test_a_loaded_stream_reads_its_big_columns_by_rows(tmp_path, stage):
 
 
 def test_every_stream_member_has_a_cap():
-    from maglevctl.plan.export import _columns, statement_table
-    from maglevctl.plan.exposure import TABLE_KEYS
+    from maglevctl.plan import streamformat as fmt
+    from maglevctl.plan.export import statement_table
 
-    written = set(_columns(None)) | set(statement_table(())) | set(TABLE_KEYS)
-    assert written <= set(MEMBER_CAPS)  # what compile writes is what run reads
+    written = set(fmt.PER_SAMPLE) | set(statement_table(())) | set(fmt.EXPOSURE_TABLE)
+    assert written == set(MEMBER_CAPS)  # what compile writes is what run reads
+
+
+def test_compile_writes_the_members_and_dtypes_of_the_format(tmp_path, stage):
+    """A compiled step-and-repeat stream holds exactly plan/streamformat.py's members, each
+    with the dtype and shape the format names, and loads back."""
+    import zipfile
+
+    from maglevctl.pipeline import build
+    from maglevctl.plan import streamformat as fmt
+    from maglevctl.plan.export import write_stream
+
+    prog = tmp_path / "w.prog"
+    prog.write_text("wafer diameter=50mm field=10mm edge=3mm expose=10ms\n")
+    b = build(str(prog), stage)
+    out = tmp_path / "w.npz"
+    write_stream(b.stream, out)
+    with zipfile.ZipFile(out) as zf:
+        names = {n.removesuffix(".npy") for n in zf.namelist()}
+    assert names == set(MEMBER_CAPS)
+    data = np.load(out, allow_pickle=False)
+    n = len(b.stream)
+    for k, (shape, dt) in fmt.PER_SAMPLE.items():
+        assert data[k].dtype == dt and data[k].shape == (n, *shape), k
+    for k, dt in fmt.STATEMENT_TABLE.items():
+        assert data[k].dtype.kind == dt.kind and data[k].shape == (len(b.stream.statements),), k
+    assert len(load_stream(out, stage)) == n
 
 
 @pytest.mark.parametrize("extra, message", [

@@ -1,10 +1,9 @@
 """Write a :class:`~maglevctl.plan.sample.Setpoints` stream to .npz or .csv, atomically.
 
-* ``.npz``: arrays t (N,), pos, vel, acc, jerk (N, 6) in SI units, axis order
-  x y z theta psi phi, line (N,) the source line per sample, plus stmt, iteration, site,
-  and the statement table (statement_file, statement_line, statement_text: one entry per
-  stmt index, plain unicode arrays, so `maglevctl run` reports a stream by statement), and
-  the exposure table (plan/exposure.py: where each site waits for in-position and exposes).
+* ``.npz``: the members of plan/streamformat.py: per sample t, pos, vel, acc, jerk (SI,
+  axis order x y z theta psi phi), line, stmt, iteration, site, approach; the statement
+  table (so `maglevctl run` reports a stream by statement) and the exposure table (where
+  each site waits for in-position and exposes).
 * ``.csv``: header ``t_s, x_m, y_m, z_m, theta_rad, psi_rad, phi_rad, vx_mps, ...,
   jphi_radps3, line, site, exposure``, then one row per sample (17 significant digits).
   ``site`` is the exposure site index (-1 none); ``exposure`` is 1 on the samples of an
@@ -21,6 +20,7 @@ import numpy as np
 
 from maglevctl.io import atomic_path
 from maglevctl.plan.exposure import table as exposure_table
+from maglevctl.plan.streamformat import PER_SAMPLE, STATEMENT_TABLE
 from maglevctl.stage.description import AXES
 
 _LIN = ("x", "y", "z")
@@ -35,23 +35,13 @@ def csv_header() -> list[str]:
 
 
 def statement_table(statements) -> dict[str, np.ndarray]:
-    """Unicode/int arrays naming each statement; loadable without pickle."""
-    return {
-        "statement_file": np.array([s.span.file for s in statements], dtype=str),
-        "statement_line": np.array([s.span.line for s in statements], dtype=np.int32),
-        "statement_text": np.array([s.text for s in statements], dtype=str),
-    }
+    """Unicode/int arrays naming each statement (streamformat.STATEMENT_TABLE); loadable without pickle."""
+    values = {"statement_file": [s.span.file for s in statements], "statement_line": [s.span.line for s in statements],
+              "statement_text": [s.text for s in statements]}
+    return {k: np.array(values[k], dtype=dt) for k, dt in STATEMENT_TABLE.items()}
 
 
 BLOCK = 250_000  # samples written per block: long streams never sit in memory whole
-
-
-def _columns(sp) -> dict[str, tuple[tuple, np.dtype]]:
-    """Per-sample arrays of the .npz: name -> (shape after N, dtype)."""
-    f8, i4 = np.dtype(np.float64), np.dtype(np.int32)
-    return {"t": ((), f8), "pos": ((6,), f8), "vel": ((6,), f8), "acc": ((6,), f8), "jerk": ((6,), f8),
-            "line": ((), i4), "stmt": ((), i4), "iteration": ((), i4), "site": ((), i4),
-            "approach": ((), np.dtype(bool))}
 
 
 def _block_arrays(c) -> dict[str, np.ndarray]:
@@ -83,7 +73,7 @@ def write_stream(sp, path) -> None:
     path = Path(path)
     N = len(sp)
     if path.suffix.lower() == ".npz":
-        cols = _columns(sp)
+        cols = PER_SAMPLE
         with tempfile.TemporaryDirectory(dir=path.parent or ".") as scratch:
             files = {k: open(Path(scratch) / f"{k}.npy", "wb") for k in cols}
             try:

@@ -10,16 +10,8 @@ import numpy as np
 from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
 from maglevctl.npzio import NpzError, all_finite, read_npz
 from maglevctl.plan.compile import MAX_SAMPLES
-from maglevctl.plan.exposure import TABLE_KEYS
+from maglevctl.plan.streamformat import EXPOSURE_TABLE, KINEMATICS, MEMBER_CAPS, REQUIRED, STATEMENT_TABLE
 from maglevctl.text import escape
-
-STATEMENT_TABLE = ("statement_file", "statement_line", "statement_text")
-PER_SAMPLE = ("t", "pos", "vel", "acc", "jerk", "line", "stmt", "iteration", "site", "approach")
-MEMBER_CAPS = {**{k: (MAX_SAMPLES + 1) * 6 * 8 + 4096 for k in PER_SAMPLE},
-               **{k: 64 << 20 for k in (*STATEMENT_TABLE, *TABLE_KEYS)}}
-"""The members a stream is read with, and the most bytes of each (a sample row of (N, 6)
-float64 at the planner's cap; 64 MB for the statement and exposure tables); any other
-member is never read. A new member of the stream format is added here."""
 
 
 def load_stream(path: str | Path, stage):
@@ -27,7 +19,7 @@ def load_stream(path: str | Path, stage):
 
     Checks shapes, finiteness and the 5 kHz sample clock; raises DiagnosticError otherwise.
     Per-sample ``stmt``, ``iteration`` and ``site`` are used when present, and so is the
-    program's exposure table (plan/exposure.py: TABLE_KEYS), so the sites wait and expose as
+    program's exposure table (plan/streamformat.py: EXPOSURE_TABLE), so the sites wait and expose as
     in the program.
     """
     from maglevctl import ir
@@ -46,11 +38,11 @@ def load_stream(path: str | Path, stage):
     # "pickled data" about a text file: tell what the file is not instead
     if not zipfile.is_zipfile(path):
         fail("not an .npz archive of arrays (maglevctl compile -o FILE.npz writes one)")
-    try:  # only the members named here, each with its cap; pos..jerk are read by rows on demand
-        data = read_npz(path, MEMBER_CAPS, lazy=("pos", "vel", "acc", "jerk"))
+    try:  # only the members of the format, each with its cap; pos..jerk are read by rows on demand
+        data = read_npz(path, MEMBER_CAPS, lazy=KINEMATICS)
     except NpzError as exc:
         fail(str(exc))
-    missing = [k for k in ("t", "pos") if k not in data]
+    missing = [k for k in REQUIRED if k not in data]
     if missing:
         fail(f"missing array(s) {', '.join(missing)} (need t, pos; vel, acc, line optional)")
 
@@ -69,7 +61,7 @@ def load_stream(path: str | Path, stage):
     if n > MAX_SAMPLES + 1:
         fail(f"holds {n:,} samples; a stream holds at most {MAX_SAMPLES + 1:,} (the planner's cap)")
     arrs = {}
-    for k in ("pos", "vel", "acc", "jerk"):
+    for k in KINEMATICS:
         a = real(k, data[k]) if k in data else np.zeros((n, 6))
         if a.shape != (n, 6):
             fail(f"{k} must have shape ({n}, 6), got {a.shape}")
@@ -148,21 +140,20 @@ def load_stream(path: str | Path, stage):
 def _exposures(data: dict, n: int, site: np.ndarray, n_stmt: int, fail) -> tuple:
     """The exposure table of a stream, checked: every column present (or none), one row per
     site of the stream, in plan order, inside the stream, with valid windows and limits."""
-    from maglevctl.plan.compile import MAX_SAMPLES
-    from maglevctl.plan.exposure import TABLE_KEYS, from_table
+    from maglevctl.plan.exposure import from_table
 
-    have = [k for k in TABLE_KEYS if k in data]
+    have = [k for k in EXPOSURE_TABLE if k in data]
     if not have:
         return ()
-    if len(have) != len(TABLE_KEYS):
-        fail("the exposure table is incomplete: missing " + ", ".join(k for k in TABLE_KEYS if k not in data))
-    cols = {k: np.asarray(data[k]) for k in TABLE_KEYS}
+    if len(have) != len(EXPOSURE_TABLE):
+        fail("the exposure table is incomplete: missing " + ", ".join(k for k in EXPOSURE_TABLE if k not in data))
+    cols = {k: np.asarray(data[k]) for k in EXPOSURE_TABLE}
     k = cols["exposure_site"].shape[0] if cols["exposure_site"].ndim == 1 else -1
     for key, a in cols.items():
         want = (k, 6) if key.startswith("exposure_spec") else (k,)
         if a.shape != want or a.dtype.kind not in "biuf":
             fail(f"{key} must be a numeric array of shape {want}, got {a.dtype} {a.shape}")
-    ints = {key: cols[key] for key in TABLE_KEYS[:7]}
+    ints = {key: cols[key] for key in EXPOSURE_TABLE[:7]}
     for key, a in ints.items():
         if a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a))):
             fail(f"{key} must hold whole numbers")
