@@ -22,7 +22,8 @@ def load_stream(path: str | Path, stage):
     program's exposure table (plan/streamformat.py: EXPOSURE_TABLE), so the sites wait and expose as
     in the program.
     """
-    from maglevctl import ir
+    import zipfile
+
     from maglevctl.plan.sample import Setpoints
 
     name = str(path)
@@ -31,8 +32,6 @@ def load_stream(path: str | Path, stage):
         err = DiagnosticError([Diagnostic("error", "E-stream", f"{name}: {msg}", None)])
         err.sources = {}  # type: ignore[attr-defined]
         raise err
-
-    import zipfile
 
     # np.load reads anything that is not a zip as a pickle and then refuses it, which says
     # "pickled data" about a text file: tell what the file is not instead
@@ -45,16 +44,37 @@ def load_stream(path: str | Path, stage):
     missing = [k for k in REQUIRED if k not in data]
     if missing:
         fail(f"missing array(s) {', '.join(missing)} (need t, pos; vel, acc, line optional)")
+    T = stage.sample_period_s
+    t, arrs = _kinematics(data, T, fail)
+    n = len(t)
+    # the bounds keep every index usable: -1 is "none"; a run key packs statement and
+    # iteration (run.runner, iterations below 2^20); a stream cannot hold more sites or
+    # statements than it has samples
+    line = _column(data, "line", n, -1, 2**31 - 1, fail)
+    extra = {"stmt": _column(data, "stmt", n, -1, n - 1, fail),
+             "iteration": _column(data, "iteration", n, -1, 2**20 - 2, fail),
+             "site": _column(data, "site", n, -1, n - 1, fail)}
+    statements, extra["stmt"] = _statements(data, name, line, extra["stmt"], fail)
+    approach = _approach(data, n, fail)
+    exposures = _exposures(data, n, extra["site"], len(statements), fail)
+    return Setpoints(t, arrs["pos"], arrs["vel"], arrs["acc"], arrs["jerk"], extra["stmt"], line,
+                     extra["iteration"], extra["site"], statements, T, approach, exposures)
 
-    def real(k, a):
-        if a.dtype.kind not in "biuf":  # strings, objects, complex: not a setpoint
-            fail(f"{k} must hold real numbers, got {a.dtype} values")
-        a = a.astype(float, copy=False)
-        if not all_finite(a):
-            fail(f"{k} holds NaN or infinite values")
-        return a
 
-    t = real("t", data["t"])
+def _real(k: str, a, fail):
+    """``a`` as float, refused unless it holds finite real numbers."""
+    if a.dtype.kind not in "biuf":  # strings, objects, complex: not a setpoint
+        fail(f"{k} must hold real numbers, got {a.dtype} values")
+    a = a.astype(float, copy=False)
+    if not all_finite(a):
+        fail(f"{k} holds NaN or infinite values")
+    return a
+
+
+def _kinematics(data: dict, T: float, fail) -> tuple[np.ndarray, dict]:
+    """t (N,) checked to lie on the clock of period ``T`` and to fit the planner's cap, and
+    pos, vel, acc, jerk (N, 6), zeros where absent."""
+    t = _real("t", data["t"], fail)
     n = t.shape[0] if t.ndim == 1 else -1
     if n < 1:
         fail(f"t must be a non-empty 1-D array, got shape {data['t'].shape}")
@@ -62,11 +82,10 @@ def load_stream(path: str | Path, stage):
         fail(f"holds {n:,} samples; a stream holds at most {MAX_SAMPLES + 1:,} (the planner's cap)")
     arrs = {}
     for k in KINEMATICS:
-        a = real(k, data[k]) if k in data else np.zeros((n, 6))
+        a = _real(k, data[k], fail) if k in data else np.zeros((n, 6))
         if a.shape != (n, 6):
             fail(f"{k} must have shape ({n}, 6), got {a.shape}")
         arrs[k] = a
-    T = stage.sample_period_s
     if n > 1:
         dt = np.diff(t)
         off = np.flatnonzero(np.abs(dt - T) > 1e-9)
@@ -74,67 +93,72 @@ def load_stream(path: str | Path, stage):
             i = int(off[0])
             fail(f"samples are not on the {1 / T:.0f} Hz clock: t must step by {T} s, "
                  f"but steps by {dt[i]:.9g} s after sample {i}")
+    return t, arrs
 
-    def column(k, lo, hi):
-        """A per-sample whole-number column in [lo, hi] (int32); absent: all -1."""
-        if k not in data:
-            return np.full(n, -1, np.int32)
-        a = np.asarray(data[k])
-        if a.shape != (n,):
-            fail(f"{k} must have one value per sample, shape ({n},), got {a.shape}")
-        if a.dtype.kind not in "biuf" or (a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a)))):
-            fail(f"{k} must hold whole numbers, got {a.dtype} values")
-        if n and (a.min() < lo or a.max() > hi):
-            fail(f"{k} must lie in [{lo}, {hi}], got values from {a.min():.0f} to {a.max():.0f}")
-        return a.astype(np.int32, copy=False)
 
-    def statement_table(present):
-        """The statement table, checked: all three arrays or none, 1-D, of one length, file
-        and text as text, line as whole numbers (a tampered table gave KeyError, TypeError)."""
-        if len(present) != len(STATEMENT_TABLE):
-            fail(f"{', '.join(STATEMENT_TABLE)} come together; this stream has only {', '.join(present)}")
-        files, lines_, texts = (np.asarray(data[k]) for k in STATEMENT_TABLE)
-        if not (files.ndim == lines_.ndim == texts.ndim == 1 and len(files) == len(lines_) == len(texts)):
-            fail(f"{', '.join(STATEMENT_TABLE)} must be 1-D arrays of one length")
-        if files.dtype.kind != "U" or texts.dtype.kind != "U" or lines_.dtype.kind not in "iu":
-            fail("statement_file and statement_text must hold text, statement_line whole numbers, got "
-                 f"{files.dtype}, {texts.dtype}, {lines_.dtype}")
-        return files, lines_, texts
+def _column(data: dict, k: str, n: int, lo: int, hi: int, fail) -> np.ndarray:
+    """A per-sample whole-number column in [lo, hi] (int32); absent: all -1."""
+    if k not in data:
+        return np.full(n, -1, np.int32)
+    a = np.asarray(data[k])
+    if a.shape != (n,):
+        fail(f"{k} must have one value per sample, shape ({n},), got {a.shape}")
+    if a.dtype.kind not in "biuf" or (a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a)))):
+        fail(f"{k} must hold whole numbers, got {a.dtype} values")
+    if n and (a.min() < lo or a.max() > hi):
+        fail(f"{k} must lie in [{lo}, {hi}], got values from {a.min():.0f} to {a.max():.0f}")
+    return a.astype(np.int32, copy=False)
 
-    # the bounds keep every index usable: -1 is "none"; a run key packs statement and
-    # iteration (run.runner, iterations below 2^20); a stream cannot hold more sites or
-    # statements than it has samples
-    line = column("line", -1, 2**31 - 1)
-    extra = {"stmt": column("stmt", -1, n - 1), "iteration": column("iteration", -1, 2**20 - 2),
-             "site": column("site", -1, n - 1)}
+
+def _statement_table(data: dict, present: list, fail):
+    """The statement table, checked: all three arrays or none, 1-D, of one length, file
+    and text as text, line as whole numbers (a tampered table gave KeyError, TypeError)."""
+    if len(present) != len(STATEMENT_TABLE):
+        fail(f"{', '.join(STATEMENT_TABLE)} come together; this stream has only {', '.join(present)}")
+    files, lines_, texts = (np.asarray(data[k]) for k in STATEMENT_TABLE)
+    if not (files.ndim == lines_.ndim == texts.ndim == 1 and len(files) == len(lines_) == len(texts)):
+        fail(f"{', '.join(STATEMENT_TABLE)} must be 1-D arrays of one length")
+    if files.dtype.kind != "U" or texts.dtype.kind != "U" or lines_.dtype.kind not in "iu":
+        fail("statement_file and statement_text must hold text, statement_line whole numbers, got "
+             f"{files.dtype}, {texts.dtype}, {lines_.dtype}")
+    return files, lines_, texts
+
+
+def _statements(data: dict, name: str, line: np.ndarray, stmt: np.ndarray, fail) -> tuple[tuple, np.ndarray]:
+    """(the statements, the per-sample stmt index): the stream's own table when it has one
+    (written by ``maglevctl compile``), else one pseudo-statement per source line or per
+    statement index."""
+    from maglevctl import ir
+
     table = [k for k in STATEMENT_TABLE if k in data]
     if table and "stmt" in data:  # written by `maglevctl compile`
-        files, lines_, texts = statement_table(table)
+        files, lines_, texts = _statement_table(data, table, fail)
         statements = tuple(ir.Statement(Span(escape(str(f)), int(ln), 1), escape(str(tx)))
                            for f, ln, tx in zip(files, lines_, texts))
-        if extra["stmt"].max(initial=-1) >= len(statements):
+        if stmt.max(initial=-1) >= len(statements):
             fail("stmt indexes past the statement table")
-    elif "stmt" not in data:  # one pseudo-statement per source line
+        return statements, stmt
+    if "stmt" not in data:  # one pseudo-statement per source line
         lines = sorted(set(np.unique(line).tolist()) - {-1})
         if lines:
             lut = np.searchsorted(np.array(lines), line)
-            extra["stmt"] = np.where(line >= 0, lut, -1).astype(np.int32)
-        statements = tuple(ir.Statement(Span(name, ln, 1), f"(stream, line {ln})") for ln in lines)
-    else:
-        k = int(extra["stmt"].max()) + 1
-        seen, at = np.unique(extra["stmt"], return_index=True)  # each statement's first sample
-        first = dict(zip(seen.tolist(), at.tolist()))
-        statements = tuple(ir.Statement(Span(name, int(line[first[i]]) if i in first else -1, 1),
-                                        f"(stream, statement {i})") for i in range(k))
-    approach = None
-    if "approach" in data:
-        ap = np.asarray(data["approach"])
-        if ap.shape != (n,) or ap.dtype.kind not in "biu" or (ap.dtype.kind != "b" and not np.isin(ap, (0, 1)).all()):
-            fail(f"approach must be one flag per sample, shape ({n},), of booleans, got {ap.dtype} {ap.shape}")
-        approach = ap.astype(bool)
-    exposures = _exposures(data, n, extra["site"], len(statements), fail)
-    return Setpoints(t, arrs["pos"], arrs["vel"], arrs["acc"], arrs["jerk"], extra["stmt"], line,
-                     extra["iteration"], extra["site"], statements, T, approach, exposures)
+            stmt = np.where(line >= 0, lut, -1).astype(np.int32)
+        return tuple(ir.Statement(Span(name, ln, 1), f"(stream, line {ln})") for ln in lines), stmt
+    k = int(stmt.max()) + 1
+    seen, at = np.unique(stmt, return_index=True)  # each statement's first sample
+    first = dict(zip(seen.tolist(), at.tolist()))
+    return tuple(ir.Statement(Span(name, int(line[first[i]]) if i in first else -1, 1),
+                              f"(stream, statement {i})") for i in range(k)), stmt
+
+
+def _approach(data: dict, n: int, fail):
+    """The per-sample approach flags (N,) bool, or None when the stream has none."""
+    if "approach" not in data:
+        return None
+    ap = np.asarray(data["approach"])
+    if ap.shape != (n,) or ap.dtype.kind not in "biu" or (ap.dtype.kind != "b" and not np.isin(ap, (0, 1)).all()):
+        fail(f"approach must be one flag per sample, shape ({n},), of booleans, got {ap.dtype} {ap.shape}")
+    return ap.astype(bool)
 
 
 def _exposures(data: dict, n: int, site: np.ndarray, n_stmt: int, fail) -> tuple:
