@@ -227,7 +227,6 @@ KNOWN_LONG = {  # files others are changing now; the entry goes when its functio
     "maglevctl/run/plots.py": "plot_run (run/, changed in parallel for issue 13)",
     "maglevctl/cli/run_cmd.py": "run (cli/; the join of build and execute is issue 13's library entry point)",
     "maglevctl/stage/description.py": "_validate (stage/, changed in parallel for issue 13's physics model)",
-    "maglevctl/cli/sweep_cmd.py": "sweep (cli/, issue 16's command, merged from main)",
 }
 
 

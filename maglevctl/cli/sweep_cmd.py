@@ -67,23 +67,7 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, commutation, se
       maglevctl sweep programs/wafer.prog --vary mass.mass_kg=±2% --samples 256 --executor dask --out s.parquet
       maglevctl sweep programs/wafer.prog --vary mass.mass_kg=±2% --samples 512 --out s.parquet --resume
     """
-    if not vary:
-        raise click.UsageError("give at least one --vary KEY=SPEC, e.g. --vary mass.mass_kg=5.91kg±2%")
-    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--out", out_path, (".parquet",)))
-    if resume and out_path is None:
-        raise click.BadParameter("only applies with --out FILE.parquet", param_hint="--resume")
-    if address is not None and executor != "dask":
-        raise click.BadParameter("only applies with --executor dask", param_hint="--scheduler")
-    if executor == "dask" and address is None:
-        address = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
-    if address is not None and workers is not None:
-        raise click.BadParameter(f"the cluster at {address} has its own workers", param_hint="--workers")
-    if executor == "serial" and workers is not None and workers != 1:
-        raise click.BadParameter("the serial executor has one worker: use --executor processes or dask",
-                                 param_hint="--workers")
-    if source.lower().endswith(".csv"):
-        raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
-                                 param_hint="PROGRAM|STREAM.npz")
+    address = _check_options(source, vary, executor, workers, address, out_path, resume, plot_path)
     readable_file_or_exit(source, "stream" if source.lower().endswith(".npz") else "program")
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)
@@ -127,6 +111,29 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, commutation, se
                    + (f"; rows in {out_path}" if out_path else ""))
     if not doc["ok"]:
         sys.exit(1)
+
+
+def _check_options(source, vary, executor, workers, address, out_path, resume, plot_path):
+    """Usage errors of the options alone, before any file is read; returns the scheduler's
+    address (from DASK_SCHEDULER_ADDRESS when --executor dask names none)."""
+    if not vary:
+        raise click.UsageError("give at least one --vary KEY=SPEC, e.g. --vary mass.mass_kg=5.91kg±2%")
+    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--out", out_path, (".parquet",)))
+    if resume and out_path is None:
+        raise click.BadParameter("only applies with --out FILE.parquet", param_hint="--resume")
+    if address is not None and executor != "dask":
+        raise click.BadParameter("only applies with --executor dask", param_hint="--scheduler")
+    if executor == "dask" and address is None:
+        address = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if address is not None and workers is not None:
+        raise click.BadParameter(f"the cluster at {address} has its own workers", param_hint="--workers")
+    if executor == "serial" and workers is not None and workers != 1:
+        raise click.BadParameter("the serial executor has one worker: use --executor processes or dask",
+                                 param_hint="--workers")
+    if source.lower().endswith(".csv"):
+        raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
+                                 param_hint="PROGRAM|STREAM.npz")
+    return address
 
 
 def _build_or_exit(source: str, stage, as_json: bool):
