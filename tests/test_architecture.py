@@ -223,10 +223,9 @@ print(' '.join(bad))
 MAX_LINES = 80
 EXEMPT = {"maglevctl/sim/kernel.py"}  # the kernel's step helpers are judged by their own rule (one screen)
 KNOWN_LONG = {  # files others are changing now; the entry goes when its functions are short
-    "maglevctl/run/runner.py": "execute (run/, changed in parallel for issue 13)",
-    "maglevctl/run/plots.py": "plot_run (run/, changed in parallel for issue 13)",
-    "maglevctl/cli/run_cmd.py": "run (cli/; the join of build and execute is issue 13's library entry point)",
-    "maglevctl/stage/description.py": "_validate (stage/, changed in parallel for issue 13's physics model)",
+    "maglevctl/run/plots.py": "plot_run (the plots of issue 12, changed in parallel)",
+    "maglevctl/cli/run_cmd.py": "run (its output, changed in parallel for issue 12's text and HTML report)",
+    "maglevctl/stage/description.py": "_validate (the stage's limit keys, changed in parallel for issue 11)",
 }
 
 
