@@ -618,3 +618,11 @@ def test_run_program_takes_a_loaded_program_and_learns(tmp_path):
     assert len(learned.trials.trials) == 2 and learned.result is learned.trials.trials[-1].result
     with pytest.raises(ValueError, match="'ma' or 'full'"):
         run_program(prog, stage, learn=1)  # learning adds to the model feedforward
+
+
+def test_a_learned_file_that_is_not_an_archive_says_so(tmp_path):
+    """--learned on a program (or any text) names what the file is not, not numpy's "pickled data"."""
+    p = write(tmp_path, "move x=1mm\n")
+    r = CliRunner().invoke(cli, ["run", str(p), "--learned", str(p)])
+    assert r.exit_code == 2
+    assert "not an .npz archive" in r.output and "pickle" not in r.output

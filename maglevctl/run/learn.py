@@ -261,6 +261,12 @@ def save(path, signal: Signal, sp) -> None:
 def load(path, sp) -> Signal:
     """The learned Signal in ``path`` for the stream ``sp``; ValueError saying why not (another
     program or stage, a damaged file, wrong shapes, non-finite values)."""
+    import zipfile
+    from pathlib import Path
+
+    # np.load reads what is not a zip as a pickle and refuses it as "pickled data"
+    if Path(path).is_file() and not zipfile.is_zipfile(path):
+        raise ValueError("not an .npz archive (maglevctl run --learn N --save-learned FILE.npz writes one)")
     want = Signal.zeros(sp)
     try:
         with np.load(path, allow_pickle=False) as z:
