@@ -64,6 +64,7 @@ def _param(c: Case):
     return pytest.param(c, id=c.id, marks=marks)
 
 
+@pytest.mark.slow  # every case is a fresh interpreter, with a 30 s guard
 @pytest.mark.parametrize("case", [_param(c) for c in CASES])
 def test_hostile_input(corpus, case):
     code, out, err, fields = corpus[case.id].result()

@@ -200,6 +200,7 @@ def full_disk(tmp_path):
     subprocess.run(["umount", str(mnt)], check=True)
 
 
+@pytest.mark.slow  # one subprocess per case
 @pytest.mark.parametrize("args", [
     ["compile", "{prog}", "-o", "{disk}/x.npz"],
     ["compile", "{prog}", "-o", "{disk}/x.csv"],
@@ -247,6 +248,7 @@ SLOW_WRITER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # one subprocess per case
 @pytest.mark.parametrize("kind, cmd, sig", [
     ("npz", ["compile", "{prog}", "-o", "{dir}/x.npz"], signal.SIGTERM),
     ("npz", ["compile", "{prog}", "-o", "{dir}/x.npz"], signal.SIGINT),
