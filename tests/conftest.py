@@ -1,4 +1,5 @@
 import os
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
@@ -16,6 +17,12 @@ settings.register_profile("long", max_examples=LONG_EXAMPLES, deadline=None, dat
 _profile = os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else None)
 if _profile:
     settings.load_profile(_profile)
+
+# Tests that start `python -m maglevctl` or a script in a scratch folder must run this
+# checkout's package, not whichever one is installed (an editable install of another
+# checkout, say): its root goes first on every child's path.
+_ROOT = str(Path(__file__).resolve().parent.parent)
+os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [_ROOT, os.environ.get("PYTHONPATH")]))
 
 
 @pytest.fixture(scope="session")
