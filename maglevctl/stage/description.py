@@ -257,7 +257,10 @@ def builtin_dict() -> dict[str, Any]:
     return tomllib.loads(builtin_text())
 
 
-def _merge(base: dict, over: dict, where: str, path: str = "") -> dict:
+def merge_keys(base: dict, over: dict, where: str, path: str = "") -> dict:
+    """``base`` (a stage as nested dicts) with the keys of ``over`` on top, as a stage file sets
+    them: an unknown key, or a table where a value belongs (or the reverse), is a StageError
+    naming the dotted key and ``where``. Used by load_stage and by sweep's sampled plants."""
     out = dict(base)
     for key, val in over.items():
         dotted = f"{path}{key}"
@@ -267,7 +270,7 @@ def _merge(base: dict, over: dict, where: str, path: str = "") -> dict:
         if isinstance(base[key], dict):
             if not isinstance(val, dict):
                 raise StageError(f"{where}: key '{dotted}' must be a table, got {type(val).__name__}")
-            out[key] = _merge(base[key], val, where, dotted + ".")
+            out[key] = merge_keys(base[key], val, where, dotted + ".")
         else:
             if isinstance(val, dict):
                 raise StageError(f"{where}: key '{dotted}' must be a value, not a table")
@@ -381,7 +384,7 @@ def load_stage(path: str | Path | None = None, base: Stage | None = None) -> Sta
                          f"{sys.get_int_max_str_digits()} digits") from None
     except RecursionError:  # arrays or inline tables nested a thousand deep
         raise StageError(f"{where}: not a usable TOML file: values nested too deep") from None
-    return from_dict(_merge(base, over, where), where)
+    return from_dict(merge_keys(base, over, where), where)
 
 
 def to_dict(stage: Stage) -> dict[str, Any]:

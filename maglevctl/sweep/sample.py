@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from maglevctl.run.runner import DEFAULT_SETTLE_M
-from maglevctl.stage.description import Stage, _merge, from_dict
+from maglevctl.stage.description import Stage, from_dict, merge_keys
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,7 @@ def plant_stage(nominal: dict, overrides: dict, where: str) -> Stage:
     """The stage ``nominal`` (a complete stage dict, stage.description.to_dict) with the
     ``overrides`` (stage-file shape: {"mass": {"mass_kg": 6.03}}) on top, validated exactly
     as a --stage file is; raises StageError naming ``where`` and the key."""
-    return from_dict(_merge(nominal, overrides, where), where)
+    return from_dict(merge_keys(nominal, overrides, where), where)
 
 
 def run_sample(stream, nominal: dict, overrides: dict, options: RunOptions, where: str = "sweep sample",
