@@ -67,23 +67,7 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, commutation, se
       maglevctl sweep programs/wafer.prog --vary mass.mass_kg=±2% --samples 256 --executor dask --out s.parquet
       maglevctl sweep programs/wafer.prog --vary mass.mass_kg=±2% --samples 512 --out s.parquet --resume
     """
-    if not vary:
-        raise click.UsageError("give at least one --vary KEY=SPEC, e.g. --vary mass.mass_kg=5.91kg±2%")
-    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--out", out_path, (".parquet",)))
-    if resume and out_path is None:
-        raise click.BadParameter("only applies with --out FILE.parquet", param_hint="--resume")
-    if address is not None and executor != "dask":
-        raise click.BadParameter("only applies with --executor dask", param_hint="--scheduler")
-    if executor == "dask" and address is None:
-        address = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
-    if address is not None and workers is not None:
-        raise click.BadParameter(f"the cluster at {address} has its own workers", param_hint="--workers")
-    if executor == "serial" and workers is not None and workers != 1:
-        raise click.BadParameter("the serial executor has one worker: use --executor processes or dask",
-                                 param_hint="--workers")
-    if source.lower().endswith(".csv"):
-        raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
-                                 param_hint="PROGRAM|STREAM.npz")
+    address = _check_options(source, vary, executor, workers, address, out_path, resume, plot_path)
     readable_file_or_exit(source, "stream" if source.lower().endswith(".npz") else "program")
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)
@@ -129,6 +113,29 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, commutation, se
         sys.exit(1)
 
 
+def _check_options(source, vary, executor, workers, address, out_path, resume, plot_path):
+    """Usage errors of the options alone, before any file is read; returns the scheduler's
+    address (from DASK_SCHEDULER_ADDRESS when --executor dask names none)."""
+    if not vary:
+        raise click.UsageError("give at least one --vary KEY=SPEC, e.g. --vary mass.mass_kg=5.91kg±2%")
+    check_output_paths(("--plot", plot_path, PLOT_FORMATS), ("--out", out_path, (".parquet",)))
+    if resume and out_path is None:
+        raise click.BadParameter("only applies with --out FILE.parquet", param_hint="--resume")
+    if address is not None and executor != "dask":
+        raise click.BadParameter("only applies with --executor dask", param_hint="--scheduler")
+    if executor == "dask" and address is None:
+        address = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if address is not None and workers is not None:
+        raise click.BadParameter(f"the cluster at {address} has its own workers", param_hint="--workers")
+    if executor == "serial" and workers is not None and workers != 1:
+        raise click.BadParameter("the serial executor has one worker: use --executor processes or dask",
+                                 param_hint="--workers")
+    if source.lower().endswith(".csv"):
+        raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
+                                 param_hint="PROGRAM|STREAM.npz")
+    return address
+
+
 def _build_or_exit(source: str, stage, as_json: bool):
     """The program's stream, compiled and checked once here (the serial executor reuses it;
     the other workers compile their own); a program error exits 1 with its diagnostics."""
@@ -136,7 +143,7 @@ def _build_or_exit(source: str, stage, as_json: bool):
     from maglevctl.diagnostics import DiagnosticError
 
     try:
-        b, stream, _ = load(source, stage)
+        prog = load(source, stage)
     except DiagnosticError as err:
         if as_json:  # machines get the diagnostics on stdout too, as run --json gives them
             from maglevctl.check.report import diagnostic_json
@@ -144,9 +151,8 @@ def _build_or_exit(source: str, stage, as_json: bool):
             click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
                                           "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
         fail_with_diagnostics(err, getattr(err, "sources", None))
-    if b is not None:
-        echo_warnings(b.check.diagnostics, b.sources)
-    return stream
+    echo_warnings(prog.warnings, prog.sources)
+    return prog.stream
 
 
 def _run(sw, executor, workers, address, out_path, resume, stream, source, stage_source) -> dict:
