@@ -22,7 +22,7 @@ def test_x_to_70mm_stops_with_travel_fault_naming_x_and_time(stage):
     assert res.n_steps < n and len(res.faults) == 1
     f = res.fault
     assert (f.what, f.axis, f.motor) == ("travel", "x", None)
-    assert f.limit == stage.limits.x.max and f.value > f.limit
+    assert f.limit == stage.sensors.x_range_m[1] and f.value > f.limit  # the hard range, not the soft limit
     # the reference crosses 60 mm at 60 mm / v; the stage follows within a few um
     assert f.t_s == pytest.approx(0.060 / v, abs=0.01)
     assert f.t_s == pytest.approx(f.sample * T) and res.n_steps == f.sample

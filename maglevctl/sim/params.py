@@ -137,7 +137,8 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     nominal = Model.of(stage)
     true = nominal if plant is None else Model.of(plant)
     real = true.stage
-    se, lim = real.sensors, stage.limits
+    se = real.sensors
+    hx, hy = se.x_range_m, se.y_range_m  # where the true stage's sensors lose it
     nm, dm = noise_model(real), disturbance_model(real)
     ideal = mode.ideal or mode.linear
     quantise_sensors = not ideal and (se.interferometer_resolution_m > 0 or se.vertical_resolution_m > 0)
@@ -154,7 +155,7 @@ def pack(stage: Stage, mode: Mode, *, feedforward: bool, decimate: int, substeps
     params = R.record(
         R.PARAMS, controller=controller_record(nominal), drive=drive_record(real),
         plant=plant_record(true, mode, substeps), sensors=sensors_record(true),
-        travel=R.record(R.TRAVEL, x_min=lim.x.min, x_max=lim.x.max, y_min=lim.y.min, y_max=lim.y.max),
+        travel=R.record(R.TRAVEL, x_min=hx[0], x_max=hx[1], y_min=hy[0], y_max=hy[1]),  # the hard range
         options=options)
     params.setflags(write=False)
     ki, wi, fi = ziggurat_tables()

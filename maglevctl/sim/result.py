@@ -16,7 +16,7 @@ class Fault:
     """Why a run stopped.
 
     t_s, sample: time (s) and global sample index of the step that could not be taken.
-    what: "travel" (true or measured x/y beyond stage.limits), "vertical_range" (a vertical
+    what: "travel" (true or measured x/y beyond sensors.x_range_m / y_range_m, the hard range), "vertical_range" (a vertical
     sensor reading outside sensors.vertical_range_m), "overcurrent" (a phase demand beyond
     coils.trip_current_A, or a phase held in saturation longer than coils.trip_saturated_s:
     then value is the demand and limit coils.max_current_A), "numeric" (a non-finite state).

@@ -56,6 +56,7 @@ BOUNDS: dict[str, Range] = {
     "sensors.*_resolution_m": Range(0.0, 1e-3, "m"),
     "sensors.x_beam_y_m": Range(-1.0, 1.0, "m"),
     "sensors.y_beam_baseline_m": Range(1e-3, 2.0, "m"),
+    "sensors.[xy]_range_m": Range(-1.0, 1.0, "m"),
     "sensors.vertical_range_m": Range(-0.1, 0.1, "m"),
     "noise.*_rms_m": Range(0.0, 1e-5, "m"),
     "noise.angular_rms_rad": Range(0.0, 1e-4, "rad"),
@@ -77,6 +78,8 @@ BOUNDS: dict[str, Range] = {
     "controllers.*.paper_gain": Range(0.0, 1e12),  # 0: no printed discrete form
     "controllers.*.paper_*": Range(-1.0, 1.0),  # inside the unit circle where given
     "limits.planar_speed_mps": Range(1e-6, 10.0, "m/s"),
+    "limits.noise_margin_m": Range(0.0, 1e-3, "m"),
+    "limits.noise_margin_rad": Range(0.0, 1e-3, "rad"),
     "limits.[xy].min": Range(-1.0, 1.0, "m"),
     "limits.[xy].max": Range(-1.0, 1.0, "m"),
     "limits.z.min": Range(-0.1, 0.1, "m"),
@@ -113,7 +116,8 @@ def leaves(data: dict, prefix: str = ""):
 
 
 ELEMENTS = {"mass.inertia_kgm2": ("Ixx", "Iyy", "Izz"), "mass.products_kgm2": ("Ixy", "Ixz", "Iyz"),
-            "sensors.vertical_range_m": ("low", "high"), "home.pose": ("x", "y", "z", "theta", "psi", "phi")}
+            "sensors.vertical_range_m": ("low", "high"),
+            "sensors.x_range_m": ("low", "high"), "sensors.y_range_m": ("low", "high"), "home.pose": ("x", "y", "z", "theta", "psi", "phi")}
 """Names of the elements of list keys, for messages."""
 
 

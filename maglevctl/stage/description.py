@@ -128,7 +128,9 @@ class Sensors:
     x_beam_y_m: float
     y_beam_baseline_m: float
     vertical_resolution_m: float
-    vertical_range_m: tuple[float, float]
+    x_range_m: tuple[float, float]  # the hard ranges: past them the sensors lose the platen (a fault)
+    y_range_m: tuple[float, float]
+    vertical_range_m: tuple[float, float]  # of each vertical reading
     vertical_at_motors: bool
 
 
@@ -201,7 +203,11 @@ class AxisLimits:
 
 @dataclass(frozen=True, slots=True)
 class Limits:
+    """The soft limits: programs keep inside them (the hard ranges are the sensors')."""
+
     planar_speed_mps: float
+    noise_margin_m: float  # how far the true pose may pass a soft limit (noise), lengths
+    noise_margin_rad: float  # and angles
     x: AxisLimits
     y: AxisLimits
     z: AxisLimits
@@ -471,8 +477,6 @@ def _validate(s: Stage, where: str) -> None:
     need(se.y_beam_baseline_m > 0, "sensors.y_beam_baseline_m", f"must be positive, got {se.y_beam_baseline_m}")
     need(se.vertical_at_motors, "sensors.vertical_at_motors",
          "must be true: the vertical sensors are modelled at the motor force centres (MODEL.md §8)")
-    need(se.vertical_range_m[0] < se.vertical_range_m[1], "sensors.vertical_range_m",
-         f"must be [low, high] with low < high, got {list(se.vertical_range_m)}")
     n = s.noise
     for key in ("lateral_rms_m", "vertical_rms_m", "angular_rms_rad"):
         need(getattr(n, key) >= 0, f"noise.{key}", f"must not be negative, got {getattr(n, key)}")
@@ -523,9 +527,17 @@ def _validate(s: Stage, where: str) -> None:
         need(al.min < al.max, f"limits.{a}.min", f"({al.min}) must be below limits.{a}.max ({al.max})")
         for key in ("vel", "acc", "jerk"):
             need(getattr(al, key) > 0, f"limits.{a}.{key}", f"must be positive, got {getattr(al, key)}")
-    zlo, zhi = se.vertical_range_m
-    need(zlo <= L.z.min and L.z.max <= zhi, "limits.z",
-         f"[{L.z.min}, {L.z.max}] must lie inside sensors.vertical_range_m [{zlo}, {zhi}]")
+    need(L.noise_margin_m >= 0, "limits.noise_margin_m", f"must not be negative, got {L.noise_margin_m}")
+    need(L.noise_margin_rad >= 0, "limits.noise_margin_rad", f"must not be negative, got {L.noise_margin_rad}")
+    for a, key in (("x", "x_range_m"), ("y", "y_range_m"), ("z", "vertical_range_m")):
+        lo, hi = getattr(se, key)
+        al = L.axis(a)
+        need(lo < hi, f"sensors.{key}", f"must be [low, high] with low < high, got {[lo, hi]}")
+        # the true pose may pass a soft limit by the margin: the hard range must hold it
+        m = L.noise_margin_m
+        need(lo <= al.min - m and al.max + m <= hi, f"limits.{a}",
+             f"[{al.min:g}, {al.max:g}] widened by limits.noise_margin_m ({m:g}) must lie inside the hard range "
+             f"sensors.{key} [{lo:g}, {hi:g}]")
     need(L.planar_speed_mps <= math.hypot(L.x.vel, L.y.vel), "limits.planar_speed_mps",
          f"({L.planar_speed_mps}) exceeds what limits.x.vel and limits.y.vel allow together")
     for a, v in zip(AXES, s.home.pose):
