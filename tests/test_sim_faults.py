@@ -23,10 +23,10 @@ def test_x_to_70mm_stops_with_travel_fault_naming_x_and_time(stage):
     f = res.fault
     assert (f.what, f.axis, f.motor) == ("travel", "x", None)
     assert f.limit == stage.sensors.x_range_m[1] and f.value > f.limit  # the hard range, not the soft limit
-    # the reference crosses 60 mm at 60 mm / v; the stage follows within a few um
-    assert f.t_s == pytest.approx(0.060 / v, abs=0.01)
+    # the reference crosses the hard edge at its x / v; the stage follows within a few um
+    assert f.t_s == pytest.approx(f.limit / v, abs=0.01)
     assert f.t_s == pytest.approx(f.sample * T) and res.n_steps == f.sample
-    assert len(res.t) == res.n_steps and res.true[-1, 0] <= stage.limits.x.max
+    assert len(res.t) == res.n_steps and res.true[-1, 0] <= f.limit
     _finite(res)
     assert "x" in f.message() and "travel" in f.message()
 
