@@ -1,3 +1,4 @@
+import re
 import json
 from pathlib import Path
 
@@ -221,19 +222,22 @@ def test_a_file_that_is_not_a_program_is_still_a_program_error(tmp_path):
     assert r.exit_code == 1 and "error[E-file]: cannot read program" in r.stderr and "not UTF-8" in r.stderr
 
 
-def test_summary_table_columns_line_up(tmp_path):
-    """The header and the six axis rows are one width, so every column sits under its title
-    (the angle rows' 'mrad' used to push them two characters right per unit)."""
-    p = write(tmp_path, "move x=1mm theta=0.1mrad\n")
+def test_peaks_name_their_line_time_and_the_limit_in_force(tmp_path):
+    """Each peak names its line and time; the limit shown is the program's `limits` where one
+    is in force, with the stage's beside it; small values keep their prefix (50 nm, not
+    0.0000 mm) and a value at its limit reads as its limit."""
+    p = write(tmp_path, "move x=1mm\nlimits speed=20mm/s\nmove x=20mm\nmove rel y=50nm\n")
     r = CliRunner().invoke(cli, ["check", p])
     assert r.exit_code == 0, r.output
-    lines = r.output.splitlines()
-    head = next(i for i, ln in enumerate(lines) if ln.startswith("axis"))
-    table = lines[head:head + 7]
-    assert [ln.split()[0] for ln in table[1:]] == ["x", "y", "z", "theta", "psi", "phi"]
-    assert len({len(ln) for ln in table}) == 1, "\n".join(table)
-    col = table[0].index("|vel|") + len("|vel|")  # right-aligned numbers end under their title
-    assert all(ln[col - 1] != " " and ln[col] == " " for ln in table[1:]), "\n".join(table)
+    out = r.stdout
+    assert re.search(r"\|vel\|  19\.9\d+ mm/s \(line 3, [0-9.]+ s\), limit 20 mm/s \(stage 24\.8 mm/s\)", out), out
+    assert re.search(r"planar speed 19\.9\d+ mm/s \(line 3, [0-9.]+ s\), limit 20 mm/s \(stage 24\.8 mm/s\)", out), out
+    y = next(ln for ln in out.splitlines() if ln.startswith("y "))
+    assert y.startswith("y      0 (line 1, 0.0000 s) to 50 nm (line 4, "), y
+    assert "z      50 µm throughout, soft range [0, 100 µm]" in out
+    js = json.loads(CliRunner().invoke(cli, ["check", p, "--json"]).stdout)
+    assert js["peak_at"]["x"]["vel"]["line"] == 3 and js["peak_at"]["y"]["max"]["line"] == 4
+    assert js["limit_at_peak"]["x"]["vel"] == pytest.approx(0.02) and js["limits"]["x"]["vel"] == 0.0248
 
 
 def test_check_shows_the_tightest_limits_a_program_sets(tmp_path):

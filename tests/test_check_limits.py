@@ -90,7 +90,11 @@ def test_json_shape(stage):
     _, rep = check(stage, [ir.Move((0.01, 0.01, 50e-6, 0, 0, 0), lim, ir.Origin(0))])
     js = json.loads(json.dumps(rep.to_json()))
     assert set(js) == {"ok", "duration_s", "planned_s", "samples", "diagnostics", "limits", "program_limits", "peaks",
-                       "predicted"}
+                       "peak_at", "limit_at_peak", "predicted"}
+    # every peak says where it lies: the move's line (1 in plan_util's programs) and a plan time
+    assert set(js["peak_at"]) == set(js["peaks"]) and set(js["peak_at"]["x"]) == set(js["peaks"]["x"])
+    vel_at = js["peak_at"]["x"]["vel"]
+    assert vel_at["line"] == rep.peak_at["x"]["vel"].line and 0 < vel_at["t_s"] < js["planned_s"]
     axes = {"x", "y", "z", "theta", "psi", "phi"}
     assert set(js["limits"]) == axes | {"planar_speed_mps"}
     assert set(js["peaks"]) == axes | {"planar_speed_mps", "phase_current_A"}

@@ -1,25 +1,27 @@
 """Check a trajectory against every limit of the stage and of the program's ``limits``.
 
-Quantities, at every 5 kHz sample and at the between-sample points of
-:mod:`maglevctl.check.points` (exact extrema for line moves, an 8x finer grid on paths):
+Quantities, at the points of :func:`maglevctl.check.points.candidate_points` (where each
+segment's extrema lie: a few per line move and dwell, the samples and a finer grid only on
+paths), or, for a stream without its trajectory, at every sample (:func:`check_setpoints`):
 
-* travel      x, y within the stage's [min, max] (120 mm square);
+* travel      x, y within the soft range (the stage's [min, max], 120 mm square);
 * vertical    z within [min, max] and each vertical sensor reading
-              (:func:`maglevctl.stage.geometry.vertical_readings`) within the sensor range;
+              (:func:`maglevctl.stage.geometry.vertical_readings`) within the same [min, max]
+              of z: each reading is the platen's height at its sensor;
 * angles      theta, psi, phi within the stage's [min, max];
 * speed       planar speed ||(v_x, v_y)|| within the planar limit (the tighter of the stage's
               and the op's ``limits``);
 * axes        per-axis |velocity|, |acceleration|, |jerk| within the op's limits (which are
               the stage limits tightened by ``limits`` statements);
-* currents    the nine phase currents for wrench = mass_matrix @ acc + weight, through the
-              allocation and DQ commutation at the planned pose
-              (:func:`maglevctl.physics.motor.phase_currents_for_wrench`), within
-              ``coils.max_current_A``.
+* currents    the phase current amplitude for wrench = mass_matrix @ acc + weight
+              (check/current.py), and where it passes ``coils.max_current_A`` the nine
+              phase currents at the planned pose.
 
 A value is a violation when it passes its limit by more than ``REL_TOL`` (1e-9) of the
 limit's magnitude (of the range's width for a bound at zero).  Each violation is one error
 diagnostic per (statement, quantity) at the statement's span, naming the worst value and
-the limit.  Nothing is clamped.
+the limit.  Nothing is clamped.  Each peak keeps where it lies (time and segment), and the
+limit in force there (check/report.py shows both).
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ import math
 
 import numpy as np
 
-from maglevctl.check.points import extra_times
-from maglevctl.check.report import AxisPeaks, CheckReport
+from maglevctl.check import current
+from maglevctl.check.points import candidate_points, extra_times
+from maglevctl.check.report import AxisPeaks, CheckReport, PeakAt
 from maglevctl.diagnostics import Diagnostic
 from maglevctl.plan.trajectory import Trajectory
 from maglevctl.stage.description import AXES
@@ -37,7 +40,7 @@ from maglevctl.units import ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, JERK, 
 
 REL_TOL = 1e-9
 
-PHASES = tuple(f"{m}_{p}" for m in "ABC" for p in "abc")
+PHASES = current.PHASES
 _LINEAR = (0, 1, 2)
 
 
@@ -62,12 +65,17 @@ class _Collector:
     in time order; otherwise to the statement that owns the point.
     """
 
-    def __init__(self, traj: Trajectory):
-        self.traj = traj
+    def __init__(self, statements, seg_stmt: np.ndarray, seg_iter: np.ndarray):
+        self.statements = statements
         self.worst: dict[tuple[int, str], tuple[float, object, bool]] = {}
         self.first_iteration: dict[tuple[int, str], int] = {}  # of its innermost repeat, 0-based
-        self._stmt = np.array([s.origin.stmt for s in traj.segments] or [-1], dtype=np.int64)
-        self._iter = np.array([s.origin.iteration for s in traj.segments] or [-1], dtype=np.int64)
+        self._stmt = np.asarray(seg_stmt, dtype=np.int64) if len(seg_stmt) else np.array([-1])
+        self._iter = np.asarray(seg_iter, dtype=np.int64) if len(seg_iter) else np.array([-1])
+
+    @classmethod
+    def of(cls, traj: Trajectory) -> "_Collector":
+        return cls(traj.statements, np.array([s.origin.stmt for s in traj.segments], dtype=np.int64),
+                   np.array([s.origin.iteration for s in traj.segments], dtype=np.int64))
 
     def _keep(self, st: int, key: str, v: float, make_msg, high: bool) -> None:
         old = self.worst.get((st, key))
@@ -108,7 +116,7 @@ class _Collector:
     def diagnostics(self) -> list[Diagnostic]:
         out = []
         for (st, key), (v, make_msg, _) in sorted(self.worst.items(), key=lambda kv: kv[0][0]):
-            span = self.traj.statements[st].span if 0 <= st < len(self.traj.statements) else None
+            span = self.statements[st].span if 0 <= st < len(self.statements) else None
             it = self.first_iteration.get((st, key))
             notes = () if it is None else (f"first in iteration {it + 1} of its innermost 'repeat'; the value is the worst of all",)
             out.append(Diagnostic("error", "E-limit", make_msg(v), span, notes))
@@ -126,71 +134,18 @@ def _range_check(col: _Collector, seg, vals: np.ndarray, lo: float, hi: float, w
                    lambda v: f"{what} reaches {apart(fmt, v, lo)}, below the limit {fmt(lo) if lo else '0'} of {rng}", False, ordered, True)
 
 
-CURRENT_CHUNK = 8192
-
-
-def _peak_phase_current(stage, acc: np.ndarray, pos: np.ndarray):
-    """(peak |phase current| (n,) A, its phase index (n,)) for the planned acc and pose (n, 6).
-
-    The envelope amp*|i_dq| (the maximum over the electrical angle) bounds every phase
-    current of a motor and costs little.  The true phase currents
-    (:func:`phase_currents_for_wrench`) are computed for the 8192 largest envelopes, then for
-    every point whose envelope passes the amplifier limit or the largest true current found.  Points never evaluated get peak -1 (phase -1):
-    they can neither break the limit nor raise the maximum, so both are exact.
-    """
-    from maglevctl.physics.motor import phase_currents_for_wrench
-    from maglevctl.stage.geometry import allocation_inverse, mass_matrix
-
-    M = mass_matrix(stage)
-    Tinv = allocation_inverse(stage)
-    g = np.zeros(6)
-    g[2] = stage.mass.weight_N
-    # motor forces u = T^-1 (M acc + weight), computed on (6, n) rows (the sampled arrays are
-    # transposed views of such rows, so this is contiguous)
-    uT = (Tinv @ M) @ np.asarray(acc).T + (Tinv @ g)[:, None]
-    # |i_dq| per motor as in motor_forces_to_dq: [i_Q, i_D] = [f_lat, f_z] / K_f
-    amp = math.sqrt(2.0 / 3.0) if stage.coils.transform == "power_invariant" else 1.0
-    env = np.maximum(np.maximum(np.hypot(uT[0], uT[3]), np.hypot(uT[1], uT[4])), np.hypot(uT[2], uT[5]))
-    env *= amp / stage.force_law.force_constant_NpA
-    imax = stage.coils.max_current_A
-    n = env.shape[0]
-    peak = np.full(n, -1.0)
-    phase = np.full(n, -1, dtype=np.int64)
-    if n == 0:
-        return peak, phase
-
-    def evaluate(idx):
-        w = (M @ np.asarray(acc)[idx].T).T
-        w[:, 2] += stage.mass.weight_N
-        cur = np.abs(phase_currents_for_wrench(stage, w, np.asarray(pos)[idx]))
-        ph = np.argmax(cur, axis=1)
-        peak[idx] = cur[np.arange(idx.shape[0]), ph]
-        phase[idx] = ph
-
-    # the largest envelopes first (O(n) partition), then every point whose envelope passes
-    # the limit or the largest true current found: the others can change neither
-    k = min(CURRENT_CHUNK, n)
-    top = np.argpartition(-env, k - 1)[:k]
-    evaluate(top)
-    best = float(peak[top].max())
-    rest = np.flatnonzero((peak < 0) & ((env > best) | (env > imax * (1 + REL_TOL))))
-    if rest.size:
-        evaluate(rest)
-    return peak, phase
-
-
 class _Limits:
     """Per-segment limits in force: the op's (tightened) limits, the stage's without an op."""
 
-    def __init__(self, traj: Trajectory, stage):
+    def __init__(self, traj: Trajectory | None, stage, S: int | None = None):
         lims = stage.limits
-        S = max(len(traj.segments), 1)
+        S = max(len(traj.segments) if traj is not None else S or 0, 1)
         self.lo = np.array([lims.axis(a).min for a in AXES])
         self.hi = np.array([lims.axis(a).max for a in AXES])
         st = {f: np.array([getattr(lims.axis(a), f) for a in AXES]) for f in ("vel", "acc", "jerk")}
         self.per = {f: np.tile(st[f], (S, 1)) for f in st}
         self.planar = np.full(S, lims.planar_speed_mps)
-        for i, m in enumerate(traj.limits[: len(traj.segments)] if traj.limits else ()):
+        for i, m in enumerate(traj.limits[: len(traj.segments)] if traj is not None and traj.limits else ()):
             if m is not None:
                 for f in st:
                     self.per[f][i] = np.minimum(st[f], getattr(m, f))
@@ -201,16 +156,15 @@ class _Limits:
 
 
 def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, ordered: bool) -> dict:
-    """Check one block of points; returns its peaks."""
+    """Check one block of points; returns its peaks, each (value, row of the block)."""
     from maglevctl.stage.geometry import vertical_readings
 
     for i, name in enumerate(AXES):
         what = {"x": "x travel", "y": "y travel", "z": "z height"}.get(name, f"{name} angle")
         _range_check(col, seg, pos[:, i], L.lo[i], L.hi[i], what, lambda v, digits=None, i=i: _fmt_value(i, v, 0, digits), ordered)
     readings = vertical_readings(stage, pos)
-    vlo, vhi = stage.sensors.vertical_range_m
-    for k in range(readings.shape[1]):
-        _range_check(col, seg, readings[:, k], vlo, vhi, f"vertical sensor {'ABC'[k]} reading", fmt_length, ordered)
+    for k in range(readings.shape[1]):  # each reading is the height at its sensor: z's soft range
+        _range_check(col, seg, readings[:, k], L.lo[2], L.hi[2], f"vertical sensor {'ABC'[k]} reading", fmt_length, ordered)
 
     planar = np.hypot(vel[:, 0], vel[:, 1])
     if planar.max(initial=0.0) > L.planar.min() * (1 + REL_TOL):
@@ -220,10 +174,12 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
             lt = float(np.min(lim_p[bad]))
             col.report(seg, bad, planar, "planar",
                        lambda v, lt=lt: f"planar speed {v * 1e3:.6g} mm/s exceeds the limit {lt * 1e3:.6g} mm/s")
+    mags = {}
     for order_, (arr, f, word) in enumerate(((vel, "vel", "speed"), (acc, "acc", "acceleration"),
                                              (jerk, "jerk", "jerk")), start=1):
+        mags[f] = a_all = np.abs(arr)
         for i in range(6):
-            a = np.abs(arr[:, i])
+            a = a_all[:, i]
             if not a.max(initial=0.0) > L.per[f][:, i].min() * (1 + REL_TOL):
                 continue  # fast path: nothing reaches any limit in force
             lim_i = L.per[f][seg, i]
@@ -233,63 +189,143 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
                 lt = _fmt_value(i, lv, order_)
                 col.report(seg, bad, a, f"{f}{i}", lambda v, i=i, o=order_, w=word, lt=lt, lv=lv:
                            f"{AXES[i]} {w} {apart(lambda x, digits: _fmt_value(i, x, o, digits), v, lv)} exceeds the limit {lt}")
-
     imax = stage.coils.max_current_A
-    cur_peak, cur_phase = _peak_phase_current(stage, acc, pos)
-    bad = cur_peak > imax * (1 + REL_TOL)
-    if np.any(bad):
-        worst = np.flatnonzero(bad)[np.argmax(cur_peak[bad])]
-        ph = PHASES[int(cur_phase[worst])]
-        col.report(seg, bad, cur_peak, "current",
-                   lambda v, ph=ph: f"phase current {v:.6g} A (worst phase {ph}) exceeds the amplifier limit {imax:.6g} A")
-    n = pos.shape[0]
-    return {
-        "min": pos.min(axis=0) if n else None, "max": pos.max(axis=0) if n else None,
-        "vel": np.abs(vel).max(axis=0) if n else None, "acc": np.abs(acc).max(axis=0) if n else None,
-        "jerk": np.abs(jerk).max(axis=0) if n else None,
-        "planar": planar.max(initial=0.0), "current": cur_peak.max(initial=0.0),
-    }
+    wT = current.planned_wrench_T(stage, acc)
+    amp = current.amplitude(stage, wT)
+    peak, ph, where = current.over_limit(stage, wT, pos, amp, REL_TOL)
+    if where.size:
+        v = np.zeros(amp.shape[0])
+        v[where] = peak
+        worst = PHASES[int(ph[np.argmax(peak)])]
+        col.report(seg, v > 0, v, "current",
+                   lambda x, w=worst: f"phase current {x:.6g} A (worst phase {w}) exceeds the amplifier limit {imax:.6g} A")
+    return _block_peaks(pos, mags, planar, amp)
 
 
-CHUNK_SAMPLES = 250_000  # samples checked per block (about 50 MB of arrays)
+def _block_peaks(pos, mags: dict, planar, amp) -> dict:
+    """{figure: (value(s), row(s))} of one block: min/max (6,) of the pose, vel/acc/jerk (6,)
+    of the magnitudes, planar and current scalars; empty for an empty block."""
+    if not pos.shape[0]:
+        return {}
+    out = {"min": (pos.min(axis=0), pos.argmin(axis=0)), "max": (pos.max(axis=0), pos.argmax(axis=0))}
+    for f, m in mags.items():
+        out[f] = (m.max(axis=0), m.argmax(axis=0))
+    out["planar"] = (float(planar.max()), int(planar.argmax()))
+    out["current"] = (float(amp.max()), int(amp.argmax()))
+    return out
 
 
-def check_trajectory(traj: Trajectory, stage, setpoints=None) -> CheckReport:
-    """Check ``traj`` on ``stage``; ``setpoints`` (its 5 kHz samples) are computed if not given.
+CHUNK_SAMPLES = 250_000  # points checked per block (about 50 MB of arrays)
 
-    The samples are checked, then the between-sample points of :mod:`maglevctl.check.points`.
-    Returns a :class:`CheckReport`; its diagnostics hold every violation (``ok`` is False then).
+
+class _Peaks:
+    """The peaks over blocks, each with where it lies: (value, t_s, seg)."""
+
+    def __init__(self):
+        self.best: dict = {}
+
+    def add(self, block: dict, t: np.ndarray, seg: np.ndarray) -> None:
+        for f, (v, row) in block.items():
+            low = f == "min"
+            for i, (vi, ri) in enumerate(zip(np.atleast_1d(v), np.atleast_1d(row))):
+                old = self.best.get((f, i))
+                if old is None or (vi < old[0] if low else vi > old[0]):
+                    self.best[(f, i)] = (float(vi), float(t[ri]), int(seg[ri]))
+
+    def report_parts(self, L: _Limits, where) -> tuple[dict, float, float, dict, dict]:
+        """(AxisPeaks per axis, planar, current, PeakAt per figure, limit in force per figure)."""
+        get = lambda f, i=0: self.best.get((f, i), (0.0, 0.0, -1))  # noqa: E731
+        peaks = {a: AxisPeaks(*(get(f, i)[0] for f in ("min", "max", "vel", "acc", "jerk"))) for i, a in enumerate(AXES)}
+        at = {a: {f: where(get(f, i)[2], get(f, i)[1]) for f in ("min", "max", "vel", "acc", "jerk")}
+              for i, a in enumerate(AXES)}
+        at["planar_speed_mps"] = where(get("planar")[2], get("planar")[1])
+        at["phase_current_A"] = where(get("current")[2], get("current")[1])
+        S = L.planar.shape[0]
+        seg_ = lambda f, i=0: min(max(get(f, i)[2], 0), S - 1)  # noqa: E731
+        in_force = {a: {f: float(L.per[f][seg_(f, i), i]) for f in ("vel", "acc", "jerk")} for i, a in enumerate(AXES)}
+        in_force["planar_speed_mps"] = float(L.planar[seg_("planar")])
+        return peaks, get("planar")[0], get("current")[0], at, in_force
+
+
+def _where_of(statements, seg_stmt, seg_approach=None):
+    """seg -> PeakAt(line, t) maker: the source line of the segment's statement (None outside
+    any), and whether the segment is a pattern's automatic approach."""
+    def where(seg: int, t: float) -> PeakAt:
+        if seg < 0 or seg >= len(seg_stmt):
+            return PeakAt(None, t)
+        st = int(seg_stmt[seg])
+        line = statements[st].span.line if 0 <= st < len(statements) and statements[st].span else None
+        return PeakAt(line, t, bool(seg_approach[seg]) if seg_approach is not None and seg < len(seg_approach) else False)
+    return where
+
+
+def check_trajectory(traj: Trajectory, stage, setpoints=None, dense: bool = False) -> CheckReport:
+    """Check ``traj`` on ``stage`` at the points where its extrema lie (check/points.py).
+
+    ``dense``: the per-sample check instead (the issue-3 path, kept as the benchmark's peer
+    and for the property tests): every 5 kHz sample of ``setpoints`` (sampled if not given),
+    then the between-sample points of ``extra_times``. Both find the same violations; the
+    analytic one evaluates a few points per line move and dwell. Returns a
+    :class:`CheckReport`; its diagnostics hold every violation (``ok`` is False then).
     """
     from maglevctl.plan.sample import LazySetpoints
 
-    sp = setpoints if setpoints is not None else LazySetpoints(traj, stage)
     L = _Limits(traj, stage)
-    col = _Collector(traj)
-    S = len(traj.segments)
-    blocks = []
-    for a in range(0, len(sp), CHUNK_SAMPLES):  # blocks in order, so memory stays bounded
-        c = sp.chunk(a, a + CHUNK_SAMPLES)
-        seg = traj.segment_index(c.t) if S else np.zeros(len(c), dtype=np.int64)
-        blocks.append(_check_block(col, L, stage, seg, c.pos, c.vel, c.acc, c.jerk, ordered=True))
-    te = extra_times(traj, L.arc)
-    if te.shape[0]:
-        seg_e = traj.segment_index(te)
-        pe, ve, ae, je = traj.evaluate(te)
-        blocks.append(_check_block(col, L, stage, seg_e, pe, ve, ae, je, ordered=False))
+    col = _Collector.of(traj)
+    pk = _Peaks()
+    n_samples = traj.total_cycles + 1
+    if dense:
+        sp = setpoints if setpoints is not None else LazySetpoints(traj, stage)
+        S = len(traj.segments)
+        for a in range(0, len(sp), CHUNK_SAMPLES):  # blocks in order, so memory stays bounded
+            c = sp.chunk(a, a + CHUNK_SAMPLES)
+            seg = traj.segment_index(c.t) if S else np.zeros(len(c), dtype=np.int64)
+            pk.add(_check_block(col, L, stage, seg, c.pos, c.vel, c.acc, c.jerk, ordered=True), c.t, seg)
+        te = extra_times(traj, lambda i: _arc_limits(L, i))
+        if te.shape[0]:
+            seg_e = traj.segment_index(te)
+            pe, ve, ae, je = traj.evaluate(te)
+            pk.add(_check_block(col, L, stage, seg_e, pe, ve, ae, je, ordered=False), te, seg_e)
+    else:
+        t, seg = candidate_points(traj, lambda i: _arc_limits(L, i))
+        for a in range(0, t.shape[0], CHUNK_SAMPLES):
+            tb, sb = t[a:a + CHUNK_SAMPLES], seg[a:a + CHUNK_SAMPLES]
+            pe, ve, ae, je = traj.evaluate(tb, idx=sb) if traj.segments else traj.evaluate(tb)
+            pk.add(_check_block(col, L, stage, sb, pe, ve, ae, je, ordered=True), tb, sb)
+    approach = np.array([getattr(s, "approach", False) for s in traj.segments], dtype=bool)
+    return _report(traj.duration_s, n_samples, col, L, pk, stage, _where_of(traj.statements, col._stmt, approach))
 
-    def comb(key, fn):
-        return fn(np.vstack([b[key] for b in blocks if b[key] is not None]), axis=0)
 
-    mn, mx = comb("min", np.min), comb("max", np.max)
-    vl, ac, jk = comb("vel", np.max), comb("acc", np.max), comb("jerk", np.max)
-    peaks = {name: AxisPeaks(min=float(mn[i]), max=float(mx[i]), vel=float(vl[i]), acc=float(ac[i]), jerk=float(jk[i]))
-             for i, name in enumerate(AXES)}
+def _arc_limits(L: _Limits, i: int):
+    return L.lo, L.hi, L.per["vel"][i], L.per["acc"][i], L.per["jerk"][i], L.planar[i]
+
+
+def _report(duration_s, samples, col, L, pk: _Peaks, stage, where) -> CheckReport:
+    peaks, planar, cur, at, in_force = pk.report_parts(L, where)
     return CheckReport(
-        duration_s=traj.duration_s, samples=len(sp), diagnostics=tuple(col.diagnostics()), peaks=peaks,
-        planar_speed_mps=float(max(b["planar"] for b in blocks)),
-        phase_current_A=float(max(b["current"] for b in blocks)), stage=stage,
-        tightened=_tightened(L, stage),
-    )
+        duration_s=duration_s, samples=samples, diagnostics=tuple(col.diagnostics()), peaks=peaks,
+        planar_speed_mps=float(planar), phase_current_A=float(cur), stage=stage,
+        tightened=_tightened(L, stage), peak_at=at, in_force=in_force)
+
+
+def check_setpoints(sp, stage) -> CheckReport:
+    """Check a sampled stream (a compiled ``.npz``: no trajectory) against the limits of
+    ``stage``: every sample, as the dense check does, with the stage's limits throughout
+    (a stream keeps no ``limits`` statements). Violations are named at their statements
+    where the stream has its statement table."""
+    stmts = sp.statements
+    nst = len(stmts)
+    seg_stmt = np.arange(nst + 1, dtype=np.int64)  # one "segment" per statement, and one for none
+    seg_stmt[nst] = -1
+    L = _Limits(None, stage, nst + 1)
+    col = _Collector(stmts, seg_stmt, np.full(nst + 1, -1, dtype=np.int64))
+    pk = _Peaks()
+    for a in range(0, len(sp), CHUNK_SAMPLES):
+        c = sp.chunk(a, a + CHUNK_SAMPLES)
+        st = np.asarray(c.stmt, dtype=np.int64)
+        seg = np.where((st >= 0) & (st < nst), st, nst)
+        pk.add(_check_block(col, L, stage, seg, c.pos, c.vel, c.acc, c.jerk, ordered=True), c.t, seg)
+    return _report(max(len(sp) - 1, 0) * sp.sample_period_s, len(sp), col, L, pk, stage, _where_of(stmts, seg_stmt))
 
 
 def _tightened(L: _Limits, stage) -> dict:

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from maglevctl.plan.trajectory import Arc, Line, Trajectory, Wave
+from maglevctl.plan.trajectory import Arc, Hold, Line, Trajectory, Wave
 
 OVERSAMPLE = 8
 
@@ -91,3 +91,38 @@ def extra_times(traj: Trajectory, seg_limits=None) -> np.ndarray:
     if not parts:
         return np.zeros(0)
     return np.concatenate(parts)
+
+
+def candidate_points(traj: Trajectory, seg_limits=None) -> tuple[np.ndarray, np.ndarray]:
+    """(t (M,) s, seg (M,) int): the points where each segment's extrema lie, in time order.
+
+    The analytic check (issue 11) evaluates only these: a hold at its start (it is constant);
+    a line at its start, end and the points of :func:`_profile_times` (its extrema there are
+    exact: see the module docstring); an arc at its own samples and those points, and on the
+    ``OVERSAMPLE`` grid when its bounds pass a limit; a wave at its samples and that grid.
+    So a program of moves and dwells costs a few points per statement, whatever it lasts.
+    A segment's end is evaluated as its own (``seg`` names it), not as the next one's start.
+    """
+    ts: list[np.ndarray] = []
+    ss: list[np.ndarray] = []
+    T = traj.cycle_s
+    for i, (seg, t0, n) in enumerate(zip(traj.segments, traj.starts_s, traj.cycles)):
+        if isinstance(seg, Hold):
+            t = np.array([t0])
+        elif isinstance(seg, Line):
+            t = np.concatenate([[t0, t0 + seg.duration_s], *(t0 + x for x in _profile_times(seg.line.profile))])
+        else:
+            k = np.arange(int(n) + 1)
+            parts = [t0 + k * T]
+            if isinstance(seg, Arc):
+                parts += [t0 + x for x in _profile_times(seg.profile)]
+            if isinstance(seg, Wave) or seg_limits is None or not arc_within_bounds(seg, seg_limits(i)):
+                f = np.arange(int(n) * OVERSAMPLE)
+                parts.append(t0 + f[f % OVERSAMPLE != 0] * (T / OVERSAMPLE))
+            t = np.concatenate(parts)
+        t = np.unique(np.clip(t, t0, t0 + n * T))
+        ts.append(t)
+        ss.append(np.full(t.shape[0], i, dtype=np.int64))
+    if not ts:
+        return np.zeros(1), np.zeros(1, dtype=np.int64)  # the start pose, at rest
+    return np.concatenate(ts), np.concatenate(ss)

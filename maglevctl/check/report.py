@@ -1,16 +1,21 @@
 """The result of a check: :class:`CheckReport`, its JSON form and its text summary.
 
-JSON (issue 3), SI units::
+JSON (issue 3, issue 11), SI units::
 
     {"ok": bool, "duration_s": float, "samples": int,
      "diagnostics": [{"severity", "file", "line", "column", "code", "message"}, ...],
      "limits": {"planar_speed_mps": .., "x": {"min", "max", "vel", "acc", "jerk"}, ...},
      "program_limits": {"planar_speed_mps": .., "x": {"vel", "acc", "jerk"}, ...},
      "peaks":  {"planar_speed_mps": .., "x": {"min", "max", "vel", "acc", "jerk"}, ...,
-                "phase_current_A": ..}}
+                "phase_current_A": ..},
+     "peak_at": the shape of "peaks", each figure {"line": int | null, "t_s": float},
+     "limit_at_peak": {"planar_speed_mps": .., "x": {"vel", "acc", "jerk"}, ...},
+     "predicted": {..., "pose": {"x": {"min", "max"}, ...}, "phase_current_A": ..} | null}
 
 ``limits`` are the stage's; a program's ``limits`` statements only tighten them, and
 ``program_limits`` gives the tightest value in force of each one they tighten ({} if none).
+``limit_at_peak`` is the limit in force where each peak lies (the program's or the stage's).
+``phase_current_A`` is the phase current amplitude (check/current.py): no phase exceeds it.
 """
 
 from __future__ import annotations
@@ -33,6 +38,15 @@ class AxisPeaks:
 
 
 @dataclass(frozen=True, slots=True)
+class PeakAt:
+    """Where a peak lies: the source line of its statement (None outside any) and the plan time."""
+
+    line: int | None
+    t_s: float
+    approach: bool = False  # in the automatic approach move of a pattern at that line
+
+
+@dataclass(frozen=True, slots=True)
 class CheckReport:
     duration_s: float
     samples: int
@@ -43,6 +57,8 @@ class CheckReport:
     stage: object  # the Stage checked against
     tightened: dict = field(default_factory=dict)  # tightest limits in force below the stage's (limits statements)
     prediction: object = None  # check.predict.Prediction, for a program that passed (pipeline.build)
+    peak_at: dict = field(default_factory=dict)  # figure -> PeakAt, shaped like the peaks ({"x": {"min": ..}})
+    in_force: dict = field(default_factory=dict)  # the limit in force at each peak: {"x": {"vel": ..}, "planar_speed_mps"}
 
     @property
     def ok(self) -> bool:
@@ -66,6 +82,9 @@ class CheckReport:
             "limits": self.limits_json(),
             "program_limits": self.tightened,
             "peaks": peaks,
+            "peak_at": {k: ({f: asdict(p) for f, p in v.items()} if isinstance(v, dict) else asdict(v))
+                        for k, v in self.peak_at.items()},
+            "limit_at_peak": self.in_force,
             "predicted": prediction_json(self.prediction, self.stage.sample_period_s),
         }
 
@@ -79,28 +98,16 @@ class CheckReport:
         return max(p.samples - 1, 0) / (1.0 / self.stage.sample_period_s)
 
     def summary(self) -> str:
-        """Text table: duration, samples and the peaks per axis beside their limits."""
-        lims = self.stage.limits
+        """Text: duration, samples, the prediction, then each peak with its line and time
+        beside the limit in force there (and the stage's where a ``limits`` statement
+        tightened it); an axis that never moves is one line."""
+        from maglevctl.check.peaks_text import peak_lines
+
         lines = [f"duration {self.duration_s:.4f} s, {self.samples} sample{'' if self.samples == 1 else 's'} at "
                  f"{1 / self.stage.sample_period_s:.0f} Hz"]
         lines.extend(prediction_lines(self.prediction, self.stage.sample_period_s, self.duration_s))
-        # every row is the same width: units are padded to 4 ("mm", "um", "mrad")
-        lines.append(f"{'axis':<6} {'min':>9} {'':<4} {'max':>9} {'':<4} {'range':>22} {'':<4} {'|vel|':>11} "
-                     f"{'limit':>9} {'|acc|':>9} {'limit':>7} {'|jerk|':>9} {'limit':>7}")
-        for a in AXES:
-            p, ax = self.peaks[a], lims.axis(a)
-            k = 1e3 if a in ("x", "y", "theta", "psi", "phi") else 1e6
-            unit = {"x": "mm", "y": "mm", "z": "um"}.get(a, "mrad")
-            vk = 1e3
-            lines.append(
-                f"{a:<6} {p.min * k:>9.4f} {unit:<4} {p.max * k:>9.4f} {unit:<4} "
-                f"[{ax.min * k:>9.4f}, {ax.max * k:>9.4f}] {unit:<4} "
-                f"{p.vel * vk:>11.5g} {ax.vel * vk:>9.4g} {p.acc:>9.4g} {ax.acc:>7.4g} {p.jerk:>9.4g} {ax.jerk:>7.4g}"
-            )
-        lines.append("       (vel in mm/s or mrad/s, acc in m/s^2 or rad/s^2, jerk in m/s^3 or rad/s^3)")
-        lines.append(f"planar speed {self.planar_speed_mps * 1e3:.5g} mm/s (limit {lims.planar_speed_mps * 1e3:.5g} mm/s)")
-        lines.append(f"peak phase current {self.phase_current_A:.4g} A (limit {self.stage.coils.max_current_A:.4g} A)")
-        if self.tightened:  # the columns above are the stage's; the program's limits statements go lower
+        lines.extend(peak_lines(self))
+        if self.tightened:
             lines.append("tightest limits in force from `limits` statements: " + _tight_text(self.tightened))
         n = sum(d.severity == "error" for d in self.diagnostics)
         w = sum(d.severity == "warning" for d in self.diagnostics)
