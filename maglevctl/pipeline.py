@@ -119,7 +119,39 @@ def with_prediction(report, stage, stream, feedforward: bool, settle_m: float | 
     pred = predict(stage, stream, feedforward=feedforward, settle_m=DEFAULT_WINDOW_M if settle_m is None else settle_m,
                    plant=plant)
     warn = timeout_warnings(pred, stream)
-    return replace(report, prediction=pred, diagnostics=tuple(report.diagnostics) + warn)
+    errors = prediction_errors(pred, stream, stage)
+    return replace(report, prediction=pred, diagnostics=tuple(report.diagnostics) + errors + warn)
+
+
+PREDICTION_NOTE = ("predicted by the linear closed loop without noise (docs/model.md, 'Soft and hard limits'): "
+                   "the setpoints stay inside, the stage following them does not")
+
+
+def prediction_errors(pred, stream, stage) -> tuple:
+    """E-limit per statement where the predicted true pose leaves the soft range by more than
+    the noise margin (and says so where it passes the hard range too: run would fault), and
+    where the predicted phase current passes the amplifier limit."""
+    from maglevctl.check.current import PHASES
+    from maglevctl.sim.excursions import describe
+    from maglevctl.diagnostics import Diagnostic
+
+    T = stream.sample_period_s
+    stmts = stream.statements
+    out = []
+
+    def span(k):
+        return stmts[k].span if 0 <= k < len(stmts) else None
+
+    for x in pred.excursions:
+        what = "run would fault there" if x.faults else "run would report it as a violation"
+        out.append(Diagnostic("error", "E-limit", f"{describe(x, 'predicted')} at t = {x.sample * T:.4f} s: {what}",
+                              span(x.stmt), (PREDICTION_NOTE,)))
+    imax = stage.coils.max_current_A
+    for k, (v, ph, g) in sorted(pred.current_over.items()):
+        out.append(Diagnostic("error", "E-limit", f"predicted phase current {v:.6g} A (phase {PHASES[ph]}) exceeds the "
+                              f"amplifier limit {imax:.6g} A at t = {g * T:.4f} s: the amplifier would clip it",
+                              span(k), (PREDICTION_NOTE,)))
+    return tuple(out)
 
 
 def timeout_warnings(pred, stream) -> tuple:

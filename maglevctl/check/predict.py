@@ -20,10 +20,12 @@ same shape as a run's) and the predicted length in samples.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from maglevctl.check.predicted_current import CurrentTracker
+from maglevctl.sim.excursions import ExcursionTracker
 from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.physics.linear import _NO_ACC, LinearLoop, LinearState
 from maglevctl.plan.exposure import Schedule
@@ -41,6 +43,10 @@ class Prediction:
     samples: int
     waited: int
     feedforward: bool
+    excursions: tuple = ()  # sim.excursions.Excursion: where the predicted pose leaves the soft range
+    extremes: dict = field(default_factory=dict)  # name -> (min, max) of the predicted pose and readings
+    current_peak: tuple = (0.0, -1, -1)  # predicted peak phase current amplitude (A), its sample, statement
+    current_over: dict = field(default_factory=dict)  # statement -> (A, phase, sample) past the amplifier limit
 
 
 def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, plant=None) -> Prediction:
@@ -59,6 +65,9 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
     tracker = SiteTracker(exposures, settle_m, T, n_sites)
     schedule = Schedule(N, exposures, CHUNK)
     out = np.empty((CHUNK, 6))  # plan pieces and wait pieces are at most CHUNK long
+    out_w = np.empty((CHUNK, 6))
+    exc = ExcursionTracker(stage, len(sp.statements))
+    cur = CurrentTracker(stage, len(sp.statements))
     waited = 0
     D = loop.delay
     for item in schedule:
@@ -73,10 +82,12 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
                     look = np.vstack([look, np.zeros((b - a + D + 1 - len(look), 6))])
                 acc = np.ascontiguousarray(aligned_feedforward(look, D, end=N - a)[: b - a])
             ref = np.ascontiguousarray(c.pos, dtype=float)
-            n = state.advance(ref, acc, out)
+            n = state.advance(ref, acc, out, out_w=out_w)
             true = out[:n]
             err = true - ref
             tracker.add(c.site, c.line, ref, err, err, g0, a)
+            exc.add(true, c.stmt, g0)
+            cur.add(out_w[:n], true, c.stmt, g0)
             continue
         e = item[1]
         test = InPosition(e.window(settle_m), e.n_hold)
@@ -85,13 +96,17 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
         while got < e.n_timeout and not test.reached:
             n = min(e.n_timeout - got, CHUNK)
             ref = np.ascontiguousarray(np.repeat(c.pos, n, axis=0))
-            k = state.advance(ref, _NO_ACC if not feedforward else np.zeros((n, 6)), out, test.window, test.state)
+            k = state.advance(ref, _NO_ACC if not feedforward else np.zeros((n, 6)), out, test.window, test.state,
+                              out_w=out_w)
             err = out[:k] - ref[:k]
             rep = (lambda v: np.repeat(v, k))
             tracker.add(rep(c.site), rep(c.line), ref[:k], err, err, g0 + got)
+            exc.add(out[:k], rep(c.stmt), g0 + got)
+            cur.add(out_w[:k], out[:k], rep(c.stmt), g0 + got)
             got += k
         waited += got
         if not test.reached:
             schedule.skip(e.end)
     tracker.close()
-    return Prediction(tuple(tracker.sites), int(state.step[0]), waited, feedforward)
+    return Prediction(tuple(tracker.sites), int(state.step[0]), waited, feedforward, tuple(exc.excursions()),
+                      exc.extremes(), cur.peak, dict(cur.over))

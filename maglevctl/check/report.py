@@ -154,10 +154,31 @@ def prediction_json(pred, period_s: float) -> dict | None:
     from maglevctl.run.report import exposure_json, site_json
 
     rate = 1.0 / period_s
+    from maglevctl.stage.description import AXES
+
+    ext = pred.extremes
+    pose = {a: {"min": ext[a][0], "max": ext[a][1]} for a in AXES if a in ext}
+    readings = [{"min": v[0], "max": v[1]} for k, v in ext.items() if k not in AXES]
     return {"model": MODEL_TEXT, "feedforward": pred.feedforward,
+            "pose": pose, "vertical_readings": readings, "phase_current_A": pred.current_peak[0],
             "duration_s": max(pred.samples - 1, 0) / rate, "samples": pred.samples, "waiting_s": pred.waited / rate,
             "exposure": exposure_json(summarise(pred.sites, period_s)),
             "sites": [site_json(s) for s in pred.sites]}
+
+
+def _predicted_range_lines(pred, ff: str) -> list[str]:
+    """The predicted true pose of the axes that move, and the peak phase current amplitude."""
+    from maglevctl.stage.description import AXES
+    from maglevctl.units import ANGLE, LENGTH, fmt
+
+    parts = []
+    for i, a in enumerate(AXES):
+        lo, hi = pred.extremes.get(a, (0.0, 0.0))
+        if hi - lo > 1e-12:
+            d = LENGTH if i < 3 else ANGLE
+            parts.append(f"{a} {fmt(lo, d, 7)} to {fmt(hi, d, 7)}")
+    text = ", ".join(parts) if parts else "at rest"
+    return [f"predicted true pose ({MODEL_TEXT}{ff}): {text}; peak phase current amplitude {pred.current_peak[0]:.4g} A"]
 
 
 def prediction_lines(pred, period_s: float, planned_s: float) -> list[str]:
@@ -168,10 +189,11 @@ def prediction_lines(pred, period_s: float, planned_s: float) -> list[str]:
 
     rate = 1.0 / period_s
     ex = summarise(pred.sites, period_s)
-    if ex is None and not pred.waited:
-        return []
     ff = ", feedforward" if pred.feedforward else ", feedback only"
-    out = [f"predicted duration {max(pred.samples - 1, 0) / rate:.4f} s: the plan's {planned_s:.4f} s and "
+    out = _predicted_range_lines(pred, ff)
+    if ex is None and not pred.waited:
+        return out
+    out += [f"predicted duration {max(pred.samples - 1, 0) / rate:.4f} s: the plan's {planned_s:.4f} s and "
            f"{pred.waited / rate:.4f} s waiting for in-position (a prediction of the {MODEL_TEXT}{ff})"]
     if ex is not None and ex.sites:
         settles = [s.settle_s for s in pred.sites if s.settle_s is not None]

@@ -15,12 +15,13 @@ from maglevctl.physics.model import Model
 
 
 @njit(cache=True, nogil=True)
-def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step, out_true, ipw, ips):
+def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step, out_true, ipw, ips, out_w):
     """Advance the linear loop over ref (n, 6); acc (n, 6) the aligned feedforward
     acceleration (read when use_ff). State xs (12,) [q - home, q'], ce / cu (6, 2) controller
     history, dbuf (D + 1, 6) delay ring of wrenches, step (1,) sample counter, all advanced in
     place. out_true (n, 6): the true (= measured) pose per sample. ipw, ips: the in-position
-    stop of sim.kernel (ips[0] = 0: off). Returns the periods run."""
+    stop of sim.kernel (ips[0] = 0: off). out_w (n, 6) or (0, 6): the wrench each period
+    commands (controller and feedforward; the hover bias is not in it). Returns the periods run."""
     n = ref.shape[0]
     nslot = dbuf.shape[0]
     w = np.empty(6)
@@ -51,8 +52,11 @@ def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step,
                     a += Mm[i, j] * acc[k, j]
                 w[i] += a
         slot = g % nslot
+        keep = out_w.shape[0] > k
         for i in range(6):
             dbuf[slot, i] = w[i]
+            if keep:
+                out_w[k, i] = w[i]
         rs = (g + 1) % nslot  # written D periods ago
         for i in range(6):
             f[i] = dbuf[rs, i]
@@ -140,17 +144,19 @@ class LinearState:
         self.dbuf = np.zeros((loop.delay + 1, 6))
         self.step = np.zeros(1, dtype=np.int64)
 
-    def advance(self, ref, acc, out, ipw=None, ips=None) -> int:
+    def advance(self, ref, acc, out, ipw=None, ips=None, out_w=None) -> int:
         """Run ref (n, 6) (acc: (n, 6) feedforward acceleration, or _NO_ACC); the true pose
-        of each period goes to out (at least n rows: the loop writes them unchecked)."""
+        of each period goes to out (at least n rows: the loop writes them unchecked), and with
+        ``out_w`` (at least n rows) the wrench it commands (without the hover bias)."""
         if out.shape[0] < ref.shape[0] or out.shape[1] != 6 or (acc is not _NO_ACC and acc.shape != ref.shape):
             raise ValueError(f"out must hold {ref.shape[0]} rows and acc match ref, got {out.shape}, {acc.shape}")
         L = self.loop
         if ipw is None:
             ipw, ips = _INF6, np.zeros(3, dtype=np.int64)
         return int(_loop(ref, acc, acc is not _NO_ACC, L.home, L.bq, L.Ad, L.Bd, L.Mm, L.dense, self.xs, self.ce,
-                         self.cu, self.dbuf, self.step, out, ipw, ips))
+                         self.cu, self.dbuf, self.step, out, ipw, ips, _NO_W if out_w is None else out_w))
 
 
 _INF6 = np.full(6, np.inf)
 _NO_ACC = np.zeros((1, 6))
+_NO_W = np.zeros((0, 6))

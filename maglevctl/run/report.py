@@ -59,7 +59,7 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
     sites = [site_json(s) for s in r.sites]
     ex = summarise(r.sites, T)
     out = {
-        "ok": not r.faults and (ex is None or ex.ok),
+        "ok": r.ok,
         "program": program,
         "stage": stage_source,
         # the run's own length: the plan's plus the waits for in-position (t of the last sample,
@@ -85,8 +85,35 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         "settle_window_m": r.settle_window_m,
         "standstill_noise": standstill_noise(r),
         "faults": [f.as_dict() for f in r.faults],
+        "soft_range": soft_range_json(r),
     }
     return out
+
+
+def soft_range_json(r: RunResult) -> list:
+    """Each excursion of the true pose past the soft range (by more than the noise margin):
+    {"quantity", "side", "line", "t_s", "value", "limit", "excess", "past_hard"} (SI)."""
+    from maglevctl.sim.excursions import NAMES
+
+    out = []
+    for x in r.excursions:
+        st = r.statements[x.stmt] if 0 <= x.stmt < len(r.statements) else None
+        out.append({"quantity": NAMES[x.quantity], "side": x.side, "line": st.span.line if st and st.span else None,
+                    "t_s": _seconds(x.sample, r.period_s), "value": x.value, "limit": x.soft, "excess": x.excess,
+                    "past_hard": x.faults})
+    return out
+
+
+def soft_range_lines(r: RunResult) -> list[str]:
+    """The text of the soft-range excursions (none without them)."""
+    from maglevctl.sim.excursions import describe
+
+    if not r.excursions:
+        return []
+    L = ["", "SOFT RANGE (the true pose past a soft limit by more than the noise margin)"]
+    for x, j in zip(r.excursions, soft_range_json(r)):
+        L.append(f"  t = {j['t_s']:.4f} s  {where_line(j['line'], 'line')}: {describe(x, 'true')}")
+    return L
 
 
 def _axes(v) -> dict | None:
@@ -130,6 +157,10 @@ def verdict_text(r: RunResult) -> str:
     if r.faults:
         f = r.faults[0]
         parts.append(f"STOPPED by a {f.what} fault at t = {f.t_s:.4f} s, {where_line(f.line, 'line')}")
+    if r.excursions:
+        x = r.excursions[0]
+        parts.append(f"LEFT THE SOFT RANGE {len(r.excursions)} time{'s' if len(r.excursions) != 1 else ''} "
+                     f"(first at t = {x.sample * r.period_s:.4f} s)")
     v = verdict(summarise(r.sites, r.period_s))
     if v:
         parts.append(v)
@@ -234,6 +265,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
                  + (f"x spectrum peak {ns['x_peak_hz']:.0f} Hz above {PEAK_FROM_HZ:.0f} Hz" if ns["x_peak_hz"] is not None
                     else "no spectrum peak (no noise)")
                  + " (paper: 10 nm rms, ~150 Hz)")
+    L.extend(soft_range_lines(r))
     if r.faults:
         L.append("")
         L.append("FAULTS")

@@ -149,6 +149,7 @@ class RunResult:
     commutation: str = "measured"
     plant: str | None = None  # the plant file's source, when the plant differs from the stage
     extra: dict = field(default_factory=dict)
+    excursions: tuple = ()  # sim.excursions.Excursion: the true pose past the soft range (and its noise margin)
 
     @property
     def exposure(self):
@@ -159,6 +160,7 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
-        """No fault, and every site that asks for an exposure exposed in spec."""
+        """No fault, no excursion past the soft range, and every site that asks for an exposure
+        exposed in spec."""
         ex = self.exposure
-        return not self.faults and (ex is None or ex.ok)
+        return not self.faults and not self.excursions and (ex is None or ex.ok)

@@ -32,6 +32,7 @@ from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats
 from maglevctl.run.overlap import LoopThread, Machine, NoiseFeed, PlanJob, Serial, Step, WaitJob
+from maglevctl.sim.excursions import ExcursionTracker
 from maglevctl.run.result import ErrorStats, FaultReport, MotorPower, Power, RunResult, Standstill, Zoom
 from maglevctl.stage.description import MOTORS, Stage
 
@@ -131,6 +132,7 @@ def execute(
     stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
     reducer = ChunkReducer(n_iter)  # one compiled pass per chunk for err, key runs, power sums
     sites = SiteTracker(exposures, settle_m, T, n_sites)
+    soft = ExcursionTracker(stage, len(sp.statements))  # the true pose past the soft range (sim/excursions.py)
     trace = Decimator(max(1, math.ceil(N / trace_points)))
     series = Decimator(save_every) if save_every else None
     weight = real.mass.weight_N
@@ -210,6 +212,7 @@ def execute(
         for j, key in enumerate(r.keys.tolist()):
             stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]), float(r.max_p[j]))
         sites.add(c.site, c.line, ref, err, meas_err, g0, -1 if isinstance(job, WaitJob) else job.a + step.offset)
+        soft.add(res.true[:n], c.stmt, g0)
         summ = res.summary  # the kernel's own reductions over every sample of the chunk
         acc_p["sum"] += summ.power_mean_W * summ.n
         acc_p["peak"] = max(acc_p["peak"], summ.power_peak_W)
@@ -310,7 +313,7 @@ def execute(
         series=series.arrays() if series is not None and series.parts else None,
         zoom=None if zoom is None else Zoom(zoom["emax"], zoom["sample"], zoom["k"], zoom["ref"], zoom["true"]),
         plan_error=errors, feedforward_mode=ff_mode, commutation=commutation,
-        plant=None if plant is None else plant.source,
+        plant=None if plant is None else plant.source, excursions=tuple(soft.excursions()),
     )
 
 
