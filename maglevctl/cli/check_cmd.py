@@ -11,21 +11,24 @@ from maglevctl.cli.common import (SHOWN_DIAGNOSTICS, fail_with_diagnostics, load
 
 
 @click.command("check")
-@click.argument("program", type=click.Path(), metavar="PROGRAM")  # checked by readable_file_or_exit
+@click.argument("program", type=click.Path(), metavar="PROGRAM|STREAM.npz")  # checked by readable_file_or_exit
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (SI units).")
 @stage_option
 @loop_options
 def check(program, as_json, stage_path, feedforward, commutation, settle_m, plant_path):
-    """Parse, compile and check PROGRAM against every limit of the stage.
+    """Parse, compile and check PROGRAM (or a compiled STREAM.npz) against every limit of the stage.
 
     Travel, vertical range and every vertical sensor reading, angles, planar speed, per-axis
     speed, acceleration and jerk, and the phase currents for the planned accelerations plus
-    gravity are checked at every 5 kHz sample and at the exact extrema between samples.
-    Prints compiler-style diagnostics and a summary of the peaks against their limits.
-    A program that passes is then run on the linear closed loop (controllers, delay, ZOH
-    plant, no noise), its sites waiting for in-position as run does: the predicted settle
-    per site, the predicted duration (duration_s in --json) and throughput. Sites predicted
-    to time out are warnings (W-timeout).
+    gravity are checked at their exact extrema (a stream: at every sample). Prints
+    compiler-style diagnostics and the peaks, each with its line and time, against the limit
+    in force there. A program that passes is then run on the linear closed loop
+    (controllers, delay, ZOH plant, no noise; --feedforward, --plant as run takes them), its
+    sites waiting for in-position as run does: where the predicted true pose leaves the soft
+    range by more than the stage's noise margin, or its phase current passes the amplifier
+    limit, is an error (past the hard range: run would fault); the predicted settle per
+    site, duration (duration_s in --json) and throughput. Sites predicted to time out are
+    warnings (W-timeout).
 
     Exit status: 0 clean, 1 program error or limit violation, 2 usage error (also a
     PROGRAM path that is missing, a directory or unreadable).
@@ -35,6 +38,7 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
       maglevctl check programs/wafer.prog
       maglevctl check programs/circle.prog --json
       maglevctl check my.prog --stage heavy.toml
+      maglevctl check circle.npz
     """
     from maglevctl import strictjson
     from maglevctl.check.report import diagnostic_json
@@ -42,11 +46,13 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
     from maglevctl.pipeline import build
     from maglevctl.text import escape
 
-    readable_file_or_exit(program, "program")
+    is_stream = program.lower().endswith(".npz")
+    readable_file_or_exit(program, "stream" if is_stream else "program")
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)
     try:
-        b = build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant)
+        b = (check_stream(program, stage, bool(feedforward), settle_m, plant) if is_stream else
+             build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant))
     except DiagnosticError as err:
         if as_json:
             from maglevctl.check.report import stage_limits_json
@@ -65,3 +71,24 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
             click.echo(render_all(rep.diagnostics, b.sources, limit=SHOWN_DIAGNOSTICS), err=True)
         click.echo(f"{escape(program)}: " + rep.summary())
     sys.exit(0 if rep.ok else 1)
+
+
+class _Checked:
+    """A checked stream in the shape of pipeline.Build, for the output above."""
+
+    def __init__(self, check):
+        self.check = check
+        self.sources: dict = {}
+
+
+def check_stream(path, stage, feedforward: bool, settle_m, plant):
+    """A compiled stream checked against every limit of ``stage`` at each sample, then, if it
+    passes, predicted on the linear loop as a program is."""
+    from maglevctl.check.limits import check_setpoints
+    from maglevctl.pipeline import load_stream, with_prediction
+
+    sp = load_stream(path, stage)
+    rep = check_setpoints(sp, stage)
+    if rep.ok:
+        rep = with_prediction(rep, stage, sp, feedforward, settle_m, plant)
+    return _Checked(rep)

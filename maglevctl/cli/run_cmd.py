@@ -45,7 +45,7 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
 
     The program is compiled and checked first; on any violation nothing runs and the
     diagnostics of `maglevctl check` are printed. A stream written by `maglevctl compile`
-    runs directly. The stage starts levitated at rest at the stream's first pose (the home
+    runs once it passes every limit check of the stage it runs on. The stage starts levitated at rest at the stream's first pose (the home
     pose for a program). Tracking error is the actual (true) pose minus the setpoint.
 
     Long programs run in 50,000-sample chunks (10 s of stage time), so memory stays bounded:
@@ -100,6 +100,11 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
     try:
         if is_stream:
             sp = load_stream(source, stage)
+            from maglevctl.check.limits import check_setpoints
+
+            checked = check_setpoints(sp, stage)  # every limit of the stage it runs on, at every sample
+            if not checked.ok:
+                refuse(DiagnosticError(checked.diagnostics), {})
         else:
             b = build(source, stage)
             if not b.check.ok:
