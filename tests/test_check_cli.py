@@ -186,7 +186,7 @@ def test_unreadable_program_path_is_a_usage_error(tmp_path, cmd, kind):
         path, reason = str(tmp_path / "d.prog"), "is a directory"
     else:
         path, reason = str(tmp_path / ("none.npz" if kind == "missing-npz" else "none.prog")), "no such file or directory"
-    what = "stream" if cmd == "run" and path.endswith(".npz") else "program"
+    what = "stream" if cmd in ("run", "check") and path.endswith(".npz") else "program"
     r = CliRunner().invoke(cli, _argv(cmd, path, tmp_path))
     assert r.exit_code == 2, r.output
     assert r.stderr == f"error: cannot read {what} '{path}': {reason}\n" and r.stdout == ""

@@ -135,7 +135,9 @@ def test_aligned_feedforward_is_exact_for_linear_acceleration():
     assert f[:8, 0] == pytest.approx(np.arange(8) + 1.5)
 
 
-def test_stream_past_travel_faults_cleanly(tmp_path, stage):
+def test_stream_past_travel_is_refused_before_it_runs(tmp_path, stage):
+    """A stream is checked against the stage it runs on (issue 11): one that leaves the soft
+    range does not run (the simulator's fault past the hard range: test_sim_faults.py)."""
     T = stage.sample_period_s
     n = int(4.0 / T)
     t = np.arange(n) * T
@@ -146,14 +148,10 @@ def test_stream_past_travel_faults_cleanly(tmp_path, stage):
              line=np.ones(n, dtype=np.int32))
     r = CliRunner().invoke(cli, ["run", str(p), "--json", "--ideal"])
     assert r.exit_code == 1, r.output
-    j = json.loads(r.output)
-    assert not j["ok"]
-    f = j["faults"][0]
-    assert f["axis"] == "x" and f["what"] == "travel"
-    assert f["line"] == 1
-    assert 2.95 < f["t_s"] < 3.1  # the ramp crosses 60 mm at 3 s; the type-3 loop has no velocity lag
-    assert j["simulated_s"] < 3.1
-    assert np.isfinite(j["tracking"]["x"]["max_m"])
+    j = json.loads(r.stdout)
+    assert j["ok"] is False and j["ran"] is False
+    assert [d["code"] for d in j["diagnostics"]] == ["E-limit"]
+    assert j["diagnostics"][0]["message"] == "x travel reaches 70 mm, above the limit 60 mm of [-60 mm, 60 mm]"
 
 
 def test_overlapped_loop_stops_at_the_same_fault(tmp_path, stage):
@@ -416,6 +414,27 @@ def _exposure_table(**over):
     return cols
 
 
+SHORT_PLANT = """# a machine whose sensors lose the platen sooner than the nominal stage believes
+[sensors]
+x_range_m = [-0.0405, 0.0405]
+vertical_range_m = [40e-6, 60e-6]
+[limits.x]
+min = -0.04
+max = 0.04
+[limits.z]
+min = 45e-6
+max = 55e-6
+"""
+
+
+def _short_plant(tmp_path):
+    """A --plant whose hard ranges are inside the nominal stage's soft ones: streams that pass
+    the check on the stage fault on it (the fault path of run, since streams are checked)."""
+    p = tmp_path / "short.toml"
+    p.write_text(SHORT_PLANT)
+    return str(p)
+
+
 def _bad_stream(tmp_path, stage, **over):
     T = stage.sample_period_s
     n = 200
@@ -487,9 +506,9 @@ def test_plot_formats_and_upper_case_stream_suffix(tmp_path):
 
 def test_plot_of_a_run_that_faults_at_once(tmp_path, stage):
     """A stream that starts outside the travel runs no sample: the plot says so and names the fault."""
-    p = _bad_stream(tmp_path, stage, pos=np.tile(np.array([0.07, 0, 5e-5, 0, 0, 0]), (200, 1)))
+    p = _bad_stream(tmp_path, stage, pos=np.tile(np.array([0.05, 0, 5e-5, 0, 0, 0]), (200, 1)))
     png = tmp_path / "f.png"
-    r = CliRunner().invoke(cli, ["run", str(p), "--plot", str(png)])
+    r = CliRunner().invoke(cli, ["run", str(p), "--plot", str(png), "--plant", _short_plant(tmp_path)])
     assert r.exit_code == 1 and "travel fault" in r.output, r.output
     assert png.stat().st_size > 5_000
 
@@ -499,12 +518,12 @@ def test_vertical_range_fault_names_the_sensor_not_z(tmp_path, stage):
     at 50 um: the text names that sensor's reading."""
     n = 20_000
     pos = np.tile(np.array(stage.home.pose), (n, 1))
-    pos[:, 3] = np.linspace(0.0, 1.5e-3, n)
+    pos[:, 3] = np.linspace(0.0, 0.4e-3, n)
     p = _bad_stream(tmp_path, stage, t=np.arange(n) * stage.sample_period_s, pos=pos, line=np.full(n, 4, np.int32),
                     stmt=np.zeros(n, np.int32), site=np.full(n, -1, np.int32))
-    r = CliRunner().invoke(cli, ["run", str(p)])
+    r = CliRunner().invoke(cli, ["run", str(p), "--plant", _short_plant(tmp_path)])
     assert r.exit_code == 1, r.output
-    assert "vertical_range fault, the vertical sensor at motor" in r.output and "reads 100.0" in r.output
+    assert "vertical_range fault, the vertical sensor at motor" in r.output and "reads 60.0" in r.output
 
 
 def test_settle_option_must_be_finite(tmp_path):
@@ -551,20 +570,21 @@ def test_stream_without_lines_says_so_in_faults(tmp_path, stage):
     T = stage.sample_period_s
     n = int(4.0 / T)
     pos = np.tile(np.array(stage.home.pose), (n, 1))
-    pos[:, 0] = np.minimum(np.arange(n) * T * 0.02, 0.07)
+    pos[:, 0] = np.minimum(np.arange(n) * T * 0.02, 0.05)
     p = tmp_path / "noline.npz"
     np.savez(p, t=np.arange(n) * T, pos=pos)
-    r = CliRunner().invoke(cli, ["run", str(p)])
+    r = CliRunner().invoke(cli, ["run", str(p), "--plant", _short_plant(tmp_path)])
     assert r.exit_code == 1 and "no source line: travel fault" in r.output and "line -1" not in r.output, r.output
 
 
 def test_a_run_stopped_before_its_first_sample_has_no_power_figures(tmp_path, stage):
-    p = _bad_stream(tmp_path, stage, pos=np.tile(np.array([0.07, 0, 5e-5, 0, 0, 0]), (200, 1)))
-    r = CliRunner().invoke(cli, ["run", str(p), "--json"])
+    p = _bad_stream(tmp_path, stage, pos=np.tile(np.array([0.05, 0, 5e-5, 0, 0, 0]), (200, 1)))
+    plant = ["--plant", _short_plant(tmp_path)]
+    r = CliRunner().invoke(cli, ["run", str(p), "--json", *plant])
     power = json.loads(r.stdout)["power"]
     assert r.exit_code == 1 and power["mean_W"] is None and power["w_per_n"] is None
     assert power["per_motor"]["A"]["mean_W"] is None and power["max_phase_A"] == 1.26
-    assert "none: the run stopped before its first sample" in CliRunner().invoke(cli, ["run", str(p)]).output
+    assert "none: the run stopped before its first sample" in CliRunner().invoke(cli, ["run", str(p), *plant]).output
 
 
 def test_run_program_is_the_run_command(tmp_path):
