@@ -83,7 +83,15 @@ def load(source: str | Path, stage) -> Program:
     from maglevctl.pipeline import build, load_stream
 
     if str(source).lower().endswith(".npz"):
-        return Program(str(source), None, load_stream(source, stage))
+        from maglevctl.check.limits import check_setpoints
+
+        sp = load_stream(source, stage)
+        checked = check_setpoints(sp, stage)  # every limit of the stage it runs on, at every sample
+        if not checked.ok:
+            err = DiagnosticError(list(checked.diagnostics))
+            err.sources = {}  # type: ignore[attr-defined]
+            raise err
+        return Program(str(source), None, sp)
     b = build(source, stage)
     if not b.check.ok:
         err = DiagnosticError(list(b.check.diagnostics))

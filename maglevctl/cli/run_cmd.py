@@ -45,7 +45,7 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
 
     The program is compiled and checked first; on any violation nothing runs and the
     diagnostics of `maglevctl check` are printed. A stream written by `maglevctl compile`
-    runs directly. The stage starts levitated at rest at the stream's first pose (the home
+    runs once it passes every limit check of the stage it runs on. The stage starts levitated at rest at the stream's first pose (the home
     pose for a program). Tracking error is the actual (true) pose minus the setpoint.
 
     Long programs run in 50,000-sample chunks (10 s of stage time), so memory stays bounded:
