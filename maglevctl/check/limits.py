@@ -28,14 +28,12 @@ import math
 
 import numpy as np
 
-from maglevctl.check.points import extra_times
+from maglevctl.check.points import REL_TOL, extra_time_blocks
 from maglevctl.check.report import AxisPeaks, CheckReport
 from maglevctl.diagnostics import Diagnostic
 from maglevctl.plan.trajectory import Trajectory
 from maglevctl.stage.description import AXES
 from maglevctl.units import ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, JERK, LENGTH, SPEED, apart, fmt, fmt_length
-
-REL_TOL = 1e-9
 
 PHASES = tuple(f"{m}_{p}" for m in "ABC" for p in "abc")
 _LINEAR = (0, 1, 2)
@@ -204,6 +202,10 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
     """Check one block of points; returns its peaks."""
     from maglevctl.stage.geometry import vertical_readings
 
+    finite = np.isfinite(pos).all(1) & np.isfinite(vel).all(1) & np.isfinite(acc).all(1) & np.isfinite(jerk).all(1)
+    if not finite.all():  # a NaN compares false with every limit: it must not pass as "ok"
+        col.report(seg, ~finite, np.zeros(finite.shape[0]), "finite",
+                   lambda v: "the planned trajectory is not finite here (NaN or infinite pose or rates)")
     for i, name in enumerate(AXES):
         what = {"x": "x travel", "y": "y travel", "z": "z height"}.get(name, f"{name} angle")
         _range_check(col, seg, pos[:, i], L.lo[i], L.hi[i], what, lambda v, digits=None, i=i: _fmt_value(i, v, 0, digits), ordered)
@@ -271,11 +273,11 @@ def check_trajectory(traj: Trajectory, stage, setpoints=None) -> CheckReport:
         c = sp.chunk(a, a + CHUNK_SAMPLES)
         seg = traj.segment_index(c.t) if S else np.zeros(len(c), dtype=np.int64)
         blocks.append(_check_block(col, L, stage, seg, c.pos, c.vel, c.acc, c.jerk, ordered=True))
-    te = extra_times(traj, L.arc)
-    if te.shape[0]:
-        seg_e = traj.segment_index(te)
-        pe, ve, ae, je = traj.evaluate(te)
-        blocks.append(_check_block(col, L, stage, seg_e, pe, ve, ae, je, ordered=False))
+    for te in extra_time_blocks(traj, L.arc, CHUNK_SAMPLES):
+        if te.shape[0]:
+            seg_e = traj.segment_index(te)
+            pe, ve, ae, je = traj.evaluate(te)
+            blocks.append(_check_block(col, L, stage, seg_e, pe, ve, ae, je, ordered=False))
 
     def comb(key, fn):
         return fn(np.vstack([b[key] for b in blocks if b[key] is not None]), axis=0)

@@ -10,8 +10,13 @@
   ||j_xy|| <= r (|th'''| + th'^3 + 3 th' |th''|) from the profile's exact peaks.  When every
   bound is inside its limit nothing between samples can break one; otherwise the arc is
   evaluated on a grid ``OVERSAMPLE`` times finer than the sample period, and that decides.
-* Wave (sine): evaluated on the ``OVERSAMPLE`` grid.
+* Wave (sine): bounds from the envelope (:func:`wave_within_bounds`); when one is not inside
+  its limit, the two envelope ramps are evaluated on the ``OVERSAMPLE`` grid and the steady
+  middle, exactly A sin(w t), at its extrema w t = k pi/2.
 * Hold: constant, nothing between samples.
+
+The points come in blocks of at most about ``block`` (:func:`extra_time_blocks`), so a long
+arc or wave costs time in proportion to its length and the memory of one block.
 
 The phase currents are checked at the same points (for a line move they include the
 acceleration extrema; the commutation angle between samples is not searched).
@@ -19,6 +24,7 @@ acceleration extrema; the commutation angle between samples is not searched).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -26,6 +32,10 @@ import numpy as np
 from maglevctl.plan.trajectory import Arc, Line, Trajectory, Wave
 
 OVERSAMPLE = 8
+REL_TOL = 1e-9
+"""Relative slack of every limit (check.limits): a value passes its limit by at most this much
+of the limit's magnitude (of the range's width for a bound at zero)."""
+BLOCK = 250_000
 
 
 def _profile_times(prof) -> list[np.ndarray]:
@@ -62,32 +72,116 @@ def arc_within_bounds(seg: Arc, lims) -> bool:
     v_xy = r * w
     a_xy = r * math.sqrt(w1 * w1 + w**4)
     j_xy = r * (w2 + w**3 + 3 * w * w1)
-    ok = (xmin >= lo[0] and xmax <= hi[0] and ymin >= lo[1] and ymax <= hi[1]
-          and v_xy <= planar and v_xy <= min(vel[0], vel[1])
-          and a_xy <= min(acc[0], acc[1]) and j_xy <= min(jerk[0], jerk[1]))
+    ok = (_inside(xmin, xmax, lo[0], hi[0]) and _inside(ymin, ymax, lo[1], hi[1])
+          and _below(v_xy, planar) and _below(v_xy, min(vel[0], vel[1]))
+          and _below(a_xy, min(acc[0], acc[1])) and _below(j_xy, min(jerk[0], jerk[1])))
     return bool(ok)
 
 
-def extra_times(traj: Trajectory, seg_limits=None) -> np.ndarray:
-    """(M,) absolute times (s) between samples where the trajectory's extrema may lie.
+def _inside(vmin: float, vmax: float, lo: float, hi: float) -> bool:
+    """Within [lo, hi] as the checker's tolerance reads it (a circle touching the travel's edge
+    passes at the samples, so it is not oversampled for a round-off)."""
+    tol = REL_TOL * max(abs(lo), abs(hi), hi - lo)
+    return vmin >= lo - tol and vmax <= hi + tol
+
+
+def _below(v: float, limit: float) -> bool:
+    return v <= limit * (1 + REL_TOL)
+
+
+@functools.cache
+def _smoothstep_peaks() -> tuple[float, ...]:
+    """Peaks over [0, 1] of |E| and of its first three derivatives, E the envelope's order-7
+    smoothstep (plan.trajectory._smoothstep7), at the roots of the next derivative or the ends."""
+    E = np.polynomial.Polynomial([0, 0, 0, 0, 35, -84, 70, -20])
+    out = []
+    for k in range(4):
+        d = E.deriv(k) if k else E
+        xs = [0.0, 1.0] + [float(x.real) for x in d.deriv().roots() if abs(x.imag) < 1e-9 and 0 <= x.real <= 1]
+        out.append(max(abs(float(d(x))) for x in xs) * (1 + 1e-12))  # round up the roots' round-off
+    return tuple(out)
+
+
+def wave_within_bounds(seg: Wave, lims) -> bool:
+    """True when bounds of ``seg``'s pose, |velocity|, |acceleration| and |jerk| are all inside
+    ``lims`` (as for :func:`arc_within_bounds`).
+
+    q = base + A [e sin(w t) + sin(w T) h]: only one of the envelope's ramps moves at a time,
+    so |e^(k)| and |h^(k)| / |sin(w T)| are at most E_k / R^k (E_k the smoothstep's peaks, R
+    the ramp), and |q^(n)| / A <= sum_k C(n, k) E_k w^(n - k) / R^k + |sin(w T)| E_n / R^n.
+    A wave on z, theta or psi moves the vertical sensors: it is never passed on bounds.
+    """
+    lo, hi, vel, acc, jerk, planar = lims
+    i, A, w, R = seg.axis, abs(seg.amplitude), seg.omega, seg.ramp_s
+    if i in (2, 3, 4):
+        return False
+    E = _smoothstep_peaks()
+    q = abs(math.sin(w * seg.wave_s))
+
+    def peak(n: int) -> float:
+        return A * (sum(math.comb(n, k) * E[k] / R**k * w ** (n - k) for k in range(n + 1)) + q * E[n] / R**n)
+
+    x0 = seg.base[i]
+    ok = (_inside(x0 - peak(0), x0 + peak(0), lo[i], hi[i]) and _below(peak(1), vel[i])
+          and (i > 1 or _below(peak(1), planar)) and _below(peak(2), acc[i]) and _below(peak(3), jerk[i]))
+    return bool(ok)
+
+
+def _fine_grid(t0: float, c0: int, c1: int, T: float, block: int):
+    """Blocks of the OVERSAMPLE grid strictly between the samples of cycles c0 .. c1 (absolute s)."""
+    step = max(1, block // OVERSAMPLE)
+    for a in range(c0, c1, step):
+        k = np.arange(a * OVERSAMPLE, min(a + step, c1) * OVERSAMPLE)
+        yield t0 + k[k % OVERSAMPLE != 0] * (T / OVERSAMPLE)
+
+
+def _wave_times(seg: Wave, t0: float, n: int, T: float, block: int):
+    """The ramps on the fine grid and the steady middle's extrema, in blocks."""
+    R, w = seg.ramp_s, seg.omega
+    up, down = min(n, math.ceil(R / T)), max(0, math.floor((seg.wave_s - R) / T))
+    if down <= up:  # no steady middle (under two cycles): all of it on the fine grid
+        yield from _fine_grid(t0, 0, n, T, block)
+        return
+    yield from _fine_grid(t0, 0, up, T, block)
+    yield from _fine_grid(t0, down, n, T, block)
+    # R .. T - R is exactly A sin(w t): its pose and rates peak where w t is a multiple of pi/2
+    quarter = 0.5 * math.pi / w
+    k0, k1 = math.ceil(R / quarter), math.floor((seg.wave_s - R) / quarter)
+    for a in range(k0, k1 + 1, block):
+        yield t0 + np.arange(a, min(a + block, k1 + 1)) * quarter
+
+
+def extra_time_blocks(traj: Trajectory, seg_limits=None, block: int = BLOCK):
+    """Blocks (arrays of at most about ``block``) of the absolute times (s) between samples
+    where the trajectory's extrema may lie.
 
     ``seg_limits(i)`` gives the limits tuple of :func:`arc_within_bounds` for segment i;
-    without it every arc is oversampled.
+    without it every arc and wave is evaluated on the fine grid.
     """
-    parts: list[np.ndarray] = []
     T = traj.cycle_s
+    small: list[np.ndarray] = []
+    held = 0
     for i, (seg, t0, n) in enumerate(zip(traj.segments, traj.starts_s, traj.cycles)):
-        fine = False
         if isinstance(seg, Line):
-            parts += [t0 + x for x in _profile_times(seg.line.profile)]
+            part = [t0 + x for x in _profile_times(seg.line.profile)]
         elif isinstance(seg, Arc):
-            parts += [t0 + x for x in _profile_times(seg.profile)]
-            fine = seg_limits is None or not arc_within_bounds(seg, seg_limits(i))
-        elif isinstance(seg, Wave):
-            fine = True
-        if fine:
-            k = np.arange(int(n) * OVERSAMPLE)
-            parts.append(t0 + (k[k % OVERSAMPLE != 0]) * (T / OVERSAMPLE))
-    if not parts:
-        return np.zeros(0)
-    return np.concatenate(parts)
+            part = [t0 + x for x in _profile_times(seg.profile)]
+            if seg_limits is None or not arc_within_bounds(seg, seg_limits(i)):
+                yield from _fine_grid(t0, 0, int(n), T, block)
+        else:
+            part = []
+            if isinstance(seg, Wave) and (seg_limits is None or not wave_within_bounds(seg, seg_limits(i))):
+                yield from _wave_times(seg, t0, int(n), T, block)
+        small += part
+        held += sum(x.shape[0] for x in part)
+        if held >= block:
+            yield np.concatenate(small)
+            small, held = [], 0
+    if small:
+        yield np.concatenate(small)
+
+
+def extra_times(traj: Trajectory, seg_limits=None) -> np.ndarray:
+    """(M,) all of :func:`extra_time_blocks` in one array."""
+    parts = list(extra_time_blocks(traj, seg_limits))
+    return np.concatenate(parts) if parts else np.zeros(0)

@@ -51,7 +51,8 @@ def room_for(cx: Lowering, n_ops: int, what: str) -> bool:
     """Would ``n_ops`` more ops fit under MAX_OPS? If not, say so at the statement."""
     if len(cx.ops) + n_ops > MAX_OPS:
         cx.err("E-too-large", f"{what} would make {_n(n_ops)} ops; the program cap is {MAX_OPS:,}",
-               cx.stmt.span, *((f"the program has {len(cx.ops):,} ops before it",) if cx.ops else ()))
+               cx.stmt.span, *((f"the program has {_n(len(cx.ops))} op{'s' if len(cx.ops) != 1 else ''} before it",)
+                                if cx.ops else ()))
         return False
     return True
 

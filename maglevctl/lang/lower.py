@@ -25,6 +25,7 @@ from maglevctl.lang import ast, exposure, motion, patterns, sites, values, wafer
 from maglevctl.lang.bind import bind
 from maglevctl.lang.caps import MAX_DURATION_S, MAX_OPS, MAX_WORK, count_statement, expand  # noqa: F401 (re-exported)
 from maglevctl.lang.context import Abort, Lowering
+from maglevctl.lang.parser import MAX_DEPTH
 
 STATEMENTS = {
     "let": None, "repeat": None,
@@ -136,6 +137,10 @@ def _let(cx: Lowering, node: ast.Let) -> None:
 
 def _repeat(cx: Lowering, node: ast.Repeat) -> None:
     cx.stmt = None
+    if len(cx.iters) >= MAX_DEPTH:
+        # the parser reported E-nesting where the cap is crossed; the blocks inside are not
+        # lowered, so the walk's recursion stays as shallow as the cap however deep they go
+        return
     n = None
     if node.count is not None:
         n = values.count(cx, ast.Arg("count", node.count, node.count.span), "repeat count", minimum=1)

@@ -55,6 +55,12 @@ NORM_CAP = 1e6
 with unit jerk (it peaks near 1), so they are capped here to keep ruckig's numerics sane."""
 
 
+RUCKIG_MAX_DURATION = 7.0e3
+"""Longest ``minimum_duration`` (normalised units) handed to ruckig: past about 7.6e3 it
+refuses one (its ErrorTrajectoryDuration, -101, which the Python binding cannot even name).
+A longer move is planned time-optimally and then stretched in time to its whole cycles."""
+
+
 class PlanError(ValueError):
     """A move cannot be planned (invalid limits or a ruckig failure); the message says why."""
 
@@ -133,9 +139,14 @@ def _ruckig_profile(V: float, A: float, min_duration: float | None):
     if min_duration is not None:
         inp.minimum_duration = min_duration
     traj = Trajectory(1)
-    res = Ruckig(1).calculate(inp, traj)
-    if res not in (Result.Working, Result.Finished):
-        raise PlanError(f"ruckig could not plan the move ({res.name}; vel {V:.6g}, acc {A:.6g}, jerk 1 normalised)")
+    try:
+        res = Ruckig(1).calculate(inp, traj)
+        name = res.name if res not in (Result.Working, Result.Finished) else None
+    except ValueError as exc:  # a result code the binding's enum lacks (-101, ...)
+        name = f"result {str(exc).split()[0]}"
+    if name is not None:
+        raise PlanError(f"ruckig could not plan the move ({name}; vel {V:.6g}, acc {A:.6g}, jerk 1 normalised"
+                        + (f", duration {min_duration:.6g}" if min_duration is not None else "") + ")")
     prof = traj.profiles[0][0]
     return traj.duration, np.array(prof.t, dtype=float), np.array(prof.j, dtype=float)
 
@@ -177,8 +188,13 @@ def plan_unit(v_u: float, a_u: float, j_u: float, cycle_s: float) -> UnitProfile
             raise PlanError(f"{name} limit of the path parameter must be positive and finite, got {val}")
     tau = j_u ** (-1.0 / 3.0)  # time unit (s) in which the jerk limit is 1
     V, A = v_u * tau, a_u * tau * tau
-    T = _round_cycles(_ruckig_profile(V, A, None)[0] * tau, cycle_s)
-    _, t, j = _ruckig_profile(V, A, T / tau)
+    d0, t, j = _ruckig_profile(V, A, None)
+    T = _round_cycles(d0 * tau, cycle_s)
+    if T / tau <= RUCKIG_MAX_DURATION:
+        _, t, j = _ruckig_profile(V, A, T / tau)
+    else:  # stretched by 1/k: velocity, acceleration and jerk scale by k, k^2, k^3 <= 1
+        k = d0 * tau / T
+        t, j = t / k, j * k**3
     p, v, a = _integrate(t, j)
     scale = 1.0 / p[7]  # ~1 +- 1e-12: makes the profile end on u = 1 exactly
     keep = t > 0.0
