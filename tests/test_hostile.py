@@ -3,8 +3,7 @@ own: within 30 s and 1 GB of address space it ends with its exact exit code, its
 no traceback (issue 14).
 
 The cases run two at a time in the background from the first test on, so the corpus costs
-about half its sum; each test waits for its own case. Until issue 14's other part lands,
-its cases (strict xfails) take most of that: two of them run into the time guard. The guards are generous on purpose:
+about half its sum; each test waits for its own case. The guards are generous on purpose:
 they catch hangs and unbounded memory, not speed.
 """
 
@@ -38,10 +37,7 @@ def corpus(tmp_path_factory):
     gen = tmp_path_factory.mktemp("hostile-gen")
     make.make_all(gen)
     pool = ThreadPoolExecutor(WORKERS)
-    # the other part's cases last: until it lands, some of them run into the time guard, and
-    # they must not slow the others into theirs
-    futures = {c.id: pool.submit(_run, c, gen, tmp_path_factory.mktemp(c.id))
-               for c in sorted(CASES, key=lambda c: c.lowering)}
+    futures = {c.id: pool.submit(_run, c, gen, tmp_path_factory.mktemp(c.id)) for c in CASES}
     yield futures
     pool.shutdown(cancel_futures=True)
 
@@ -53,18 +49,20 @@ def _run(case: Case, gen: Path, tmp: Path):
     args = [a.format(**fields) for a in case.args]
     try:
         r = subprocess.run([sys.executable, "-c", LAUNCH, *args], capture_output=True, timeout=TIME_GUARD_S,
-                           cwd=tmp, env={**os.environ, "PYTHONIOENCODING": "utf-8"})
+                           cwd=tmp, env={**os.environ, "PYTHONIOENCODING": "utf-8", "PYTHONPATH": _path()})
     except subprocess.TimeoutExpired:
         return None, "", f"killed by the {TIME_GUARD_S} s time guard", fields
     return r.returncode, r.stdout.decode("utf-8", "replace"), r.stderr.decode("utf-8", "replace"), fields
 
 
-def _param(c: Case):
-    marks = [pytest.mark.xfail(strict=True, reason="issue 14 lowering part")] if c.lowering else []
-    return pytest.param(c, id=c.id, marks=marks)
+def _path() -> str:
+    """This checkout first on the child's path: it runs in the case's folder, where ``-m
+    maglevctl`` would otherwise import whichever maglevctl is installed."""
+    root = str(Path(__file__).resolve().parent.parent)
+    return os.pathsep.join([root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
 
 
-@pytest.mark.parametrize("case", [_param(c) for c in CASES])
+@pytest.mark.parametrize("case", [pytest.param(c, id=c.id) for c in CASES])
 def test_hostile_input(corpus, case):
     code, out, err, fields = corpus[case.id].result()
     both = out + err

@@ -164,6 +164,11 @@ def _check_combinations(ctx, p) -> None:
         _usage(ctx, f"--list picks what a csv lists; it does not apply to --format {p['fmt']}", "--list")
     if p["list_"] == "marks" and p["marks"] is None:
         _usage(ctx, "--list marks needs --marks", "--list")
+    from maglevctl.grid.fields import range_problem
+
+    bad = range_problem(p["wafer"], None if p["map_path"] else p["offset"], p["wafer_offset"])
+    if bad:
+        _usage(ctx, bad[1], "--" + bad[0].replace("_", "-"))
 
 
 @click.command("grid")
@@ -314,8 +319,12 @@ def _render_or_exit(job, p, stage) -> str:
     from maglevctl.diagnostics import Diagnostic, DiagnosticError
     from maglevctl.lang import MAX_PROGRAM_BYTES, compile_text
 
+    from maglevctl.plan import plan
+
     try:
-        compile_text(text, p["output"] or "<grid>", stage)
+        # lowered, then planned: the sample cap is the planner's, and the lowering's lower
+        # bound of the time (dwells plus moves at full speed) can pass under it (--dwell 73.6s)
+        plan(compile_text(text, p["output"] or "<grid>", stage), stage)
         errors = []
     except DiagnosticError as err:
         errors = [d for d in err.diagnostics if d.severity == "error"]

@@ -60,6 +60,38 @@ class Site:
     dies: int = 1
 
 
+MAX_WAFER_M = 1.0
+"""Largest wafer diameter (1 m; SEMI wafers end at 450 mm): past it the layout's arithmetic
+loses the precision of its sites (a 1e300 m wafer overflowed)."""
+MAX_COORD_M = 1.0
+"""Largest |wafer offset| on the stage (1 m, beyond any wafer stage's travel): at 1e12 m the
+sites came out 10.009766 mm apart, at 1e308 m as infinities."""
+
+
+def range_problem(diameter_m, offset, wafer_offset_m) -> tuple[str, str] | None:
+    """(which, message) for the first of the wafer diameter, the cell offset (dx, dy) and the
+    wafer offset outside its sane range, or None. ``which`` is "wafer", "offset" or
+    "wafer_offset"; the offset must put cell (0, 0) on the wafer (|dx|, |dy| <= D/2)."""
+    if isinstance(diameter_m, (int, float)) and diameter_m > MAX_WAFER_M:
+        return "wafer", f"wafer diameter {_len(diameter_m)} is outside the sane range (0, {_len(MAX_WAFER_M)}]"
+    r = 0.5 * diameter_m if isinstance(diameter_m, (int, float)) and diameter_m > 0 else None
+    if r is not None and not isinstance(offset, str) and offset is not None:
+        for name, v in zip(("dx", "dy"), offset):
+            if not abs(v) <= r:
+                return "offset", (f"offset {name} = {_len(v)} is outside the sane range [{_len(-r)}, {_len(r)}]: "
+                                  "cell (0, 0) must lie on the wafer")
+    for name, v in zip(("dx", "dy"), wafer_offset_m or ()):
+        if not abs(v) <= MAX_COORD_M:
+            return "wafer_offset", (f"wafer offset {name} = {_len(v)} is outside the sane range "
+                                    f"[{_len(-MAX_COORD_M)}, {_len(MAX_COORD_M)}]")
+    return None
+
+
+def _len(v: float) -> str:
+    """A length for a range message: mm up to a metre, then m in g format."""
+    return f"{v * 1e3:g} mm" if abs(v) <= 1.0 else f"{v:g} m"
+
+
 MAX_CELLS = 300_000
 """Cap on the grid cells a layout examines (about a 300 mm wafer with 0.55 mm fields), so memory stays small."""
 MAX_DIES = 2_000_000
@@ -273,6 +305,9 @@ def lay_out_fields(diameter_m: float, field_m=(10e-3, 10e-3), scribe_m: float = 
     checked it. Raises GridError for bad input and when no field is exposed.
     """
     w, h = _field_pair(field_m)
+    bad = range_problem(diameter_m, offset, wafer_offset_m) if _numbers(offset, wafer_offset_m) else None
+    if bad:
+        raise GridError(bad[1])
     if not isinstance(scribe_m, (int, float)) or not math.isfinite(scribe_m) or scribe_m < 0.0:
         raise GridError(f"scribe must be zero or a positive length, got {_mm(scribe_m)}")
     wafer = resolve_wafer(diameter_m, edge_m, flat, notch)
@@ -308,6 +343,13 @@ def lay_out_fields(diameter_m: float, field_m=(10e-3, 10e-3), scribe_m: float = 
         )
     return Fields(wafer, (w, h), float(scribe_m), pitch, off, mode, tried, steps if offset == "auto" else 0,
                   (wox, woy), dies, partial, sites, edge)
+
+
+def _numbers(offset, wafer_offset_m) -> bool:
+    """Are the offsets pairs of numbers (else the checks below report their shape)?"""
+    def pair(v):
+        return isinstance(v, (tuple, list)) and len(v) == 2 and all(isinstance(x, (int, float)) for x in v)
+    return (isinstance(offset, str) or pair(offset)) and pair(wafer_offset_m)
 
 
 def _check_size(diameter_m: float, field_wh, pitch, dies: DieGrid) -> None:

@@ -6,8 +6,7 @@ Placeholders in ``args``: ``{h}`` this folder, ``{gen}`` the files make.py makes
 ``{tmp}`` a folder of the case's own, ``{programs}`` the repository's programs/ (in
 ``message`` too). ``setup(tmp, gen)`` makes what the case needs in its folder (links, copies). ``absent``: strings
 that must appear in neither stdout nor stderr. ``lowering``: a case of issue 14's other
-part (language lowering, planner, grid layout), expected to fail until that part lands:
-it is an xfail(strict=True), so the day it passes the mark must go.
+part (language lowering, planner, grid layout).
 """
 
 from __future__ import annotations
@@ -135,7 +134,7 @@ CASES: list[Case] = [
     Case("plot-suffix", ("run", STEP, "--plot", "{tmp}/x.jpg"), 2, "must end in .png or .svg or .pdf"),
     Case("grid-300mm-0.55mm-plot", ("grid", "--wafer", "300mm", "--field", "0.55mm", "--plot", "{tmp}/w.png"), 0,
          "unreachable"),  # 43 s before the grid part of issue 15
-    # --- issue 14's other part (lowering, planner, grid layout): strict xfails until it lands
+    # --- issue 14's other part: lowering, planner, grid layout
     Case("start-1e300rad", ("check", "{h}/programs/start_1e300.prog"), 1, "error[E-", lowering=True),
     Case("start-1e15rad", ("check", "{h}/programs/start_1e15.prog"), 1, "error[E-", lowering=True),
     Case("star-start-1e17rad", ("check", "{h}/programs/star_1e17.prog"), 1, "error[E-", lowering=True),
@@ -146,9 +145,11 @@ CASES: list[Case] = [
     Case("circle-slow-off-centre", ("check", "{h}/programs/circle_slow.prog"), 0, "ok", lowering=True),
     Case("repeat-200000", ("check", "{h}/programs/repeat_200000.prog"), 0, "ok", lowering=True),
     Case("490-nested-repeats", ("check", "{h}/programs/nested_repeats.prog"), 1, "error[E-nesting]", lowering=True),
-    Case("radius-1nm", ("check", "{h}/programs/radius_1nm.prog"), 1, "error[E-", lowering=True),
+    # a 1 nm circle and a 200 s move at 1e-10 m/s^2 plan (ruckig refused the long minimum
+    # duration with a result its binding cannot name: tests/test_plan_ptp.py)
+    Case("radius-1nm", ("check", "{h}/programs/radius_1nm.prog"), 0, "ok", lowering=True),
     Case("radius-1e-300m", ("check", "{h}/programs/radius_1e-300.prog"), 1, "error[E-", lowering=True),
-    Case("accel-1e-10", ("check", "{h}/programs/accel_1e-10.prog"), 1, "error[E-", lowering=True),
+    Case("accel-1e-10", ("check", "{h}/programs/accel_1e-10.prog"), 0, "ok", lowering=True),
     Case("grid-offset-1e12m", ("grid", "--wafer", "100mm", "--field", "10mm", "--offset", "1e12m,0mm"), 2,
          "--offset", lowering=True),
     Case("grid-offset-1e300m", ("grid", "--wafer", "100mm", "--field", "10mm", "--offset", "1e300m,0mm"), 2,
