@@ -1,6 +1,6 @@
-"""The physics layers import one way: (io, text) <- stage <- physics <- sim (lazy imports inside
-functions count too). io and text are the base every layer may use: reading files with caps,
-escaping what is shown; they import nothing else of the package."""
+"""The physics layers import one way: (io, text, units) <- stage <- physics <- sim (lazy imports inside
+functions count too). io, text and units are the base every layer may use: reading files with caps,
+escaping what is shown, SI formatting; they import nothing else of the package."""
 
 import ast
 from pathlib import Path
@@ -9,7 +9,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "maglevctl"
 
-BASE = {"io", "text"}
+BASE = {"io", "text", "units"}
 
 ALLOWED = {
     "stage": {"stage"} | BASE,

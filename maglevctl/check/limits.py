@@ -1,6 +1,6 @@
 """Check a trajectory against every limit of the stage and of the program's ``limits``.
 
-Quantities, at the points of :func:`maglevctl.check.points.candidate_points` (where each
+Quantities, at the points of :func:`maglevctl.check.points.candidate_blocks` (where each
 segment's extrema lie: a few per line move and dwell, the samples and a finer grid only on
 paths), or, for a stream without its trajectory, at every sample (:func:`check_setpoints`):
 
@@ -31,14 +31,12 @@ import math
 import numpy as np
 
 from maglevctl.check import current
-from maglevctl.check.points import candidate_points, extra_times
+from maglevctl.check.points import REL_TOL, candidate_blocks, extra_time_blocks
 from maglevctl.check.report import AxisPeaks, CheckReport, PeakAt
 from maglevctl.diagnostics import Diagnostic
 from maglevctl.plan.trajectory import Trajectory
 from maglevctl.stage.description import AXES
 from maglevctl.units import ACCEL, ANG_ACCEL, ANG_JERK, ANG_SPEED, ANGLE, JERK, LENGTH, SPEED, apart, fmt, fmt_length
-
-REL_TOL = 1e-9
 
 PHASES = current.PHASES
 _LINEAR = (0, 1, 2)
@@ -159,6 +157,10 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
     """Check one block of points; returns its peaks, each (value, row of the block)."""
     from maglevctl.stage.geometry import vertical_readings
 
+    finite = np.isfinite(pos).all(1) & np.isfinite(vel).all(1) & np.isfinite(acc).all(1) & np.isfinite(jerk).all(1)
+    if not finite.all():  # a NaN compares false with every limit: it must not pass as "ok"
+        col.report(seg, ~finite, np.zeros(finite.shape[0]), "finite",
+                   lambda v: "the planned trajectory is not finite here (NaN or infinite pose or rates)")
     for i, name in enumerate(AXES):
         what = {"x": "x travel", "y": "y travel", "z": "z height"}.get(name, f"{name} angle")
         _range_check(col, seg, pos[:, i], L.lo[i], L.hi[i], what, lambda v, digits=None, i=i: _fmt_value(i, v, 0, digits), ordered)
@@ -264,7 +266,7 @@ def check_trajectory(traj: Trajectory, stage, setpoints=None, dense: bool = Fals
 
     ``dense``: the per-sample check instead (the issue-3 path, kept as the benchmark's peer
     and for the property tests): every 5 kHz sample of ``setpoints`` (sampled if not given),
-    then the between-sample points of ``extra_times``. Both find the same violations; the
+    then the between-sample points of ``extra_time_blocks``. Both find the same violations; the
     analytic one evaluates a few points per line move and dwell. Returns a
     :class:`CheckReport`; its diagnostics hold every violation (``ok`` is False then).
     """
@@ -281,23 +283,17 @@ def check_trajectory(traj: Trajectory, stage, setpoints=None, dense: bool = Fals
             c = sp.chunk(a, a + CHUNK_SAMPLES)
             seg = traj.segment_index(c.t) if S else np.zeros(len(c), dtype=np.int64)
             pk.add(_check_block(col, L, stage, seg, c.pos, c.vel, c.acc, c.jerk, ordered=True), c.t, seg)
-        te = extra_times(traj, lambda i: _arc_limits(L, i))
-        if te.shape[0]:
-            seg_e = traj.segment_index(te)
-            pe, ve, ae, je = traj.evaluate(te)
-            pk.add(_check_block(col, L, stage, seg_e, pe, ve, ae, je, ordered=False), te, seg_e)
+        for te in extra_time_blocks(traj, L.arc, CHUNK_SAMPLES):
+            if te.shape[0]:
+                seg_e = traj.segment_index(te)
+                pe, ve, ae, je = traj.evaluate(te)
+                pk.add(_check_block(col, L, stage, seg_e, pe, ve, ae, je, ordered=False), te, seg_e)
     else:
-        t, seg = candidate_points(traj, lambda i: _arc_limits(L, i))
-        for a in range(0, t.shape[0], CHUNK_SAMPLES):
-            tb, sb = t[a:a + CHUNK_SAMPLES], seg[a:a + CHUNK_SAMPLES]
+        for tb, sb, ordered in candidate_blocks(traj, L.arc, CHUNK_SAMPLES):
             pe, ve, ae, je = traj.evaluate(tb, idx=sb) if traj.segments else traj.evaluate(tb)
-            pk.add(_check_block(col, L, stage, sb, pe, ve, ae, je, ordered=True), tb, sb)
+            pk.add(_check_block(col, L, stage, sb, pe, ve, ae, je, ordered=ordered), tb, sb)
     approach = np.array([getattr(s, "approach", False) for s in traj.segments], dtype=bool)
     return _report(traj.duration_s, n_samples, col, L, pk, stage, _where_of(traj.statements, col._stmt, approach))
-
-
-def _arc_limits(L: _Limits, i: int):
-    return L.lo, L.hi, L.per["vel"][i], L.per["acc"][i], L.per["jerk"][i], L.planar[i]
 
 
 def _report(duration_s, samples, col, L, pk: _Peaks, stage, where) -> CheckReport:
