@@ -43,7 +43,7 @@ def test_restrict_makes_a_lenient_document_strict():
     ["run", "tests/hostile/programs/escapes.prog", "--json"],  # refused
     ["model", "--json", "--linear-only"],
     ["grid", "--wafer", "100mm", "--field", "10mm", "--format", "json"],
-    ["grid", "--wafer", "100mm", "--field", "10mm", "--format", "json", "--wafer-offset", "1e308m,1e308m"],
+    ["grid", "--wafer", "100mm", "--field", "10mm", "--format", "json", "--wafer-offset", "40mm,-30mm"],  # sites off the travel
 ])
 def test_every_command_s_json_parses_strictly(args, monkeypatch):
     monkeypatch.chdir(ROOT)

@@ -32,6 +32,7 @@ from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.plan.sample import Setpoints
 from maglevctl.run.accumulate import Decimator, GroupStats
 from maglevctl.run.overlap import LoopThread, Machine, NoiseFeed, PlanJob, Serial, Step, WaitJob
+from maglevctl.sim.excursions import ExcursionTracker
 from maglevctl.run.result import ErrorStats, FaultReport, MotorPower, Power, RunResult, Standstill, Zoom
 from maglevctl.stage.description import MOTORS, Stage
 
@@ -156,6 +157,8 @@ class _Execution:
         self.stats_iter = GroupStats()  # by statement x iteration; statements and the whole run derive from it
         self.reducer = ChunkReducer(self.N_ITER)  # one compiled pass per chunk for err, key runs, power sums
         self.sites = SiteTracker(self.exposures, self.settle_m, self.T, self.n_sites)
+        # the true pose past the soft range (sim/excursions.py)
+        self.soft = ExcursionTracker(self.stage, len(self.sp.statements))
         self.trace = Decimator(max(1, math.ceil(self.N / trace_points)))
         self.series = Decimator(save_every) if save_every else None
         self.acc_p = {"sum": 0.0, "peak": 0.0, "peak_motor": np.zeros(3),
@@ -244,6 +247,7 @@ class _Execution:
             self.stats_iter.merge(key, int(r.counts[j]), r.sum_e2[j], r.max_e[j], float(r.sum_p[j]),
                                   float(r.max_p[j]))
         self.sites.add(c.site, c.line, ref, err, meas_err, g0, -1 if isinstance(job, WaitJob) else job.a + step.offset)
+        self.soft.add(res.true[:n], c.stmt, g0)
         self._fold_power(res)
         self.trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
         if self.series is not None:
@@ -369,7 +373,7 @@ class _Execution:
             series=series.arrays() if series is not None and series.parts else None,
             zoom=None if zoom is None else Zoom(zoom["emax"], zoom["sample"], zoom["k"], zoom["ref"], zoom["true"]),
             plan_error=self.errors, feedforward_mode=self.ff_mode, commutation=self.commutation,
-            plant=None if self.plant is None else self.plant.source,
+            plant=None if self.plant is None else self.plant.source, excursions=tuple(self.soft.excursions()),
         )
 
 
