@@ -62,6 +62,7 @@ def _path() -> str:
     return os.pathsep.join([root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
 
 
+@pytest.mark.slow  # every case is a fresh interpreter, with a 30 s guard
 @pytest.mark.parametrize("case", [pytest.param(c, id=c.id) for c in CASES])
 def test_hostile_input(corpus, case):
     code, out, err, fields = corpus[case.id].result()
