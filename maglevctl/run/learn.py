@@ -260,24 +260,33 @@ def save(path, signal: Signal, sp) -> None:
 
 def load(path, sp) -> Signal:
     """The learned Signal in ``path`` for the stream ``sp``; ValueError saying why not (another
-    program or stage, a damaged file, wrong shapes, non-finite values)."""
-    import zipfile
-    from pathlib import Path
+    program or stage, a damaged file, wrong shapes, non-finite values). Only the members this
+    stream's Signal has are read, each capped at the size that Signal gives it (a hostile file
+    of huge or extra members is refused or never inflated: npzio.read_npz)."""
+    from maglevctl.npzio import NpzError, read_npz
 
-    # np.load reads what is not a zip as a pickle and refuses it as "pickled data"
-    if Path(path).is_file() and not zipfile.is_zipfile(path):
-        raise ValueError("not an .npz archive (maglevctl run --learn N --save-learned FILE.npz writes one)")
     want = Signal.zeros(sp)
+    header = 4096  # an .npy header and a fingerprint's text are far below this
+    caps = {"fingerprint": header, "plan": want.plan.nbytes + header}
+    caps.update({f"after_{k}": a.nbytes + header for k, a in enumerate(want.after)})
     try:
-        with np.load(path, allow_pickle=False) as z:
-            if "fingerprint" not in z.files or "plan" not in z.files:
-                raise ValueError("not a learned feedforward (maglevctl run --save-learned writes one)")
-            if str(z["fingerprint"]) != fingerprint(sp):
-                raise ValueError("it was learned on another program or stage (the planned poses differ)")
-            plan = np.asarray(z["plan"], dtype=float)
-            after = [np.asarray(z[f"after_{k}"], dtype=float) for k in range(len(want.after))]
-    except (OSError, KeyError, EOFError) as exc:
+        z = read_npz(path, caps)
+    except NpzError as exc:
+        if "not an .npz archive" in str(exc):
+            raise ValueError("not an .npz archive (maglevctl run --learn N --save-learned FILE.npz writes one)") from None
         raise ValueError(f"cannot read it: {exc}") from None
+    if "fingerprint" not in z or "plan" not in z:
+        raise ValueError("not a learned feedforward (maglevctl run --save-learned writes one)")
+    if str(z["fingerprint"]) != fingerprint(sp):
+        raise ValueError("it was learned on another program or stage (the planned poses differ)")
+    missing = [k for k in caps if k not in z]
+    if missing:
+        raise ValueError(f"its shapes are not this stream's (no {missing[0]})")
+    try:
+        plan = np.asarray(z["plan"], dtype=float)
+        after = [np.asarray(z[f"after_{k}"], dtype=float) for k in range(len(want.after))]
+    except (TypeError, ValueError):
+        raise ValueError("it holds values that are not numbers") from None
     got = Signal(plan, after)
     if plan.shape != want.plan.shape or any(a.shape != b.shape for a, b in zip(after, want.after)):
         raise ValueError("its shapes are not this stream's")
