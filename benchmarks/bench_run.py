@@ -90,7 +90,7 @@ def main(argv=None) -> int:
 
     r = execute(stage, b.setpoints)
     mark(f"simulate + reduce ({len(b.setpoints)} samples)")
-    from maglevctl.run.report import to_text
+    from maglevctl.run.text import to_text
 
     to_text(r)
     mark("report")

@@ -42,7 +42,7 @@ class ProgramRun:
 
     def text(self) -> str:
         """The report as ``run`` prints it."""
-        from maglevctl.run.report import to_text
+        from maglevctl.run.text import to_text
 
         return to_text(self.result, self.source, self.stage.source)
 

@@ -137,7 +137,7 @@ def test_the_old_readme_example_and_a_too_short_timeout_exit_1_naming_the_sites(
 def test_wafer_prog_exposes_81_of_81_in_spec_and_feedforward_ends_it_sooner():
     code, fb = run_json(PROGRAMS / "wafer.prog")
     assert code == 0 and fb["ok"]
-    assert fb["verdict"] == "81 of 81 sites exposed in spec"
+    assert fb["verdict"] == "ok: 81 of 81 sites exposed in spec"
     ex = fb["exposure"]
     assert (ex["sites"], ex["exposed"], ex["timed_out"], ex["out_of_spec"]) == (81, 81, 0, 0)
     code, ff = run_json(PROGRAMS / "wafer.prog", "--feedforward")

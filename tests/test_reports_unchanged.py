@@ -34,7 +34,8 @@ def reports(prog: str) -> dict:
     path = str(ROOT / "programs" / prog)
     out = {"check": _json(["check", path, "--json"]), "run": _json(["run", path, "--json", "--seed", "0"])}
     for extra in VARIANTS.get(prog, ()):
-        out["run " + " ".join(extra)] = _json(["run", path, "--json", "--seed", "0", *extra])
+        seed = [] if "--ideal" in extra else ["--seed", "0"]  # an ideal run draws nothing: --seed is refused
+        out["run " + " ".join(extra)] = _json(["run", path, "--json", *seed, *extra])
     return out
 
 

@@ -307,7 +307,8 @@ def test_a_statements_settle_window_times_its_own_sites(tmp_path, stage):
     assert sites[0]["settle_s"] == wide[0]["settle_s"] < wide[2]["settle_s"] + 0.2
     assert sites[2]["settle_s"] > wide[2]["settle_s"]  # 50 nm takes longer than 5 um
     text = CliRunner().invoke(cli, ["run", str(p), "--seed", "1"]).stdout
-    assert "window nm" in text and "unless the program's settle=" in text
+    assert "inside ±50 nm (settle= gives ±1 nm, ±5000 nm)" in text and "window nm" not in text
+    assert "window nm" in CliRunner().invoke(cli, ["run", str(p), "--seed", "1", "--sites"]).stdout
     assert text.splitlines()[0].endswith("2 of 3 sites exposed in spec; 1 timed out, nothing exposed there (sites 1)")
 
 
@@ -564,7 +565,7 @@ def test_a_run_stopped_before_its_first_sample_has_no_power_figures(tmp_path, st
     power = json.loads(r.stdout)["power"]
     assert r.exit_code == 1 and power["mean_W"] is None and power["w_per_n"] is None
     assert power["per_motor"]["A"]["mean_W"] is None and power["max_phase_A"] == 1.26
-    assert "none: the run stopped before its first sample" in CliRunner().invoke(cli, ["run", str(p)]).output
+    assert "Coil power: none, the run stopped before its first sample" in CliRunner().invoke(cli, ["run", str(p)]).output
 
 
 def test_run_program_is_the_run_command(tmp_path):

@@ -44,8 +44,10 @@ class LazyGroup(click.Group):
 
         from maglevctl.cli.signals import Terminated, exit_status
         from maglevctl.io import OutputError
-        from maglevctl.text import escape
+        from maglevctl.text import escape, fit_stream
 
+        for stream in (sys.stdout, sys.stderr):  # µm as um where the terminal cannot show µ
+            fit_stream(stream)
         try:
             return super().invoke(ctx)
         except (KeyboardInterrupt, Terminated) as exc:  # the finally blocks have cleaned up

@@ -14,6 +14,9 @@ from maglevctl.diagnostics import DiagnosticError, render_all
 PLOT_FORMATS = (".png", ".svg", ".pdf")
 """Suffixes a --plot may end in; the plot is written in the format its suffix names."""
 
+JSON_INDENT = 2
+"""Every command's --json is indented by this much."""
+
 _BARE_NUMBER = re.compile(r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?")
 _TRAILING_UNIT = re.compile(r"[A-Za-zµμ]+$")
 
@@ -202,6 +205,35 @@ def fail_with_diagnostics(err: DiagnosticError, sources: dict[str, str] | None =
     n = sum(d.severity == "error" for d in err.diagnostics)
     click.echo(f"{n} error{'s' if n != 1 else ''}", err=True)
     sys.exit(1)
+
+
+def settle_warnings(sp, settle_m: float) -> list:
+    """W-settle warnings for a --settle the user gave: one per statement whose own settle=
+    sets the window of its sites instead (``sp``: the stream, whose exposures and statements
+    say which)."""
+    import math
+
+    from maglevctl.diagnostics import Diagnostic, Span
+    from maglevctl.units import fmt_length
+
+    own: dict[int, list] = {}
+    for e in sp.exposures:
+        if not math.isnan(e.window_xy_m):
+            own.setdefault(e.stmt, []).append(e.window_xy_m)
+    out = []
+    for stmt, windows in sorted(own.items()):
+        st = sp.statements[stmt] if 0 <= stmt < len(sp.statements) else None
+        span = None
+        if st is not None and st.span.line >= 0:
+            at = st.text.find("settle=")
+            span = Span(st.span.file, st.span.line, st.span.col + max(at, 0),
+                        end_col=st.span.col + at + len("settle=") if at >= 0 else None)
+        shown = ", ".join(fmt_length(w) for w in sorted(set(windows)))
+        n = len(windows)
+        out.append(Diagnostic("warning", "W-settle", f"--settle {fmt_length(settle_m)} does not apply to the {n} "
+                              f"site{'s' if n != 1 else ''} of this statement: its settle= ({shown}) sets "
+                              f"{'their' if n != 1 else 'its'} in-position window", span))
+    return out
 
 
 def echo_warnings(diagnostics, sources: dict[str, str] | None = None) -> None:

@@ -5,10 +5,11 @@ from __future__ import annotations
 import sys
 
 import click
+from click.core import ParameterSource
 
 from maglevctl.cli.common import (check_outputs, echo_warnings, fail_with_diagnostics, load_plant_or_exit,
                                   load_stage_or_exit, loop_options, messages_to_stderr, readable_file_or_exit,
-                                  stage_option)
+                                  settle_warnings, stage_option)
 
 
 @click.command("compile")
@@ -34,7 +35,7 @@ def compile(program, output, stage_path, feedforward, commutation, settle_m, pla
     \b
     Examples:
       maglevctl compile programs/circle.prog -o circle.npz
-      maglevctl compile programs/wafer.prog -o wafer.csv --stage heavy.toml
+      maglevctl compile programs/wafer.prog -o wafer.csv --stage examples/heavy.toml
     """
     from maglevctl.diagnostics import DiagnosticError, render_all
     from maglevctl.io import writing
@@ -55,7 +56,8 @@ def compile(program, output, stage_path, feedforward, commutation, settle_m, pla
         n = sum(d.severity == "error" for d in b.check.diagnostics)
         click.echo(f"{n} error{'s' if n != 1 else ''}; nothing written", err=True)
         sys.exit(1)
-    echo_warnings(b.check.diagnostics, b.sources)
+    given = click.get_current_context().get_parameter_source("settle_m") is not ParameterSource.DEFAULT
+    echo_warnings([*b.check.diagnostics, *(settle_warnings(b.stream, settle_m) if given else [])], b.sources)
     check_outputs([("-o", output, None)], inputs=list(b.sources))  # the site files it read, too
     with writing(output):  # the scratch folder's writes too: a full disk is one line, exit 1
         write_stream(b.stream, output)  # block by block: a long program is never whole in memory

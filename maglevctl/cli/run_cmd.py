@@ -8,9 +8,11 @@ from pathlib import Path
 
 import click
 
-from maglevctl.cli.common import (PLOT_FORMATS, check_outputs, echo_warnings, fail_with_diagnostics,
+from click.core import ParameterSource
+
+from maglevctl.cli.common import (JSON_INDENT, PLOT_FORMATS, check_outputs, echo_warnings, fail_with_diagnostics,
                                   load_plant_or_exit, load_stage_or_exit, loop_options, messages_to_stderr,
-                                  readable_file_or_exit, stage_option)
+                                  readable_file_or_exit, settle_warnings, stage_option)
 
 
 MAX_SAVE_EVERY = 20_000_000
@@ -26,6 +28,9 @@ number is a typo (10**23 was saved as a pickled object)."""
 @click.option("--ideal", is_flag=True, help="No sensor noise, no sensor or DAC quantisation.")
 @loop_options
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@click.option("--sites", "show_sites", is_flag=True, help="Add the per-site table to the text report.")
+@click.option("-q", "--quiet", is_flag=True,
+              help="Print the verdict line only (warnings and errors still go to stderr); the exit status is the same.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
               help="Draw XY path, tracking error, coil power and the standstill noise spectrum (.png, .svg or .pdf).")
 @click.option("--save", "save_path", type=click.Path(dir_okay=False), default=None, metavar="RESULT.npz",
@@ -39,8 +44,8 @@ number is a typo (10**23 was saved as a pickled object)."""
               help="Start from (or, without --learn, run with) the feedforward --save-learned wrote.")
 @click.option("--save-learned", "save_learned", type=click.Path(dir_okay=False), default=None, metavar="FILE.npz",
               help="Write the learned feedforward the last trial ran with.")
-def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, plant_path, as_json, plot_path, save_path,
-        save_every, learn_n, learned_path, save_learned):
+def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, plant_path, as_json, show_sites, quiet,
+        plot_path, save_path, save_every, learn_n, learned_path, save_learned):
     """Run PROGRAM on the simulated stage and report tracking error and coil power.
 
     The program is compiled and checked first; on any violation nothing runs and the
@@ -53,19 +58,30 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
     imports (python benchmarks/bench_run.py --hour measures it). --save holds its series
     in memory: decimate it with --save-every for long programs.
 
-    Exit status: 0 ok, 1 program error, limit violation or fault, 2 usage error (also a
-    PROGRAM or STREAM path that is missing, a directory or unreadable).
+    The report leads with its verdict: ok, FAULT (the fault, its time and line) or FAIL
+    (sites that timed out or were exposed out of spec). Then tracking error, coil power, each
+    statement, a summary of the sites (--sites: every site) and the noise at rest.
+
+    --seed with --ideal is a usage error: an ideal run draws nothing at random. --settle is
+    the window of the sites whose statement gives no settle=; a statement's own settle= wins,
+    and a warning (W-settle) says so when --settle was given.
+
+    Exit status: 0 ok, 1 program error, limit violation, fault, or a site that timed out or
+    was exposed out of spec; 2 usage error (also a PROGRAM or STREAM path that is missing, a
+    directory or unreadable).
 
     \b
     Examples:
       maglevctl run programs/wafer.prog
+      maglevctl run programs/wafer.prog --sites
       maglevctl run programs/backforth.prog --feedforward --plot backforth.png
-      maglevctl run circle.npz --json --seed 3
+      maglevctl compile programs/circle.prog -o circle.npz && maglevctl run circle.npz --json --seed 3
     """
     from maglevctl import strictjson
     from maglevctl.diagnostics import DiagnosticError
     from maglevctl.pipeline import build, load_stream
-    from maglevctl.run.report import to_json, to_text
+    from maglevctl.run.report import to_json
+    from maglevctl.run.text import to_text, verdict_line
     from maglevctl.run.runner import execute
     from maglevctl.text import escape
 
@@ -82,6 +98,7 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
                                  param_hint="PROGRAM|STREAM.npz")
     if save_every is not None and save_path is None:
         raise click.BadParameter("only applies with --save", param_hint="--save-every")
+    _refuse_conflicts(seed, ideal, as_json, show_sites, quiet)
     save_every = save_every or 1
     is_stream = source.lower().endswith(".npz")
     readable_file_or_exit(source, "stream" if is_stream else "program")
@@ -94,7 +111,8 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
             from maglevctl.check.report import diagnostic_json
 
             click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
-                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
+                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]},
+                                         indent=JSON_INDENT))
         fail_with_diagnostics(err, sources)
 
     try:
@@ -104,14 +122,16 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
             b = build(source, stage)
             if not b.check.ok:
                 refuse(DiagnosticError(b.check.diagnostics), b.sources)
-            echo_warnings(b.check.diagnostics, b.sources)
             warnings = [d for d in b.check.diagnostics if d.severity == "warning"]
             sp = b.stream
     except DiagnosticError as err:
         refuse(err, getattr(err, "sources", None))
+    if click.get_current_context().get_parameter_source("settle_m") is not ParameterSource.DEFAULT:
+        warnings += settle_warnings(sp, settle_m)
+    echo_warnings(warnings, None if is_stream else b.sources)
 
     # on an interactive terminal, a progress bar once the run has taken a second
-    progress = _progress_bar(len(sp)) if sys.stderr.isatty() else None
+    progress = _progress_bar(len(sp)) if sys.stderr.isatty() and not quiet else None
     t_load = time.perf_counter()
     # one sample first: it loads the compiled loop and reductions (numba's cache, or a compile
     # on the first run after an install), so the speed printed below is the simulation's own
@@ -119,6 +139,8 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
 
     loop = dict(seed=seed, ideal=ideal, feedforward=feedforward, commutation=commutation, settle_m=settle_m, plant=plant)
     learned = _learned_or_exit(learned_path, sp) if learned_path else None
+    if not quiet and not as_json:
+        _say_if_compiling()
     execute(stage, replace(sp.chunk(0, 1), exposures=()), **loop)
     t0 = time.perf_counter()
     load = t0 - t_load
@@ -167,17 +189,39 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
         from maglevctl.check.report import diagnostic_json
 
         out["warnings"] = [diagnostic_json(d) for d in warnings]  # as in check --json
-        click.echo(strictjson.dumps(out, indent=1), err=to_stderr)
+        click.echo(strictjson.dumps(out, indent=JSON_INDENT), err=to_stderr)
+    elif quiet:
+        click.echo(verdict_line(escape(source), out), err=to_stderr)
     else:
         if trials is not None:
             click.echo(learning_text(trials), err=to_stderr)
-        click.echo(to_text(result, escape(source), escape(stage.source)), nl=False, err=to_stderr)
+        click.echo(to_text(result, escape(source), escape(stage.source), sites=show_sites), nl=False, err=to_stderr)
         speed = result.n_run * result.period_s / max(wall, 1e-9)
         click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall"
                    + (f" ({speed:.0f}x real time)" if speed >= 1 else "")
                    + f", after {load:.2f} s loading the compiled loop", err=to_stderr)
     if not out["ok"]:  # a fault, or a site that timed out or was exposed out of spec
         sys.exit(1)
+
+
+def _refuse_conflicts(seed, ideal, as_json, show_sites, quiet) -> None:
+    """Options that cannot all hold are usage errors (exit 2), never dropped without a word."""
+    if ideal and seed is not None:
+        raise click.UsageError("--seed has no effect with --ideal: an ideal run draws no noise; give one or the other")
+    if quiet and (as_json or show_sites):
+        raise click.UsageError(f"--quiet prints the verdict line only; it does not go with "
+                               f"{'--json' if as_json else '--sites'}")
+    if show_sites and as_json:
+        raise click.UsageError("--sites adds the per-site table to the text report; --json always lists the sites")
+
+
+def _say_if_compiling() -> None:
+    """One line before the first run after an install, which compiles the loop for seconds."""
+    from maglevctl.sim.jit import run_loop_is_cold
+
+    if run_loop_is_cold():
+        click.echo("compiling the simulation loop (the first run after an install; numba caches it for the next)...",
+                   err=True)
 
 
 def _learned_or_exit(path, sp):

@@ -4,7 +4,8 @@
     to_json(result) / to_text(result)               # the report
 """
 
-from maglevctl.run.report import to_json, to_text
+from maglevctl.run.report import to_json
+from maglevctl.run.text import to_text
 from maglevctl.run.result import RunResult
 from maglevctl.run.runner import DEFAULT_SETTLE_M, execute
 

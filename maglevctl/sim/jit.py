@@ -1,0 +1,37 @@
+"""Is the compiled loop in numba's cache? The first run after an install (or after the loop's
+source changed) compiles it, which takes seconds; `maglevctl run` says so before it waits.
+
+Numba keeps one index file per cached function (``__pycache__/*.nbi``, or under
+``NUMBA_CACHE_DIR``) and finds no entry when the source file's stamp changed. A function
+whose index holds no entry for its current source will be compiled on its first call.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+RUN_FUNCTIONS = (("maglevctl.sim.kernel", "run"), ("maglevctl.sim.noise", "draw_block"),
+                 ("maglevctl.run.fused", "_reduce"),
+                 ("maglevctl.run.sites", "_site_pass"), ("maglevctl.run.sites", "_finish"))
+"""The compiled entry points a run calls (the inlined helpers compile into them)."""
+
+
+def is_cached(dispatcher) -> bool:
+    """True when numba's cache holds an entry for ``dispatcher``'s current source; False
+    when it will compile (no cache file, a stale one, or caching off)."""
+    cache = getattr(dispatcher, "_cache", None)
+    cache_file = getattr(cache, "_cache_file", None)
+    if cache_file is None:  # a NullCache: caching is off, every process compiles
+        return False
+    try:
+        return bool(cache_file._load_index())  # {} when missing or stamped for another source
+    except Exception:  # numba's private layout changed: say nothing rather than something wrong
+        return True
+
+
+def run_loop_is_cold() -> bool:
+    """True when a run would compile some of its loop before the first sample."""
+    for module, name in RUN_FUNCTIONS:
+        if not is_cached(getattr(importlib.import_module(module), name)):
+            return True
+    return False
