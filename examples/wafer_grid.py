@@ -1,12 +1,13 @@
 """Lay out a 100 mm wafer with 10 x 10 mm fields and compare the exposure orders.
 
 Run:  python examples/wafer_grid.py [OUT_DIR]
-Writes wafer_grid.csv and wafer_grid.prog into OUT_DIR (default: out/ under the current
-folder). The program exposes each site once the stage is in position (expose=, the default
+Writes wafer_grid.csv and wafer_grid.prog into OUT_DIR (default: a new temporary folder,
+whose name it prints, so that nothing lands in the checkout). The program exposes each site once the stage is in position (expose=, the default
 of `maglevctl grid --format prog`); `maglevctl run OUT_DIR/wafer_grid.prog` runs it.
 """
 
 import sys
+import tempfile
 from pathlib import Path
 
 from maglevctl.grid import plan_wafer
@@ -15,7 +16,7 @@ from maglevctl.io import write_text_atomic
 from maglevctl.stage import load_stage
 
 
-def main(out_dir: str = "out") -> None:
+def main(out_dir: str | None = None) -> None:
     stage = load_stage()  # the paper's stage: +-60 mm travel, 24.8 mm/s
     layout = plan_wafer(stage, 100e-3, (10e-3, 10e-3), scribe_m=0.1e-3, edge_m=3e-3,
                         order="fastest", compare=True)
@@ -24,7 +25,7 @@ def main(out_dir: str = "out") -> None:
     for name, t in layout.move_times_s.items():
         print(f"  {name:10s} {t:8.3f} s")
     layout.require_reachable()  # a 100 mm wafer fits the 120 mm travel
-    out = Path(out_dir)
+    out = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="wafer_grid-"))
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "wafer_grid.csv", to_csv(layout))
     write_text_atomic(out / "wafer_grid.prog", to_prog(layout))

@@ -54,6 +54,16 @@ def test_readme_example_program_checks(tmp_path):
     assert r.exit_code == 0, r.output
 
 
+def test_wafer_grid_writes_nothing_where_it_runs_without_a_folder(tmp_path):
+    out = run("wafer_grid.py", cwd=tmp_path)
+    assert list(tmp_path.iterdir()) == []  # the checkout (here: the folder it ran in) stays clean
+    written = Path(out.strip().splitlines()[-1].split(" and ")[-1])
+    assert written.name == "wafer_grid.prog" and written.exists()
+    import shutil
+
+    shutil.rmtree(written.parent)
+
+
 def test_wafer_grid_writes_where_it_is_told(tmp_path):
     out = run("wafer_grid.py", str(tmp_path / "o"), cwd=tmp_path)
     assert "complete fields" in out and (tmp_path / "o" / "wafer_grid.prog").exists()

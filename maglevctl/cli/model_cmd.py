@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from maglevctl.cli.common import (PLOT_FORMATS, check_outputs, load_plant_or_exit, load_stage_or_exit,
+from maglevctl.cli.common import (JSON_INDENT, PLOT_FORMATS, check_outputs, load_plant_or_exit, load_stage_or_exit,
                                   messages_to_stderr, stage_option)
 
 
@@ -59,7 +59,7 @@ def model(as_json, plot_path, linear_only, noisy, stage_path, plant_path):
         plot(rep, plot_path)  # an OSError is one line, exit 1 (maglevctl.io.OutputError)
     to_stderr = messages_to_stderr(plot_path)
     if as_json:
-        click.echo(strictjson.dumps(rep.to_json(), indent=1), err=to_stderr)
+        click.echo(strictjson.dumps(rep.to_json(), indent=JSON_INDENT), err=to_stderr)
     else:
         click.echo(report.format_table(rep), nl=False, err=to_stderr)
         if plot_path is not None:

@@ -10,8 +10,8 @@ from pathlib import Path
 import click
 
 from maglevctl import strictjson
-from maglevctl.cli.common import (check_output_paths, echo_warnings, fail_with_diagnostics, load_plant_or_exit,
-                                  load_stage_or_exit, loop_options, readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (JSON_INDENT, check_output_paths, echo_warnings, fail_with_diagnostics,
+                                  load_plant_or_exit, load_stage_or_exit, loop_options, readable_file_or_exit, stage_option)
 
 PLOT_FORMATS = (".png", ".svg", ".pdf")
 EXECUTORS = ("serial", "processes", "dask")  # maglevctl.sweep.executors.EXECUTORS, without importing it for --help
@@ -117,7 +117,7 @@ def sweep(source, vary, n, seed, stage_path, ideal, feedforward, commutation, se
         with atomic_path(plot_path) as tmp:
             plot_sweep(doc, tmp, fmt=Path(plot_path).suffix.lower()[1:])
     if as_json:
-        click.echo(strictjson.dumps(doc, indent=1))
+        click.echo(strictjson.dumps(doc, indent=JSON_INDENT))
     else:
         from maglevctl.sweep.text import report
 
@@ -142,7 +142,8 @@ def _build_or_exit(source: str, stage, as_json: bool):
             from maglevctl.check.report import diagnostic_json
 
             click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
-                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]}, indent=1))
+                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]},
+                                         indent=JSON_INDENT))
         fail_with_diagnostics(err, getattr(err, "sources", None))
     if b is not None:
         echo_warnings(b.check.diagnostics, b.sources)

@@ -52,6 +52,9 @@ def load_program(path, stage, *, order_sites=None):
     try:
         if path.is_dir():
             raise IsADirectoryError(21, "is a directory")
+        not_program = _not_a_program(path)
+        if not_program:
+            _fail(name, f"'{name}' {not_program}")
         data = read_capped(path, MAX_PROGRAM_BYTES, "program")
         text = data.decode("utf-8").removeprefix("\ufeff")  # a BOM from Windows editors
     except InputTooLarge as exc:
@@ -64,6 +67,26 @@ def load_program(path, stage, *, order_sites=None):
     except OSError as exc:
         _fail(name, f"cannot read program '{name}': {exc.strerror or exc}")
     return compile_text(text, name, stage, base_dir=path.parent, order_sites=order_sites)
+
+
+STREAM_CSV_HEAD = b"t_s,x_m,"
+"""How the .csv that `maglevctl compile` writes begins (plan/export.py)."""
+
+
+def _not_a_program(path: Path) -> str | None:
+    """What ``path`` is when it is a stream `maglevctl compile` wrote (or another zip
+    archive) instead of a program, with what to do about it; None for anything else."""
+    with open(path, "rb") as fh:
+        head = fh.read(len(STREAM_CSV_HEAD))
+    if head.startswith(b"PK\x03\x04"):
+        if path.suffix.lower() != ".npz":
+            return "is a zip archive, not a program (a motion program is a text file)"
+        return (f"is a compiled setpoint stream (.npz), not a program: `maglevctl run {path}` runs it; "
+                "check and compile read the program it was compiled from")
+    if head == STREAM_CSV_HEAD:
+        return ("is a compiled setpoint stream (.csv), not a program: `maglevctl run` runs the .npz form "
+                "(maglevctl compile PROGRAM -o FILE.npz); check and compile read the program it was compiled from")
+    return None
 
 
 def _fail(name: str, message: str, line: int = 1, col: int = 1, code: str = "E-file"):
