@@ -86,7 +86,12 @@ def test_compile_npz_and_csv(tmp_path):
     assert lines[0].split(",") == csv_header() and lines[0].startswith("t_s,x_m,y_m,z_m,theta_rad")
     assert len(lines) == n + 1
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
-    assert np.array_equal(data[:, 1:7], z["pos"]) and np.array_equal(data[:, 25], z["line"])
+    # 10 significant digits (plan/export.py, CSV_DIGITS), t to 0.1 ms exactly, no "-0"
+    assert np.allclose(data[:, 1:25], np.column_stack([z["pos"], z["vel"], z["acc"], z["jerk"]]), rtol=5e-10, atol=0)
+    assert np.array_equal(data[:, 0], np.arange(n) / 5000) and np.array_equal(data[:, 25], z["line"])
+    mantissas = {v.lstrip("-").split("e")[0].replace(".", "").lstrip("0") for line in lines[1:] for v in line.split(",")[1:25]}
+    assert max(map(len, mantissas)) == 10  # not the 17 digits of a float64's repr
+    assert not any(v == "-0" for line in lines[1:] for v in line.split(","))
     assert np.all(data[:, 26] == -1) and np.all(data[:, 27] == 0)  # no sites, no exposures
 
 

@@ -59,7 +59,7 @@ def test_exposure_starts_when_the_measured_error_has_held_inside_the_window(tmp_
     assert a["move_s"] == pytest.approx(b["move_s"], abs=2.01e-4)  # the same move
     assert b["settle_s"] > a["settle_s"] + 0.05
     with np.load(npz) as z:
-        t, ref, meas = z["t"], z["ref"], z["measured"]
+        t, ref, meas = z["t"], z["pos"], z["measured"]
     e = meas - ref
     hold = 10  # 2 ms
     for s in (a, b):
@@ -83,7 +83,7 @@ def test_ma_and_msd_are_the_mean_and_std_of_the_true_error_over_the_exposure(tmp
     code, j = run_json(p, "--seed", "5", "--save", npz)
     assert code == 0, j["verdict"]
     with np.load(npz) as z:
-        err = z["true"] - z["ref"]
+        err = z["true"] - z["pos"]
     for s in j["sites"]:
         k = int(round(s["expose_start_s"] / T))
         n = int(round(s["expose_s"] / T))

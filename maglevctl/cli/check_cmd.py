@@ -34,7 +34,7 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
     Examples:
       maglevctl check programs/wafer.prog
       maglevctl check programs/circle.prog --json
-      maglevctl check my.prog --stage heavy.toml
+      maglevctl check programs/wafer.prog --stage examples/heavy.toml
     """
     from maglevctl import strictjson
     from maglevctl.check.report import diagnostic_json

@@ -17,7 +17,8 @@ from maglevctl.cli.common import (JSON_INDENT, PLOT_FORMATS, check_outputs, load
               metavar="FILE.png", help="Also draw Bode plots of the loops and the step responses (.png, .svg or .pdf).")
 @click.option("--linear-only", is_flag=True,
               help="Skip the nonlinear step simulations; step figures come from the linear 5 kHz loop.")
-@click.option("--noisy", is_flag=True, help="Also run the steps with noise on (the stage's seed).")
+@click.option("--noisy", is_flag=True, help="Also run the nonlinear steps with noise on (the stage's seed): "
+              "'noise on' rows in the table, a 'noisy' block per step in --json, the measured trace in --plot.")
 @stage_option
 @click.option("--plant", "plant_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.toml",
               help="A true plant apart from the stage (keys on top of --stage): the margins of the stage's "
@@ -28,15 +29,16 @@ def model(as_json, plot_path, linear_only, noisy, stage_path, plant_path):
     Constants (force constant, force quantum), hover forces, phase currents, coil power
     and W/N, the six loops (phase margin, crossover, dominant closed-loop poles) for the
     continuous design and for the loop as implemented at 5 kHz (ZOH plant, computation
-    delay), the discrete root mapping, and the paper's step responses (5 um in x, 20 um in
-    y, 10 um in z from 1.5 um) on the full nonlinear model, with the linear loop beside.
+    delay), the discrete root mapping, and the paper's step responses (5 µm in x, 20 µm in
+    y, 10 µm in z from 1.5 µm) on the full nonlinear model, with the linear loop beside.
 
     \b
     Examples:
       maglevctl model
       maglevctl model --json > model.json
       maglevctl model --plot loops.png
-      maglevctl model --stage heavy.toml --json
+      maglevctl model --noisy
+      maglevctl model --stage examples/heavy.toml --json
       maglevctl model --plant examples/heavy.toml --linear-only
     """
     from maglevctl import strictjson
@@ -45,6 +47,8 @@ def model(as_json, plot_path, linear_only, noisy, stage_path, plant_path):
     from maglevctl.text import escape
 
     # before the model is computed: a folder that cannot be written is a usage error at once
+    if noisy and linear_only:
+        raise click.UsageError("--noisy runs the nonlinear steps with noise on; it does not go with --linear-only")
     check_outputs([("--plot", plot_path, PLOT_FORMATS)], inputs=(stage_path,))
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)

@@ -34,7 +34,8 @@ number is a typo (10**23 was saved as a pickled object)."""
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
               help="Draw XY path, tracking error, coil power and the standstill noise spectrum (.png, .svg or .pdf).")
 @click.option("--save", "save_path", type=click.Path(dir_okay=False), default=None, metavar="RESULT.npz",
-              help="Write the time series (setpoint, measured, true, control, phase currents, power).")
+              help="Write the time series: t, pos (the setpoint, named as in a compiled stream), measured, true, "
+                   "control, phase_currents, power, line (N rows; poses N x 6 in SI).")
 @click.option("--save-every", type=click.IntRange(1, MAX_SAVE_EVERY), default=None,
               help=f"Keep every N-th sample in --save (default 1: all; 1 to {MAX_SAVE_EVERY:,}).")
 @click.option("--learn", "learn_n", type=click.IntRange(1, 20), default=None, metavar="N",

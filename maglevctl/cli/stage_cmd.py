@@ -18,7 +18,7 @@ def stage(stage_path):
     \b
     Examples:
       maglevctl stage
-      maglevctl stage --stage heavy.toml > effective.toml
+      maglevctl stage --stage examples/heavy.toml > effective.toml
     """
     from maglevctl.stage import to_toml
 

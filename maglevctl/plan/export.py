@@ -6,7 +6,8 @@
   stmt index, plain unicode arrays, so `maglevctl run` reports a stream by statement), and
   the exposure table (plan/exposure.py: where each site waits for in-position and exposes).
 * ``.csv``: header ``t_s, x_m, y_m, z_m, theta_rad, psi_rad, phi_rad, vx_mps, ...,
-  jphi_radps3, line, site, exposure``, then one row per sample (17 significant digits).
+  jphi_radps3, line, site, exposure``, then one row per sample: t to 0.1 ms (exact at 5 kHz),
+  the rest to CSV_DIGITS significant digits. The .npz keeps the float64 values themselves.
   ``site`` is the exposure site index (-1 none); ``exposure`` is 1 on the samples of an
   ``expose=`` exposure (the stage waits for in-position before the first of them, for as
   long as it takes: the plan has no samples for that wait), 2 on those of a fixed ``dwell=``
@@ -26,12 +27,38 @@ from maglevctl.stage.description import AXES
 _LIN = ("x", "y", "z")
 
 
+CSV_DIGITS = 10
+"""Significant digits of the CSV's poses and derivatives: under 10 pm on a position within the
+±60 mm travel, a sixtieth of the interferometer's 0.6 nm resolution; the 17 digits of a
+float64's repr only made the file larger and slower to write (docs/planner.md, "Trajectory
+and sampling")."""
+
+
 def csv_header() -> list[str]:
     cols = ["t_s"]
     for prefix, unit_l, unit_a in (("", "m", "rad"), ("v", "mps", "radps"), ("a", "mps2", "radps2"),
                                    ("j", "mps3", "radps3")):
         cols += [f"{prefix}{a}_{unit_l if a in _LIN else unit_a}" for a in AXES]
     return cols + ["line", "site", "exposure"]
+
+
+CSV_FORMATS = ("%.4f", *[f"%.{CSV_DIGITS}g"] * 24, "%d", "%d", "%d")
+"""printf formats of the CSV's columns, in csv_header() order."""
+
+
+def csv_rows(block: np.ndarray) -> str:
+    """(n, 28) float columns in csv_header() order as n CSV lines.
+
+    Formatted column by column, each distinct value once: a stream repeats most of its values
+    (z and the angles hold still, a dwell holds the pose), and printf per value is the cost.
+    Adding 0.0 turns -0.0 into 0.
+    """
+    block = block + 0.0
+    cols = []
+    for j, fmt in enumerate(CSV_FORMATS):
+        values, where = np.unique(block[:, j], return_inverse=True)
+        cols.append(np.array([fmt % v for v in values.tolist()], dtype=object)[where.ravel()].tolist())
+    return "".join(f"{line}\n" for line in map(",".join, zip(*cols)))
 
 
 def statement_table(statements) -> dict[str, np.ndarray]:
@@ -110,11 +137,10 @@ def write_stream(sp, path) -> None:
         with atomic_path(path) as tmp:
             with open(tmp, "w", encoding="utf-8", newline="") as fh:
                 fh.write(",".join(csv_header()) + "\n")
-                fmt = ",".join(["%.17g"] * 25) + ",%d,%d,%d"
                 for a in range(0, N, BLOCK):
                     c = sp.chunk(a, a + BLOCK)
                     full = np.column_stack([c.t, c.pos, c.vel, c.acc, c.jerk, c.line.astype(np.float64),
                                             c.site.astype(np.float64), _exposure_column(sp.exposures, a, len(c))])
-                    np.savetxt(fh, full, fmt=fmt)
+                    fh.write(csv_rows(full))
         return
     raise ValueError(f"unknown stream format '{path.suffix}' (use .npz or .csv)")

@@ -272,7 +272,7 @@ def _step_figures(r: ModelReport) -> list[Figure]:
         if run.error and run.nonlinear is None:
             kind = "linear (no nonlinear run: see notes)"
         src = "paper §5.2, " + run.experiment.figure
-        tag = f"{a} {run.experiment.size_m * 1e6:g} um step"
+        tag = f"{a} {run.experiment.size_m * 1e6:g} µm step"
         F.append(Figure(f"steps.{a}.rise_s", "steps", f"{tag}: rise 10-90 %", "s", ref.STEP_RISE_MAX_S, m.rise_s,
                         relation="<", note=kind, source=src))
         F.append(Figure(f"steps.{a}.overshoot_pct", "steps", f"{tag}: overshoot", "%", ref.STEP_OVERSHOOT_PCT,
@@ -291,6 +291,15 @@ def _step_figures(r: ModelReport) -> list[Figure]:
                             source=src))
             F.append(Figure(f"steps.{a}.linear.settling_s", "steps", f"{tag}: settling, linear loop", "s",
                             ref.STEP_SETTLING_S, lm.settling_s, relation="~", note="linear discrete loop",
+                            source=src))
+        if run.noisy is not None:  # model --noisy
+            nm, note = run.noisy.metrics, f"nonlinear, noise on (seed {r.stage.noise.seed}), measured position"
+            F.append(Figure(f"steps.{a}.noisy.rise_s", "steps", f"{tag}: rise, noise on", "s", ref.STEP_RISE_MAX_S,
+                            nm.rise_s, relation="<", note=note, source=src))
+            F.append(Figure(f"steps.{a}.noisy.overshoot_pct", "steps", f"{tag}: overshoot, noise on", "%",
+                            ref.STEP_OVERSHOOT_PCT, nm.overshoot_pct, relation="~", note=note, source=src))
+            F.append(Figure(f"steps.{a}.noisy.settling_s", "steps", f"{tag}: settling, noise on", "s",
+                            ref.STEP_SETTLING_S, nm.settling_s, relation="~", note=f"{note}; band {nm.band}",
                             source=src))
     return F
 
@@ -479,6 +488,9 @@ def _footnotes(r: ModelReport) -> list[str]:
     if "nonlinear" in kinds:
         notes.append("Steps: full nonlinear 6-DOF simulation, ideal sensors; metrics on the true position. "
                      "'linear' rows: the single-axis discrete loop alone.")
+    if any(run.noisy is not None for run in runs):
+        notes.append("'noise on' rows (--noisy): the same nonlinear step with sensor noise, the force disturbance "
+                     f"and quantisation (seed {s.noise.seed}); metrics on the measured position.")
     errs = {run.error for run in runs if run.error}
     notes.extend(f"Steps: {e}" for e in sorted(errs))
     return notes

@@ -220,7 +220,7 @@ def execute(
         acc_p["cur_sat"] += int(res.current_saturations)
         trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
         if series is not None:
-            series.add(t=t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
+            series.add(t=t, pos=c.pos, measured=res.measured[:n], true=res.true[:n],  # pos: as compile names it
                        control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
         best_still, run_still = _track_standstill(best_still, run_still, g0, moving, meas_err, c, T, err)
         zoom = _track_zoom(zoom, g0, r.planar_max, r.planar_at, c.pos, res.true[:n])
