@@ -307,8 +307,7 @@ def test_a_statements_settle_window_times_its_own_sites(tmp_path, stage):
     assert sites[0]["settle_s"] == wide[0]["settle_s"] < wide[2]["settle_s"] + 0.2
     assert sites[2]["settle_s"] > wide[2]["settle_s"]  # 50 nm takes longer than 5 um
     text = CliRunner().invoke(cli, ["run", str(p), "--seed", "1"]).stdout
-    assert "inside ±50 nm (settle= gives ±1 nm, ±5000 nm)" in text and "window nm" not in text
-    assert "window nm" in CliRunner().invoke(cli, ["run", str(p), "--seed", "1", "--sites"]).stdout
+    assert "inside ±50 nm (settle= of line 1: ±5000 nm; line 2: ±1 nm)" in text
     assert text.splitlines()[0].endswith("2 of 3 sites exposed in spec; 1 timed out, nothing exposed there (sites 1)")
 
 

@@ -158,15 +158,19 @@ def _statement_lines(statements: list[dict]) -> list[str]:
 
 
 def _window_text(r: RunResult) -> str:
-    """'±50 nm', or '±50 nm (settle= gives ±1 nm, ±200 nm)' when statements give their own."""
-    own = sorted({s.window_m for s in r.sites if s.mode and s.window_m != r.settle_window_m})
-    shown = ", ".join(f"±{w * 1e9:.0f} nm" for w in own[:3]) + (", ..." if len(own) > 3 else "")
+    """'±50 nm', or '±50 nm (settle= of line 2: ±1 nm; line 3: ±200 nm)' where statements give their own."""
+    own = {}
+    for s in r.sites:
+        if s.mode and s.window_m != r.settle_window_m:
+            own.setdefault(s.line, s.window_m)
     base = f"±{r.settle_window_m * 1e9:.0f} nm"
     if not own:
         return base
+    shown = "; ".join(f"line {line}: ±{w * 1e9:.0f} nm" for line, w in list(own.items())[:3])
+    more = "; ..." if len(own) > 3 else ""
     if all(s.window_m != r.settle_window_m for s in r.sites if s.mode):
-        return f"{shown} (the program's settle=)"
-    return f"{base} (settle= gives {shown})"
+        return f"the program's settle= ({shown}{more})"
+    return f"{base} (settle= of {shown}{more})"
 
 
 def _site_summary_lines(r: RunResult, j: dict) -> list[str]:
@@ -219,22 +223,21 @@ def _fig(v: float, axis: int) -> str:
 
 _SITE_HEADS = ("site", "x mm", "y mm", "move ms", "settle ms", "expose ms", "MA x nm", "MA y nm", "MSD x nm",
                "MSD y nm", "MA z nm", "MSD z nm")
-_SITE_WIDTHS = (6, 10, 10, 9, 10, 10, 9, 9, 9, 9, 9, 9)
+_SITE_WIDTHS = (6, 9, 9, 9, 10, 10, 9, 9, 9, 9, 9, 9)
 
 
 def site_table_lines(r: RunResult) -> list[str]:
-    """One row per site (run --sites): where, how long, MA and MSD of the exposure, status."""
-    own = any(s.window_m != r.settle_window_m for s in r.sites if s.mode)  # some statement gives settle=
-    heads = _cells(_SITE_HEADS, _SITE_WIDTHS, [""] * 12) + f"  {'status':<11}" + (f"  {'window nm':>9}" if own else "")
-    L = ["Sites, one by one (MA, MSD: mean and standard deviation of the true error over the exposure)", heads]
+    """One row per site (run --sites): where, how long, MA and MSD of the exposure, status.
+    The in-position window is the summary's (per statement, not per site)."""
+    L = ["Sites, one by one (MA, MSD: mean and standard deviation of the true error over the exposure)",
+         _cells(_SITE_HEADS, _SITE_WIDTHS, [""] * 12) + "  status"]
     for s in r.sites:
         st = "-" if s.settle_s is None else s.settle_s * 1e3
         figs = ["-"] * 6 if s.ma is None else [s.ma[0] * 1e9, s.ma[1] * 1e9, s.msd[0] * 1e9, s.msd[1] * 1e9,
                                                s.ma[2] * 1e9, s.msd[2] * 1e9]
         row = _cells([str(s.index), s.x_m * 1e3, s.y_m * 1e3, s.move_s * 1e3, st, s.expose_s * 1e3, *figs],
                      _SITE_WIDTHS, ("", ".3f", ".3f", ".1f", ".1f", ".1f", *[".2f"] * 6))
-        win = f"{s.window_m * 1e9:>9.0f}" if own and s.mode else ""
-        L.append(f"{row}  {s.status:<11}{'  ' + win if win else ''}")
+        L.append(f"{row}  {s.status}")
     return L
 
 
