@@ -23,7 +23,7 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
     title = title or "maglevctl run"
     if r.faults:  # a run that stopped must not look like a finished one
         f = r.faults[0].as_dict()
-        title += (f"\nSTOPPED by a {f['what']} fault ({f['axis'] or 'motor ' + str(f['motor'])}) "
+        title += (f"\nFAULT: a {f['what']} fault ({f['axis'] or 'motor ' + str(f['motor'])}) stopped the run "
                   f"at t = {f['t_s']:.4f} s, {where_line(f['line'], 'line')}")
     if not tr or not len(tr["t"]):  # it stopped before the first sample was kept
         fig, ax = plt.subplots(figsize=(8, 3), constrained_layout=True)
@@ -73,7 +73,7 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
     _mark_fault(ax, r)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("coil power (W)")
-    ax.set_title(f"Coil power ({r.power.w_per_n:.3f} W/N)")
+    ax.set_title(f"Coil power ({r.power.w_per_n:.4f} W/N)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
 
@@ -86,13 +86,13 @@ def plot_run(r: RunResult, path, title: str = "", fmt: str = "png") -> None:
         ax.set_xlim(0, 0.5 / r.period_s / 2)
         ax.set_xlabel("frequency (Hz)")
         ax.set_ylabel("amplitude spectrum, Hann window (nm)")
-        ax.set_title(f"Measured error at rest, {len(e) * r.period_s:.2f} s {where_line(r.standstill.line)},"
+        ax.set_title(f"Measured error at rest, {len(e) * r.period_s:.3f} s {where_line(r.standstill.line)},"
                      " second half, trend removed (cf. Fig. 10b)", fontsize=10)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, which="both")
     else:
         why = ("no stretch at rest in this program" if not r.standstill else
-               f"the longest rest, {len(r.standstill.err) * r.period_s * 1e3:.0f} ms {where_line(r.standstill.line)},"
+               f"the longest rest, {len(r.standstill.err) * r.period_s:.3f} s {where_line(r.standstill.line)},"
                f"\nis too short for a noise spectrum (its second half must last {MIN_STANDSTILL_TAIL_S * 1e3:.0f} ms)")
         ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
         ax.set_axis_off()
@@ -147,7 +147,7 @@ def _zoom_inset(ax, r: RunResult, extent: float, inset_axes) -> None:
     ins.set_ylim(-half * scale, half * scale)
     ins.set_aspect("equal")
     t_k = z.sample * r.period_s
-    ins.set_title(f"largest error {emax * scale:.3g} {unit} at t = {t_k:.3f} s\n"
+    ins.set_title(f"largest error {emax * scale:.3g} {unit} at t = {t_k:.4f} s\n"
                   f"(red: setpoint -> actual at that instant; axes in {unit})", fontsize=7)
     ins.tick_params(labelsize=6)
     ins.legend(fontsize=6, loc="lower left", frameon=False)

@@ -86,11 +86,11 @@ def figures(report: dict) -> dict:
 
 
 # how a figure reads in the text report, first match wins: (name ends with, scale from SI, unit)
-_DISPLAY = (("_m", 1e9, "nm"), ("_rad", 1e6, "urad"), ("settle_mean_s", 1e3, "ms"), ("settle_max_s", 1e3, "ms"),
+_DISPLAY = (("_m", 1e9, "nm"), ("_rad", 1e6, "µrad"), ("settle_mean_s", 1e3, "ms"), ("settle_max_s", 1e3, "ms"),
             ("_s", 1.0, "s"), ("_W", 1.0, "W"), ("_A", 1.0, "A"), ("w_per_n", 1.0, "W/N"),
             ("sites_per_hour", 1.0, "sites/h"))
 
 
 def display_unit(name: str) -> tuple[float, str]:
-    """The scale and unit a figure is shown in: nm for errors, urad for angles, ms for settle."""
+    """The scale and unit a figure is shown in: nm for errors, µrad for angles, ms for settle."""
     return next(((k, u) for end, k, u in _DISPLAY if name.endswith(end)), (1.0, ""))
