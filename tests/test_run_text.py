@@ -270,3 +270,13 @@ def test_help_examples_use_files_the_repository_ships():
             assert (ROOT / path).exists(), f"maglevctl {name} --help cites {path}"
         for toml in re.findall(r"--(?:stage|plant) (\S+)", text):
             assert (ROOT / toml).exists(), f"maglevctl {name} --help cites {toml}"
+
+
+def test_learning_report_is_tidy_and_a_long_setup_line_wraps(tmp_path):
+    p = write(tmp_path, "move x=2mm\ndwell 200ms\nmove x=0mm\ndwell 200ms\n")
+    r = invoke(["run", p, "--learn", "1", "--plant", str(ROOT / "examples" / "heavy.toml")])
+    assert r.exit_code == 0, r.output
+    text = r.stdout.replace(str(tmp_path), "<tmp>").replace(str(ROOT), "<repo>")
+    assert text.startswith("Learning control: 2 trials") and "maglevctl run <tmp>/p.prog: ok: " in text
+    assert "  loop: feedforward M a and the commutation-lag term" in text  # the setup line would pass 120
+    assert_tidy(text)

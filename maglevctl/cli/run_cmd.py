@@ -181,7 +181,8 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
                      f"{', feedforward' if feedforward else ''}")
     out = to_json(result, source, stage.source)
     if trials is not None:
-        from maglevctl.run.report import learning_json, learning_text
+        from maglevctl.run.report import learning_json
+        from maglevctl.run.text import learning_text
 
         out["learning"] = learning_json(trials)
     if as_json:

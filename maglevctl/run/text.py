@@ -67,9 +67,10 @@ def _header(r: RunResult, j: dict, program, stage_source) -> list[str]:
     else:
         ran += f": the plan's {r.n_samples * T:.3f} s" + (
             f" and {waited * T:.3f} s waiting for in-position" if waited else "")
-    return [verdict_line(program, j),
-            f"  stage {stage_source}" + (f", plant {r.plant}" if r.plant else "") + f"; {mode}; {loop_text(r)}",
-            ran]
+    setup = f"  stage {stage_source}" + (f", plant {r.plant}" if r.plant else "") + f"; {mode}"
+    loop = f"; {loop_text(r)}"
+    lines = [setup + loop] if len(setup + loop) <= WIDTH else [setup, f"  loop: {loop_text(r)}"]
+    return [verdict_line(program, j), *lines, ran]
 
 
 def _fault_lines(faults: list[dict]) -> list[str]:
