@@ -140,7 +140,11 @@ def test_compile_writes_long_streams_block_by_block(tmp_path, monkeypatch):
     export.write_stream(LazySetpoints(b.trajectory, stage), c)
     rows = np.loadtxt(c, delimiter=",", skiprows=1)
     assert rows.shape == (len(full), 28)
-    assert np.array_equal(rows[:, 1:7], full.pos)
+    assert np.allclose(rows[:, 1:7], full.pos, rtol=5e-10, atol=0)  # export.CSV_DIGITS significant digits
+    monkeypatch.setattr(export, "BLOCK", 250_000)
+    whole = tmp_path / "whole.csv"
+    export.write_stream(b.setpoints, whole)
+    assert c.read_text() == whole.read_text()  # the blocks change nothing in the file
 
 
 EMPTY_WARNING = "1:1: warning[W-empty]: program has no motion statements"

@@ -219,11 +219,10 @@ def _refuse_conflicts(seed, ideal, as_json, show_sites, quiet) -> None:
 
 def _say_if_compiling() -> None:
     """One line before the first run after an install, which compiles the loop for seconds."""
-    from maglevctl.sim.jit import run_loop_is_cold
+    from maglevctl.sim.jit import COMPILING, run_loop_is_cold
 
     if run_loop_is_cold():
-        click.echo("compiling the simulation loop (the first run after an install; numba caches it for the next)...",
-                   err=True)
+        click.echo(COMPILING, err=True)
 
 
 def _learned_or_exit(path, sp):

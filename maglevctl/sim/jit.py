@@ -29,9 +29,16 @@ def is_cached(dispatcher) -> bool:
         return True
 
 
-def run_loop_is_cold() -> bool:
-    """True when a run would compile some of its loop before the first sample."""
-    for module, name in RUN_FUNCTIONS:
+COMPILING = "compiling the simulation loop (the first run after an install; numba caches it for the next)..."
+"""The line printed (on stderr) before a run that will compile."""
+
+LOOP_FUNCTIONS = RUN_FUNCTIONS[:2]
+"""The simulator alone (sim.simulate, as `maglevctl model` runs its steps)."""
+
+
+def run_loop_is_cold(functions=RUN_FUNCTIONS) -> bool:
+    """True when a run would compile some of ``functions`` (module, name) before its first sample."""
+    for module, name in functions:
         if not is_cached(getattr(importlib.import_module(module), name)):
             return True
     return False
