@@ -240,7 +240,8 @@ SLOW_WRITER = textwrap.dedent("""
         def partial(fh, *a, **k):
             fh.write("partial" if "b" not in fh.mode else b"partial")
             stall()
-        np.savetxt = np.savez = partial
+        np.savez = partial
+        export.csv_rows = lambda block: (stall(), "partial")[1]  # the CSV's rows
     from maglevctl.cli import main
     sys.argv = ["maglevctl", *sys.argv[2:]]
     main()
