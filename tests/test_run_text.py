@@ -116,21 +116,30 @@ def test_a_failing_run_leads_with_fail_and_quiet_keeps_the_exit_status(tmp_path)
     assert_tidy(invoke(["run", p, "--seed", "1", "--sites"]).stdout.replace(str(tmp_path), "<tmp>"))
 
 
-def test_a_fault_leads_with_the_fault_and_its_line(tmp_path, stage):
-    """A tilt that drives a vertical sensor out of its range: FAULT, its time and source line first."""
-    n = 20_000
-    pos = np.tile(np.array(stage.home.pose), (n, 1))
-    pos[:, 3] = np.linspace(0.0, 1.5e-3, n)
-    p = tmp_path / "tilt.npz"
-    np.savez(p, t=np.arange(n) * stage.sample_period_s, pos=pos, line=np.full(n, 4, np.int32),
-             stmt=np.zeros(n, np.int32), site=np.full(n, -1, np.int32))
-    r = invoke(["run", str(p)])
+SHORT_PLANT = """# sensors that lose the platen sooner than the stage believes: a program that passes
+# the check on the stage faults on this plant
+[sensors]
+vertical_range_m = [40e-6, 60e-6]
+[limits.z]
+min = 45e-6
+max = 55e-6
+"""
+
+
+def test_a_fault_leads_with_the_fault_and_its_line(tmp_path):
+    """A tilt that drives a vertical sensor out of the plant's range: FAULT, its time and source
+    line first, the fault's detail before any table, in µm."""
+    p = write(tmp_path, "dwell 10ms\nmove theta=0.4mrad\n")
+    plant = tmp_path / "short.toml"
+    plant.write_text(SHORT_PLANT)
+    r = invoke(["run", p, "--plant", str(plant)])
     assert r.exit_code == 1, r.output
     lines = r.stdout.splitlines()
-    assert re.fullmatch(rf"maglevctl run {re.escape(str(p))}: FAULT: a vertical_range fault stopped the run "
-                        r"at t = \d+\.\d{4} s, line 4", lines[0]), lines[0]
-    assert lines[4] == "Faults" and "µm" in lines[5]  # the fault's detail before any table
-    assert invoke(["run", str(p), "-q"]).stdout == lines[0] + "\n"
+    assert re.fullmatch(rf"maglevctl run {re.escape(p)}: FAULT: a vertical_range fault stopped the run "
+                        r"at t = \d+\.\d{4} s, line 2", lines[0]), lines[0]
+    at = lines.index("Faults")
+    assert at < lines.index("Tracking error (true pose minus setpoint)") and "reads 60.0150 µm" in lines[at + 1]
+    assert invoke(["run", p, "--plant", str(plant), "-q"]).stdout == lines[0] + "\n"
 
 
 @pytest.mark.parametrize("args, message", [
@@ -216,19 +225,20 @@ def test_the_first_run_after_an_install_says_it_is_compiling(tmp_path):
     assert again.returncode == 0 and "compiling" not in again.stderr
 
 
-@pytest.mark.parametrize("cmd", ["check", "compile"])
-def test_a_stream_given_as_a_program_says_what_it_is(tmp_path, cmd):
+def test_a_stream_given_as_a_program_says_what_it_is(tmp_path):
+    """compile reads programs only; check reads a program or a STREAM.npz, not the stream CSV."""
     p = write(tmp_path, "move x=1mm\n")
     npz, csv = tmp_path / "s.npz", tmp_path / "s.csv"
     for out in (npz, csv):
         assert invoke(["compile", p, "-o", str(out)]).exit_code == 0
-    extra = ["-o", str(tmp_path / "o.npz")] if cmd == "compile" else []
-    r = invoke([cmd, str(npz), *extra])
+    r = invoke(["compile", str(npz), "-o", str(tmp_path / "o.npz")])
     assert r.exit_code == 1
-    assert f"error[E-file]: '{npz}' is a compiled setpoint stream (.npz), not a program: " \
-           f"`maglevctl run {npz}` runs it" in r.stderr and "UTF-8" not in r.stderr
-    r = invoke([cmd, str(csv), *extra])
-    assert r.exit_code == 1 and "is a compiled setpoint stream (.csv), not a program" in r.stderr
+    assert (f"error[E-file]: '{npz}' is a compiled setpoint stream (.npz), not a program: `maglevctl check {npz}` "
+            f"checks it and `maglevctl run {npz}` runs it") in r.stderr and "UTF-8" not in r.stderr
+    for args in (["compile", str(csv), "-o", str(tmp_path / "o.npz")], ["check", str(csv)]):
+        r = invoke(args)
+        assert r.exit_code == 1 and "is a compiled setpoint stream (.csv), not a program" in r.stderr, args
+    assert invoke(["check", str(npz)]).exit_code == 0
 
 
 def test_run_save_names_the_setpoint_as_compile_does(tmp_path):

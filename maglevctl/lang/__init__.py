@@ -81,11 +81,11 @@ def _not_a_program(path: Path) -> str | None:
     if head.startswith(b"PK\x03\x04"):
         if path.suffix.lower() != ".npz":
             return "is a zip archive, not a program (a motion program is a text file)"
-        return (f"is a compiled setpoint stream (.npz), not a program: `maglevctl run {path}` runs it; "
-                "check and compile read the program it was compiled from")
+        return (f"is a compiled setpoint stream (.npz), not a program: `maglevctl check {path}` checks it and "
+                f"`maglevctl run {path}` runs it; compile reads the program it was compiled from")
     if head == STREAM_CSV_HEAD:
-        return ("is a compiled setpoint stream (.csv), not a program: `maglevctl run` runs the .npz form "
-                "(maglevctl compile PROGRAM -o FILE.npz); check and compile read the program it was compiled from")
+        return ("is a compiled setpoint stream (.csv), not a program: `maglevctl check` and `run` read the .npz "
+                "form (maglevctl compile PROGRAM -o FILE.npz); compile reads the program it was compiled from")
     return None
 
 

@@ -58,7 +58,7 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
     sites = [site_json(s) for s in r.sites]
     ex = summarise(r.sites, T)
     out = {
-        "ok": not r.faults and (ex is None or ex.ok),
+        "ok": r.ok,
         "program": program,
         "stage": stage_source,
         # the run's own length: the plan's plus the waits for in-position (t of the last sample,
@@ -84,8 +84,35 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         "settle_window_m": r.settle_window_m,
         "standstill_noise": standstill_noise(r),
         "faults": [f.as_dict() for f in r.faults],
+        "soft_range": soft_range_json(r),
     }
     return out
+
+
+def soft_range_json(r: RunResult) -> list:
+    """Each excursion of the true pose past the soft range (by more than the noise margin):
+    {"quantity", "side", "line", "t_s", "value", "limit", "excess", "past_hard"} (SI)."""
+    from maglevctl.sim.excursions import NAMES
+
+    out = []
+    for x in r.excursions:
+        st = r.statements[x.stmt] if 0 <= x.stmt < len(r.statements) else None
+        out.append({"quantity": NAMES[x.quantity], "side": x.side, "line": st.span.line if st and st.span else None,
+                    "t_s": _seconds(x.sample, r.period_s), "value": x.value, "limit": x.soft, "excess": x.excess,
+                    "past_hard": x.faults})
+    return out
+
+
+def soft_range_lines(r: RunResult) -> list[str]:
+    """The text of the soft-range excursions (none without them)."""
+    from maglevctl.sim.excursions import describe
+
+    if not r.excursions:
+        return []
+    L = ["", "SOFT RANGE (the true pose past a soft limit by more than the noise margin)"]
+    for x, j in zip(r.excursions, soft_range_json(r)):
+        L.append(f"  t = {j['t_s']:.4f} s  {where_line(j['line'], 'line')}: {describe(x, 'true')}")
+    return L
 
 
 def _axes(v) -> dict | None:
@@ -125,16 +152,23 @@ def loop_text(r: RunResult) -> str:
 
 def verdict_text(r: RunResult) -> str:
     """The line that leads the report: ``ok: ...``, ``FAULT: ...`` (the first fault, its time
-    and source line) or ``FAIL: ...`` (sites that timed out or were exposed out of spec)."""
-    ex = summarise(r.sites, r.period_s)
-    v = verdict(ex)
+    and source line) or ``FAIL: ...`` (excursions past the soft range, sites that timed out or
+    were exposed out of spec)."""
+    parts = []
+    if r.excursions:
+        x = r.excursions[0]
+        parts.append(f"left the soft range {len(r.excursions)} time{'s' if len(r.excursions) != 1 else ''} "
+                     f"(first at t = {x.sample * r.period_s:.4f} s)")
+    v = verdict(summarise(r.sites, r.period_s))
+    if v:
+        parts.append(v)
     if r.faults:
         f = r.faults[0]
         return (f"FAULT: a {f.what} fault stopped the run at t = {f.t_s:.4f} s, {where_line(f.line, 'line')}"
-                + (f"; {v}" if v else ""))
-    if ex is not None and not ex.ok:
-        return f"FAIL: {v}"
-    return f"ok: {v}" if v else "ok: the program ran to its end"
+                + "".join(f"; {p}" for p in parts))
+    if not r.ok:
+        return "FAIL: " + "; ".join(parts)
+    return "ok: " + ("; ".join(parts) if parts else "the program ran to its end")
 
 
 def where_line(line: int | None, word: str = "from line") -> str:

@@ -15,7 +15,7 @@ import numpy as np
 
 from maglevctl.run.analysis import PEAK_FROM_HZ
 from maglevctl.run.exposure import PERCENTILE, summarise, verdict
-from maglevctl.run.report import loop_text, to_json, where_line
+from maglevctl.run.report import loop_text, soft_range_lines, to_json, where_line
 from maglevctl.run.result import RunResult
 from maglevctl.stage.description import AXES
 from maglevctl.units import fmt_length
@@ -38,6 +38,7 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     blocks = [_header(r, j, program, stage_source)]
     if r.faults:
         blocks.append(_fault_lines(j["faults"]))
+    blocks.append(soft_range_lines(r)[1:])  # its first line is a blank one
     if r.overall:
         blocks.append(_tracking_lines(r))
     blocks.append(_power_lines(j["power"]))
