@@ -290,3 +290,15 @@ def test_learning_report_is_tidy_and_a_long_setup_line_wraps(tmp_path):
     assert text.startswith("Learning control: 2 trials") and "maglevctl run <tmp>/p.prog: ok: " in text
     assert "  loop: feedforward M a and the commutation-lag term" in text  # the setup line would pass 120
     assert_tidy(text)
+
+
+def test_a_run_past_the_soft_range_leads_with_fail_and_the_line(tmp_path):
+    """The feedback-only loop overshoots a move that ends 10 µm inside the travel (issue 11)."""
+    p = write(tmp_path, "dwell 10ms\nmove x=59.99mm\ndwell 100ms\n")
+    r = invoke(["run", p])
+    assert r.exit_code == 1, r.output
+    lines = r.stdout.splitlines()
+    assert re.fullmatch(rf"maglevctl run {re.escape(p)}: FAIL: left the soft range 1 time "
+                        r"\(first at t = \d+\.\d{4} s, line 2\)", lines[0]), lines[0]
+    assert lines[4].startswith("Soft range") and " line 2: true x reaches 60.0" in lines[5]
+    assert_tidy(r.stdout.replace(str(tmp_path), "<tmp>"))

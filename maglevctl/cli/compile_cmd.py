@@ -7,9 +7,18 @@ import sys
 import click
 from click.core import ParameterSource
 
-from maglevctl.cli.common import (check_outputs, echo_warnings, fail_with_diagnostics, load_plant_or_exit,
-                                  load_stage_or_exit, loop_options, messages_to_stderr, readable_file_or_exit,
-                                  settle_warnings, stage_option)
+from maglevctl.cli.common import (
+    check_outputs,
+    echo_warnings,
+    fail_with_diagnostics,
+    load_plant_or_exit,
+    load_stage_or_exit,
+    loop_options,
+    messages_to_stderr,
+    readable_file_or_exit,
+    settle_warnings,
+    stage_option,
+)
 
 
 @click.command("compile")

@@ -7,13 +7,22 @@ import time
 from pathlib import Path
 
 import click
-
 from click.core import ParameterSource
 
-from maglevctl.cli.common import (JSON_INDENT, PLOT_FORMATS, check_outputs, echo_warnings, fail_with_diagnostics,
-                                  load_plant_or_exit, load_stage_or_exit, loop_options, messages_to_stderr,
-                                  readable_file_or_exit, settle_warnings, stage_option)
-
+from maglevctl.cli.common import (
+    JSON_INDENT,
+    PLOT_FORMATS,
+    check_outputs,
+    echo_warnings,
+    fail_with_diagnostics,
+    load_plant_or_exit,
+    load_stage_or_exit,
+    loop_options,
+    messages_to_stderr,
+    readable_file_or_exit,
+    settle_warnings,
+    stage_option,
+)
 
 MAX_SAVE_EVERY = 20_000_000
 """--save-every past the longest stream (4000 s at 5 kHz) keeps only sample 0 anyway; a larger

@@ -103,18 +103,6 @@ def soft_range_json(r: RunResult) -> list:
     return out
 
 
-def soft_range_lines(r: RunResult) -> list[str]:
-    """The text of the soft-range excursions (none without them)."""
-    from maglevctl.sim.excursions import describe
-
-    if not r.excursions:
-        return []
-    L = ["", "SOFT RANGE (the true pose past a soft limit by more than the noise margin)"]
-    for x, j in zip(r.excursions, soft_range_json(r)):
-        L.append(f"  t = {j['t_s']:.4f} s  {where_line(j['line'], 'line')}: {describe(x, 'true')}")
-    return L
-
-
 def _axes(v) -> dict | None:
     return None if v is None else {a: float(v[i]) for i, a in enumerate(AXES)}
 
@@ -156,9 +144,9 @@ def verdict_text(r: RunResult) -> str:
     were exposed out of spec)."""
     parts = []
     if r.excursions:
-        x = r.excursions[0]
+        first = soft_range_json(r)[0]
         parts.append(f"left the soft range {len(r.excursions)} time{'s' if len(r.excursions) != 1 else ''} "
-                     f"(first at t = {x.sample * r.period_s:.4f} s)")
+                     f"(first at t = {first['t_s']:.4f} s, {where_line(first['line'], 'line')})")
     v = verdict(summarise(r.sites, r.period_s))
     if v:
         parts.append(v)

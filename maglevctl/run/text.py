@@ -15,7 +15,7 @@ import numpy as np
 
 from maglevctl.run.analysis import PEAK_FROM_HZ
 from maglevctl.run.exposure import PERCENTILE, summarise, verdict
-from maglevctl.run.report import loop_text, soft_range_lines, to_json, where_line
+from maglevctl.run.report import loop_text, soft_range_json, to_json, where_line
 from maglevctl.run.result import RunResult
 from maglevctl.stage.description import AXES
 from maglevctl.units import fmt_length
@@ -38,7 +38,8 @@ def to_text(r: RunResult, program: str | None = None, stage_source: str | None =
     blocks = [_header(r, j, program, stage_source)]
     if r.faults:
         blocks.append(_fault_lines(j["faults"]))
-    blocks.append(soft_range_lines(r)[1:])  # its first line is a blank one
+    if r.excursions:
+        blocks.append(_soft_range_lines(r))
     if r.overall:
         blocks.append(_tracking_lines(r))
     blocks.append(_power_lines(j["power"]))
@@ -88,6 +89,15 @@ def _fault_lines(faults: list[dict]) -> list[str]:
         L.append(f"  t = {f['t_s']:.4f} s  {where_line(f['line'], 'line')}: {f['what']} fault, {where}"
                  f" {_fault_value(f, 'value')} against the limit {_fault_value(f, 'limit')}{past}")
     return L
+
+
+def _soft_range_lines(r: RunResult) -> list[str]:
+    """Each excursion of the true pose past the soft range, with its time and source line."""
+    from maglevctl.sim.excursions import describe
+
+    return ["Soft range (the true pose past a soft limit by more than the noise margin)"] + [
+        f"  t = {j['t_s']:.4f} s  {where_line(j['line'], 'line')}: {describe(x, 'true')}"
+        for x, j in zip(r.excursions, soft_range_json(r))]
 
 
 def _fault_value(f: dict, key: str) -> str:
