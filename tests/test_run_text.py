@@ -168,6 +168,10 @@ def test_settle_option_overridden_by_a_statement_says_so(tmp_path):
     assert [w["code"] for w in json.loads(j.stdout)["warnings"]] == ["W-settle"]
     c = invoke(["compile", p, "-o", str(tmp_path / "p.npz"), "--settle", "300nm"])
     assert c.exit_code == 0 and "W-settle" in c.stderr
+    k = invoke(["check", p, "--settle", "300nm"])
+    assert k.exit_code == 0 and f"{p}:1:30: warning[W-settle]" in k.stderr
+    kj = json.loads(invoke(["check", p, "--settle", "300nm", "--json"]).stdout)
+    assert [d["code"] for d in kj["diagnostics"] if d["severity"] == "warning"] == ["W-settle"]
     s = invoke(["run", str(tmp_path / "p.npz"), "--settle", "300nm", "--seed", "1"])  # a stream knows its statements
     assert s.exit_code == 0 and f"{p}:1:30: warning[W-settle]" in s.stderr
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import sys
 
 import click
+from click.core import ParameterSource
 
 from maglevctl.cli.common import (SHOWN_DIAGNOSTICS, fail_with_diagnostics, load_plant_or_exit, load_stage_or_exit,
-                                  loop_options, readable_file_or_exit, stage_option)
+                                  loop_options, readable_file_or_exit, settle_warnings, stage_option)
 
 
 @click.command("check")
@@ -64,11 +65,15 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check
+    given = click.get_current_context().get_parameter_source("settle_m") is not ParameterSource.DEFAULT
+    extra = settle_warnings(b.stream, settle_m) if given and getattr(b, "stream", None) is not None else []
     if as_json:
-        click.echo(strictjson.dumps(rep.to_json(), indent=2))
+        out = rep.to_json()
+        out["diagnostics"] = [*out["diagnostics"], *(diagnostic_json(d) for d in extra)]
+        click.echo(strictjson.dumps(out, indent=2))
     else:
-        if rep.diagnostics:
-            click.echo(render_all(rep.diagnostics, b.sources, limit=SHOWN_DIAGNOSTICS), err=True)
+        if rep.diagnostics or extra:
+            click.echo(render_all([*rep.diagnostics, *extra], b.sources, limit=SHOWN_DIAGNOSTICS), err=True)
         click.echo(f"{escape(program)}: " + rep.summary())
     sys.exit(0 if rep.ok else 1)
 
