@@ -53,9 +53,9 @@ def model(as_json, plot_path, linear_only, noisy, stage_path, plant_path):
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)
     if not linear_only:
-        from maglevctl.sim.jit import COMPILING, LOOP_FUNCTIONS, run_loop_is_cold
+        from maglevctl.sim.jit import COMPILING, is_cold
 
-        if run_loop_is_cold(LOOP_FUNCTIONS):
+        if is_cold():
             click.echo(COMPILING, err=True)
     try:
         rep = report.build(stage, nonlinear=not linear_only, noisy=noisy, plant=plant)

@@ -207,11 +207,16 @@ def _refuse_conflicts(seed, ideal, as_json, show_sites, quiet) -> None:
         raise click.UsageError("--sites adds the per-site table to the text report; --json always lists the sites")
 
 
+RUN_REDUCTIONS = (("maglevctl.run.fused", "_reduce"), ("maglevctl.run.sites", "_site_pass"),
+                  ("maglevctl.run.sites", "_finish"))
+"""The compiled reductions a run calls besides the simulator (sim/jit.py)."""
+
+
 def _say_if_compiling() -> None:
     """One line before the first run after an install, which compiles the loop for seconds."""
-    from maglevctl.sim.jit import COMPILING, run_loop_is_cold
+    from maglevctl.sim.jit import COMPILING, LOOP_FUNCTIONS, is_cold
 
-    if run_loop_is_cold():
+    if is_cold(LOOP_FUNCTIONS + RUN_REDUCTIONS):
         click.echo(COMPILING, err=True)
 
 

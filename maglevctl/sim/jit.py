@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import importlib
 
-RUN_FUNCTIONS = (("maglevctl.sim.kernel", "run"), ("maglevctl.sim.noise", "draw_block"),
-                 ("maglevctl.run.fused", "_reduce"),
-                 ("maglevctl.run.sites", "_site_pass"), ("maglevctl.run.sites", "_finish"))
-"""The compiled entry points a run calls (the inlined helpers compile into them)."""
+LOOP_FUNCTIONS = (("maglevctl.sim.kernel", "run"), ("maglevctl.sim.noise", "draw_block"))
+"""The compiled entry points of the simulator (the inlined helpers compile into them); a run
+adds its reductions' (cli/run_cmd.py)."""
+
+COMPILING = "compiling the simulation loop (the first run after an install; numba caches it for the next)..."
+"""The line printed (on stderr) before a command that will compile."""
 
 
 def is_cached(dispatcher) -> bool:
@@ -29,15 +31,8 @@ def is_cached(dispatcher) -> bool:
         return True
 
 
-COMPILING = "compiling the simulation loop (the first run after an install; numba caches it for the next)..."
-"""The line printed (on stderr) before a run that will compile."""
-
-LOOP_FUNCTIONS = RUN_FUNCTIONS[:2]
-"""The simulator alone (sim.simulate, as `maglevctl model` runs its steps)."""
-
-
-def run_loop_is_cold(functions=RUN_FUNCTIONS) -> bool:
-    """True when a run would compile some of ``functions`` (module, name) before its first sample."""
+def is_cold(functions=LOOP_FUNCTIONS) -> bool:
+    """True when some of ``functions`` ((module, name) pairs) will compile on their first call."""
     for module, name in functions:
         if not is_cached(getattr(importlib.import_module(module), name)):
             return True
