@@ -87,7 +87,12 @@ def test_compile_npz_and_csv(tmp_path):
     assert lines[0].split(",") == csv_header() and lines[0].startswith("t_s,x_m,y_m,z_m,theta_rad")
     assert len(lines) == n + 1
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
-    assert np.array_equal(data[:, 1:7], z["pos"]) and np.array_equal(data[:, 25], z["line"])
+    # 10 significant digits (plan/export.py, CSV_DIGITS), t to 0.1 ms exactly, no "-0"
+    assert np.allclose(data[:, 1:25], np.column_stack([z["pos"], z["vel"], z["acc"], z["jerk"]]), rtol=5e-10, atol=0)
+    assert np.array_equal(data[:, 0], np.arange(n) / 5000) and np.array_equal(data[:, 25], z["line"])
+    mantissas = {v.lstrip("-").split("e")[0].replace(".", "").lstrip("0") for line in lines[1:] for v in line.split(",")[1:25]}
+    assert max(map(len, mantissas)) == 10  # not the 17 digits of a float64's repr
+    assert not any(v == "-0" for line in lines[1:] for v in line.split(","))
     assert np.all(data[:, 26] == -1) and np.all(data[:, 27] == 0)  # no sites, no exposures
 
 
@@ -136,7 +141,11 @@ def test_compile_writes_long_streams_block_by_block(tmp_path, monkeypatch):
     export.write_stream(LazySetpoints(b.trajectory, stage), c)
     rows = np.loadtxt(c, delimiter=",", skiprows=1)
     assert rows.shape == (len(full), 28)
-    assert np.array_equal(rows[:, 1:7], full.pos)
+    assert np.allclose(rows[:, 1:7], full.pos, rtol=5e-10, atol=0)  # export.CSV_DIGITS significant digits
+    monkeypatch.setattr(export, "BLOCK", 250_000)
+    whole = tmp_path / "whole.csv"
+    export.write_stream(b.setpoints, whole)
+    assert c.read_text() == whole.read_text()  # the blocks change nothing in the file
 
 
 EMPTY_WARNING = "1:1: warning[W-empty]: program has no motion statements"

@@ -305,7 +305,7 @@ def test_a_statements_settle_window_times_its_own_sites(tmp_path, stage):
     assert sites[0]["settle_s"] == wide[0]["settle_s"] < wide[2]["settle_s"] + 0.2
     assert sites[2]["settle_s"] > wide[2]["settle_s"]  # 50 nm takes longer than 5 um
     text = CliRunner().invoke(cli, ["run", str(p), "--seed", "1"]).stdout
-    assert "window nm" in text and "unless the program's settle=" in text
+    assert "inside ±50 nm (settle= of line 1: ±5000 nm; line 2: ±1 nm)" in text
     assert text.splitlines()[0].endswith("2 of 3 sites exposed in spec; 1 timed out, nothing exposed there (sites 1)")
 
 
@@ -584,7 +584,7 @@ def test_a_run_stopped_before_its_first_sample_has_no_power_figures(tmp_path, st
     power = json.loads(r.stdout)["power"]
     assert r.exit_code == 1 and power["mean_W"] is None and power["w_per_n"] is None
     assert power["per_motor"]["A"]["mean_W"] is None and power["max_phase_A"] == 1.26
-    assert "none: the run stopped before its first sample" in CliRunner().invoke(cli, ["run", str(p), *plant]).output
+    assert "Coil power: none, the run stopped before its first sample" in CliRunner().invoke(cli, ["run", str(p), *plant]).output
 
 
 def test_run_program_is_the_run_command(tmp_path):
@@ -616,12 +616,14 @@ def test_the_run_command_goes_through_run_program(tmp_path, monkeypatch):
 
     monkeypatch.setattr(api, "run_program", spy)
     p = write(tmp_path, "move x=1mm\nmove x=0mm\n")
-    r = CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "4", "--ideal"])
+    r = CliRunner().invoke(cli, ["run", str(p), "--json", "--seed", "4", "--feedforward=ma"])
     assert r.exit_code == 0, r.output
     assert len(calls) == 1
     source, kw = calls[0]
     assert isinstance(source, api.Program) and source.source == str(p)
-    assert kw["seed"] == 4 and kw["ideal"] is True and kw["warm_up"] is True and not kw["learn"]
+    assert kw["seed"] == 4 and kw["feedforward"] == "ma" and kw["warm_up"] is True and not kw["learn"]
+    r = CliRunner().invoke(cli, ["run", str(p), "--json", "--ideal"])  # (--seed with --ideal is refused)
+    assert r.exit_code == 0 and len(calls) == 2 and calls[1][1]["ideal"] is True and calls[1][1]["seed"] is None
 
 
 def test_run_program_takes_a_loaded_program_and_learns(tmp_path):

@@ -5,10 +5,20 @@ from __future__ import annotations
 import sys
 
 import click
+from click.core import ParameterSource
 
-from maglevctl.cli.common import (check_outputs, echo_warnings, fail_with_diagnostics, load_plant_or_exit,
-                                  load_stage_or_exit, loop_options, messages_to_stderr, readable_file_or_exit,
-                                  stage_option)
+from maglevctl.cli.common import (
+    check_outputs,
+    echo_warnings,
+    fail_with_diagnostics,
+    load_plant_or_exit,
+    load_stage_or_exit,
+    loop_options,
+    messages_to_stderr,
+    readable_file_or_exit,
+    settle_warnings,
+    stage_option,
+)
 
 
 @click.command("compile")
@@ -55,7 +65,8 @@ def compile(program, output, stage_path, feedforward, commutation, settle_m, pla
         n = sum(d.severity == "error" for d in b.check.diagnostics)
         click.echo(f"{n} error{'s' if n != 1 else ''}; nothing written", err=True)
         sys.exit(1)
-    echo_warnings(b.check.diagnostics, b.sources)
+    given = click.get_current_context().get_parameter_source("settle_m") is not ParameterSource.DEFAULT
+    echo_warnings([*b.check.diagnostics, *(settle_warnings(b.stream, settle_m) if given else [])], b.sources)
     check_outputs([("-o", output, None)], inputs=list(b.sources))  # the site files it read, too
     with writing(output):  # the scratch folder's writes too: a full disk is one line, exit 1
         write_stream(b.stream, output)  # block by block: a long program is never whole in memory

@@ -251,7 +251,7 @@ class _Execution:
         self._fold_power(res)
         self.trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
         if self.series is not None:
-            self.series.add(t=t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
+            self.series.add(t=t, pos=c.pos, measured=res.measured[:n], true=res.true[:n],
                             control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
         self.best_still, self.run_still = _track_standstill(self.best_still, self.run_still, g0, r.moving, meas_err,
                                                             c, self.T, err)
