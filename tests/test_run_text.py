@@ -306,3 +306,16 @@ def test_a_run_past_the_soft_range_leads_with_fail_and_the_line(tmp_path):
                         r"\(first at t = \d+\.\d{4} s, line 2\)", lines[0]), lines[0]
     assert lines[4].startswith("Soft range") and " line 2: true x reaches 60.0" in lines[5]
     assert_tidy(r.stdout.replace(str(tmp_path), "<tmp>"))
+
+
+def test_sites_of_a_focus_energy_job_show_each_shot_s_dose_and_focus(tmp_path):
+    p = write(tmp_path, "site x=0mm y=0mm expose=50ms dose=20mJ/cm^2 focus=-0.3um\n"
+                        "site x=5mm y=0mm expose=60ms dose=24mJ/cm^2 focus=0.1um\n")
+    r = invoke(["run", str(p), "--sites", "--feedforward"])
+    assert r.exit_code == 0, r.output
+    head = next(line for line in r.stdout.splitlines() if line.lstrip().startswith("site "))
+    assert head.split()[-3:] == ["dose", "focus", "status"]
+    rows = [line.split() for line in r.stdout.splitlines() if re.match(r"\s+[01]\s+-?\d", line)]
+    assert [(row[-3], row[-2]) for row in rows] == [("20.00", "-0.300"), ("24.00", "0.100")]
+    plain = invoke(["run", str(write(tmp_path, "site x=0mm y=0mm expose=50ms\n", "q.prog")), "--sites", "--feedforward"])
+    assert "dose" not in plain.stdout

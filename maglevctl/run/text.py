@@ -239,16 +239,22 @@ _SITE_WIDTHS = (6, 9, 9, 9, 10, 10, 9, 9, 9, 9, 9, 9)
 
 
 def site_table_lines(r: RunResult) -> list[str]:
-    """One row per site (run --sites): where, how long, MA and MSD of the exposure, status.
+    """One row per site (run --sites): where, how long, MA and MSD of the exposure, status;
+    with the dose and focus of each shot when the job sets them (a focus-energy matrix).
     The in-position window is the summary's (per statement, not per site)."""
-    L = ["Sites, one by one (MA, MSD: mean and standard deviation of the true error over the exposure)",
-         _cells(_SITE_HEADS, _SITE_WIDTHS, [""] * 12) + "  status"]
+    shots = any(s.dose_Jm2 is not None or s.focus_m for s in r.sites)
+    title = "Sites, one by one (MA, MSD: mean and standard deviation of the true error over the exposure"
+    L = [title + ("; dose in mJ/cm^2, focus in µm)" if shots else ")"),
+         _cells(_SITE_HEADS, _SITE_WIDTHS, [""] * 12) + ("   dose  focus" if shots else "") + "  status"]
     for s in r.sites:
         st = "-" if s.settle_s is None else s.settle_s * 1e3
         figs = ["-"] * 6 if s.ma is None else [s.ma[0] * 1e9, s.ma[1] * 1e9, s.msd[0] * 1e9, s.msd[1] * 1e9,
                                                s.ma[2] * 1e9, s.msd[2] * 1e9]
         row = _cells([str(s.index), s.x_m * 1e3, s.y_m * 1e3, s.move_s * 1e3, st, s.expose_s * 1e3, *figs],
                      _SITE_WIDTHS, ("", ".3f", ".3f", ".1f", ".1f", ".1f", *[".2f"] * 6))
+        if shots:  # J/m^2 -> mJ/cm^2 is a factor 0.1
+            dose = "-" if s.dose_Jm2 is None else s.dose_Jm2 * 0.1
+            row += _cells([dose, s.focus_m * 1e6], (7, 7), (".2f", ".3f"))
         L.append(f"{row}  {s.status}")
     return L
 
