@@ -49,6 +49,29 @@ class Prediction:
     current_over: dict = field(default_factory=dict)  # statement -> (A, phase, sample) past the amplifier limit
 
 
+def _plan_piece(sp, a: int, b: int, s1: int, N: int, D: int, feedforward: bool):
+    """(ref (n, 6), feedforward acc (n, 6) or _NO_ACC, stmt, line, site) of plan samples
+    [a, b) in the stretch that ends at s1: the feedforward looks D + 1 samples ahead inside it
+    (a wait follows: at rest there), as run's does."""
+    end = min(b + D + 1, s1) if feedforward else b
+    if hasattr(sp, "poses"):  # a program's lazy stream: only what the loop needs
+        pos, acc_all, stmt, line, site = sp.poses(a, end, with_acc=feedforward)
+        n = b - a
+        stmt, line, site = stmt[:n], line[:n], site[:n]
+    else:
+        c = sp.chunk(a, end)
+        pos, acc_all = c.pos, c.acc
+        n = b - a
+        stmt, line, site = c.stmt[:n], c.line[:n], c.site[:n]
+    acc = _NO_ACC
+    if feedforward:
+        look = acc_all
+        if s1 < N and len(look) < n + D + 1:
+            look = np.vstack([look, np.zeros((n + D + 1 - len(look), 6))])
+        acc = np.ascontiguousarray(aligned_feedforward(look, D, end=N - a)[:n])
+    return np.ascontiguousarray(pos[:n], dtype=float), acc, stmt, line, site
+
+
 def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, plant=None) -> Prediction:
     """Run the stream ``sp`` (Setpoints or LazySetpoints) on the linear loop of ``stage``'s
     controllers and feedforward and ``plant``'s plant (default the stage's), its sites
@@ -74,20 +97,13 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
         g0 = int(state.step[0])
         if item[0] == "plan":
             _, a, b, s1 = item
-            c = sp.chunk(a, b)
-            acc = _NO_ACC
-            if feedforward:
-                look = sp.chunk(a, min(b + D + 1, s1)).acc
-                if s1 < N and len(look) < b - a + D + 1:  # a wait follows: at rest there
-                    look = np.vstack([look, np.zeros((b - a + D + 1 - len(look), 6))])
-                acc = np.ascontiguousarray(aligned_feedforward(look, D, end=N - a)[: b - a])
-            ref = np.ascontiguousarray(c.pos, dtype=float)
+            ref, acc, stmt, line, site = _plan_piece(sp, a, b, s1, N, D, feedforward)
             n = state.advance(ref, acc, out, out_w=out_w)
             true = out[:n]
             err = true - ref
-            tracker.add(c.site, c.line, ref, err, err, g0, a)
-            exc.add(true, c.stmt, g0)
-            cur.add(out_w[:n], true, c.stmt, g0)
+            tracker.add(site, line, ref, err, err, g0, a)
+            exc.add(true, stmt, g0)
+            cur.add(out_w[:n], true, stmt, g0)
             continue
         e = item[1]
         test = InPosition(e.window(settle_m), e.n_hold)

@@ -138,3 +138,38 @@ class LazySetpoints:
 
     def chunk(self, start: int, stop: int) -> Setpoints:
         return sample_range(self.traj, self.sample_period_s, start, min(stop, self.n), self._tables)
+
+    def poses(self, start: int, stop: int, with_acc: bool = False):
+        """(pos (n, 6), acc (n, 6) or None, stmt, line, site (n,)) of samples start .. stop-1:
+        what the closed-loop prediction needs, without the velocity and jerk, and a dwell's
+        samples copied from its pose. The same values as ``chunk`` (the same segment code at
+        the same times)."""
+        from maglevctl.plan.trajectory import Hold
+
+        traj, T = self.traj, self.sample_period_s
+        stop = min(stop, self.n)
+        if not traj.segments:
+            c = self.chunk(start, stop)
+            return np.ascontiguousarray(c.pos), (np.ascontiguousarray(c.acc) if with_acc else None), c.stmt, c.line, c.site
+        k = np.arange(start, stop, dtype=np.int64)
+        n = k.shape[0]
+        idx = np.clip(np.searchsorted(traj.start_cycle, k, side="right") - 1, 0, len(traj.segments) - 1)
+        pos = np.empty((n, 6))
+        acc = np.zeros((n, 6)) if with_acc else None
+        bounds = np.concatenate([[0], np.flatnonzero(np.diff(idx)) + 1, [n]])
+        starts = traj.starts_s
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            i = int(idx[a])
+            seg = traj.segments[i]
+            if isinstance(seg, Hold):
+                pos[a:b] = seg.pose
+                continue
+            P, V, A, J = np.empty((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a))
+            seg.write(k[a:b] * T - starts[i], P, V, A, J)
+            pos[a:b] = P.T
+            if with_acc:
+                acc[a:b] = A.T
+        st, _, si, _, lines_by_stmt = self._tables
+        stmt = st[idx]
+        line = lines_by_stmt[np.where((stmt >= 0) & (stmt < len(traj.statements)), stmt, len(traj.statements))]
+        return pos, acc, stmt, line, si[idx]
