@@ -13,6 +13,8 @@
    extra arc-length coordinate, and no jerk limit.  The star's bound is the sum over its
    edges (a path through a corner must stop there).
 
+3. benchmarks/bench_check.py: ``check`` against the per-sample check it replaced.
+
 Run: PYTHONPATH=. python benchmarks/bench_compile.py
 """
 
@@ -164,6 +166,10 @@ def main() -> None:
     print(f"naive per-sample ruckig at_time loop:  {t_naive:.3f} s")
     print(f"ratio naive / vectorised:              {t_naive / t_fast:.1f}x")
     path_bench(stage)
+    # the check's cost against the per-sample check, measured in the same run (issue 11)
+    import bench_check
+
+    bench_check.main()
 
 
 if __name__ == "__main__":
