@@ -50,7 +50,7 @@ class Build:
 
 
 def build(path: str | Path, stage, *, predict: bool = False, feedforward: bool = False,
-          settle_m: float | None = None, plant=None) -> Build:
+          settle_m: float | None = None, plant=None, lazy: bool = False) -> Build:
     """Compile and check the program at ``path``.
 
     Raises DiagnosticError (with ``.sources`` for caret lines) for errors before the check;
@@ -59,6 +59,8 @@ def build(path: str | Path, stage, *, predict: bool = False, feedforward: bool =
     With ``predict`` (check, compile), a program that passes is run on the linear closed
     loop (check/predict.py, with ``feedforward`` as run would): ``build.check.prediction``
     holds the sites' predicted settling, and sites predicted to time out are warnings.
+    ``lazy`` (check): the stream stays sampled on demand, however short (the check needs no
+    samples and the prediction only the poses); ``build.setpoints`` still gives them all.
     """
     from maglevctl.check import check_trajectory
     from maglevctl.plan import plan
@@ -72,7 +74,7 @@ def build(path: str | Path, stage, *, predict: bool = False, feedforward: bool =
     try:
         traj = plan(program, stage)
         stream = LazySetpoints(traj, stage)
-        if len(stream) <= IN_MEMORY_SAMPLES:
+        if not lazy and len(stream) <= IN_MEMORY_SAMPLES:
             stream = stream.chunk(0, len(stream))
     except DiagnosticError as err:
         if not hasattr(err, "sources"):

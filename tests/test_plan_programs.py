@@ -33,7 +33,7 @@ def independent_violations(stage, sp) -> list[str]:
                 out.append(f"{a} {name}")
     if np.hypot(sp.vel[:, 0], sp.vel[:, 1]).max() > lim.planar_speed_mps * (1 + REL):
         out.append("planar speed")
-    lo, hi = stage.sensors.vertical_range_m
+    lo, hi = lim.z.min, lim.z.max  # each reading is the height at its sensor: z's soft range
     r = vertical_readings(stage, sp.pos)
     if r.min() < lo - 1e-12 or r.max() > hi + 1e-12:
         out.append("vertical sensor")
@@ -96,3 +96,28 @@ def test_random_programs_keep_limits_and_are_continuous(stage, lines):
     assert np.allclose(sp.pos[0], stage.home.pose, atol=1e-15)
     assert np.allclose(sp.pos[-1], pose, atol=1e-10)
     assert np.abs(sp.vel[-1]).max() < 1e-12 and np.abs(sp.acc[-1]).max() < 1e-9  # at rest (round-off)
+
+
+@pytest.mark.slow
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(lines=st.lists(statement, min_size=1, max_size=6))
+def test_the_analytic_check_is_the_per_sample_check(stage, lines):
+    """The check at each segment's extrema (check/points.py: candidate_points) finds what the
+    per-sample check finds (every sample and the between-sample extrema), with the same peaks."""
+    try:
+        prog = compile_text("\n".join(lines) + "\n", "random.prog", stage)
+    except Exception as exc:  # noqa: BLE001 - only diagnostics are acceptable
+        from maglevctl.diagnostics import DiagnosticError
+
+        assert isinstance(exc, DiagnosticError), exc
+        return
+    traj = plan(prog, stage)
+    fast, dense = check_trajectory(traj, stage), check_trajectory(traj, stage, dense=True)
+    key = lambda r: sorted((d.span.line if d.span else None, d.message.split(" reaches ")[0].split(" exceeds")[0])  # noqa: E731
+                           for d in r.diagnostics)
+    assert fast.ok == dense.ok and key(fast) == key(dense)
+    for a in AXES:
+        for f in ("min", "max", "vel", "acc", "jerk"):
+            assert getattr(fast.peaks[a], f) == pytest.approx(getattr(dense.peaks[a], f), rel=1e-9, abs=1e-15), (a, f)
+    assert fast.planar_speed_mps == pytest.approx(dense.planar_speed_mps, rel=1e-9, abs=1e-15)
+    assert fast.phase_current_A == pytest.approx(dense.phase_current_A, rel=1e-9)

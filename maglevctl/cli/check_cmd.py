@@ -52,7 +52,8 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
     plant = load_plant_or_exit(plant_path, stage)
     try:
         b = (check_stream(program, stage, bool(feedforward), settle_m, plant) if is_stream else
-             build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant))
+             build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant,
+                   lazy=True))
     except DiagnosticError as err:
         if as_json:
             from maglevctl.check.report import stage_limits_json
