@@ -13,15 +13,18 @@ def _amp_fold(w, Tinv, wz, scale, best):
     its row (as a float), per row u = Tinv (w + wz e_z), amplitude scale * max_k |(u_k, u_k+3)|."""
     b = -1.0
     at = -1
+    wt = np.empty(6)
     for k in range(w.shape[0]):
+        for i in range(6):
+            wt[i] = w[k, i]
+        wt[2] += wz
         m = 0.0
         for j in range(3):
             a = 0.0
             c = 0.0
             for i in range(6):
-                wi = w[k, i] + (wz if i == 2 else 0.0)
-                a += Tinv[j, i] * wi
-                c += Tinv[j + 3, i] * wi
+                a += Tinv[j, i] * wt[i]
+                c += Tinv[j + 3, i] * wt[i]
             h = a * a + c * c
             if h > m:
                 m = h

@@ -144,7 +144,8 @@ class LazySetpoints:
         what the closed-loop prediction needs, without the velocity and jerk, and a dwell's
         samples copied from its pose. The same values as ``chunk`` (the same segment code at
         the same times)."""
-        from maglevctl.plan.trajectory import Hold
+        from maglevctl.plan.fastpose import line_poses
+        from maglevctl.plan.trajectory import Hold, Line
 
         traj, T = self.traj, self.sample_period_s
         stop = min(stop, self.n)
@@ -163,6 +164,12 @@ class LazySetpoints:
             seg = traj.segments[i]
             if isinstance(seg, Hold):
                 pos[a:b] = seg.pose
+                continue
+            if isinstance(seg, Line) and not with_acc:  # compiled, the same values
+                ln = seg.line
+                pr = ln.profile
+                line_poses(int(k[a]), T, float(starts[i]), pr.breaks, pr.coef, float(pr.duration_s), ln.start, ln.delta,
+                           ln.target, pos[a:b])
                 continue
             P, V, A, J = np.empty((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a))
             seg.write(k[a:b] * T - starts[i], P, V, A, J)
