@@ -61,7 +61,8 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
             click.echo(strictjson.dumps({"ok": False, "duration_s": None, "samples": 0,
                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
                                          "limits": stage_limits_json(stage), "program_limits": None,
-                                         "peaks": None}, indent=2))
+                                         "peaks": None, "peak_at": None, "limit_at_peak": None,
+                                         "predicted": None}, indent=2))
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check
