@@ -157,14 +157,16 @@ class _Limits:
 
 def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, ordered: bool) -> dict:
     """Check one block of points; returns its peaks, each (value, row of the block)."""
-    from maglevctl.stage.geometry import vertical_readings
+    from maglevctl.stage.geometry import vertical_sensor_matrix
 
     for i, name in enumerate(AXES):
         what = {"x": "x travel", "y": "y travel", "z": "z height"}.get(name, f"{name} angle")
         _range_check(col, seg, pos[:, i], L.lo[i], L.hi[i], what, lambda v, digits=None, i=i: _fmt_value(i, v, 0, digits), ordered)
-    readings = vertical_readings(stage, pos)
-    for k in range(readings.shape[1]):  # each reading is the height at its sensor: z's soft range
-        _range_check(col, seg, readings[:, k], L.lo[2], L.hi[2], f"vertical sensor {'ABC'[k]} reading", fmt_length, ordered)
+    Sv = vertical_sensor_matrix(stage)
+    z, th, ps = pos[:, 2], pos[:, 3], pos[:, 4]  # column views: no gather of the (n, 6) rows
+    for k in range(Sv.shape[0]):  # each reading is the height at its sensor: z's soft range
+        reading = Sv[k, 0] * z + Sv[k, 1] * th + Sv[k, 2] * ps
+        _range_check(col, seg, reading, L.lo[2], L.hi[2], f"vertical sensor {'ABC'[k]} reading", fmt_length, ordered)
 
     planar = np.hypot(vel[:, 0], vel[:, 1])
     if planar.max(initial=0.0) > L.planar.min() * (1 + REL_TOL):
