@@ -134,7 +134,7 @@ def prediction_errors(pred, stream, stage) -> tuple:
     the noise margin (and says so where it passes the hard range too: run would fault), and
     where the predicted phase current passes the amplifier limit."""
     from maglevctl.check.current import PHASES
-    from maglevctl.sim.excursions import describe
+    from maglevctl.run.excursion_text import describe
     from maglevctl.diagnostics import Diagnostic
 
     T = stream.sample_period_s

@@ -106,7 +106,7 @@ def soft_range_json(r: RunResult) -> list:
 
 def soft_range_lines(r: RunResult) -> list[str]:
     """The text of the soft-range excursions (none without them)."""
-    from maglevctl.sim.excursions import describe
+    from maglevctl.run.excursion_text import describe
 
     if not r.excursions:
         return []
