@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 PHASES = tuple(f"{m}_{p}" for m in "ABC" for p in "abc")
 
@@ -27,6 +28,38 @@ def amplitude(stage, wrench_T: np.ndarray) -> np.ndarray:
     env = np.maximum(np.maximum(np.hypot(uT[0], uT[3]), np.hypot(uT[1], uT[4])), np.hypot(uT[2], uT[5]))
     env *= amp / stage.force_law.force_constant_NpA
     return env
+
+
+@njit(cache=True, nogil=True)
+def _amp_of_acc(AT, TM, tg, scale, out):
+    """out (n,): scale * max_k |(u_k, u_k+3)| for u = TM a + tg, a the columns of AT (6, n)."""
+    for k in range(AT.shape[1]):
+        m = 0.0
+        for j in range(3):
+            a = tg[j]
+            c = tg[j + 3]
+            for i in range(6):
+                a += TM[j, i] * AT[i, k]
+                c += TM[j + 3, i] * AT[i, k]
+            h = a * a + c * c
+            if h > m:
+                m = h
+        out[k] = math.sqrt(m) * scale
+
+
+def planned_amplitude(stage, AT: np.ndarray) -> np.ndarray:
+    """(n,) the phase amplitude (A) the planned accelerations AT (6, n) need with the
+    weight: :func:`amplitude` of M a + weight, in one compiled pass (no (6, n) wrench)."""
+    from maglevctl.stage.geometry import allocation_inverse, mass_matrix
+
+    Tinv = allocation_inverse(stage)
+    g = np.zeros(6)
+    g[2] = stage.mass.weight_N
+    amp = math.sqrt(2.0 / 3.0) if stage.coils.transform == "power_invariant" else 1.0
+    out = np.empty(AT.shape[1])
+    _amp_of_acc(np.ascontiguousarray(AT, dtype=float), np.ascontiguousarray(Tinv @ mass_matrix(stage)), Tinv @ g,
+                amp / stage.force_law.force_constant_NpA, out)
+    return out
 
 
 def planned_wrench_T(stage, acc: np.ndarray) -> np.ndarray:

@@ -156,19 +156,23 @@ class _Limits:
 
 
 def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, ordered: bool) -> dict:
-    """Check one block of points; returns its peaks, each (value, row of the block)."""
+    """Check one block of points, pos .. jerk (n, 6); returns its peaks, each (value, row).
+
+    Each quantity is taken as a row of a (6, n) array (the trajectory's arrays are already
+    views of such rows; a stream's are copied once): every reduction runs on contiguous
+    memory."""
     from maglevctl.stage.geometry import vertical_sensor_matrix
 
+    P, V, A, J = (np.ascontiguousarray(np.asarray(x).T) for x in (pos, vel, acc, jerk))
     for i, name in enumerate(AXES):
         what = {"x": "x travel", "y": "y travel", "z": "z height"}.get(name, f"{name} angle")
-        _range_check(col, seg, pos[:, i], L.lo[i], L.hi[i], what, lambda v, digits=None, i=i: _fmt_value(i, v, 0, digits), ordered)
+        _range_check(col, seg, P[i], L.lo[i], L.hi[i], what, lambda v, digits=None, i=i: _fmt_value(i, v, 0, digits), ordered)
     Sv = vertical_sensor_matrix(stage)
-    z, th, ps = pos[:, 2], pos[:, 3], pos[:, 4]  # column views: no gather of the (n, 6) rows
     for k in range(Sv.shape[0]):  # each reading is the height at its sensor: z's soft range
-        reading = Sv[k, 0] * z + Sv[k, 1] * th + Sv[k, 2] * ps
+        reading = Sv[k, 0] * P[2] + Sv[k, 1] * P[3] + Sv[k, 2] * P[4]
         _range_check(col, seg, reading, L.lo[2], L.hi[2], f"vertical sensor {'ABC'[k]} reading", fmt_length, ordered)
 
-    planar = np.hypot(vel[:, 0], vel[:, 1])
+    planar = np.hypot(V[0], V[1])
     if planar.max(initial=0.0) > L.planar.min() * (1 + REL_TOL):
         lim_p = L.planar[seg]
         bad = planar > lim_p * (1 + REL_TOL)
@@ -177,11 +181,11 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
             col.report(seg, bad, planar, "planar",
                        lambda v, lt=lt: f"planar speed {v * 1e3:.6g} mm/s exceeds the limit {lt * 1e3:.6g} mm/s")
     mags = {}
-    for order_, (arr, f, word) in enumerate(((vel, "vel", "speed"), (acc, "acc", "acceleration"),
-                                             (jerk, "jerk", "jerk")), start=1):
+    for order_, (arr, f, word) in enumerate(((V, "vel", "speed"), (A, "acc", "acceleration"),
+                                             (J, "jerk", "jerk")), start=1):
         mags[f] = a_all = np.abs(arr)
         for i in range(6):
-            a = a_all[:, i]
+            a = a_all[i]
             if not a.max(initial=0.0) > L.per[f][:, i].min() * (1 + REL_TOL):
                 continue  # fast path: nothing reaches any limit in force
             lim_i = L.per[f][seg, i]
@@ -192,26 +196,28 @@ def _check_block(col: _Collector, L: _Limits, stage, seg, pos, vel, acc, jerk, o
                 col.report(seg, bad, a, f"{f}{i}", lambda v, i=i, o=order_, w=word, lt=lt, lv=lv:
                            f"{AXES[i]} {w} {apart(lambda x, digits: _fmt_value(i, x, o, digits), v, lv)} exceeds the limit {lt}")
     imax = stage.coils.max_current_A
-    wT = current.planned_wrench_T(stage, acc)
-    amp = current.amplitude(stage, wT)
-    peak, ph, where = current.over_limit(stage, wT, pos, amp, REL_TOL)
+    amp = current.planned_amplitude(stage, A)
+    hot = np.flatnonzero(amp > imax * (1 + REL_TOL))  # only these need the wrench and the phases
+    peak, ph, sub = current.over_limit(stage, current.planned_wrench_T(stage, A.T[hot]), np.asarray(pos)[hot],
+                                       amp[hot], REL_TOL)
+    where = hot[sub]
     if where.size:
         v = np.zeros(amp.shape[0])
         v[where] = peak
         worst = PHASES[int(ph[np.argmax(peak)])]
         col.report(seg, v > 0, v, "current",
                    lambda x, w=worst: f"phase current {x:.6g} A (worst phase {w}) exceeds the amplifier limit {imax:.6g} A")
-    return _block_peaks(pos, mags, planar, amp)
+    return _block_peaks(P, mags, planar, amp)
 
 
-def _block_peaks(pos, mags: dict, planar, amp) -> dict:
-    """{figure: (value(s), row(s))} of one block: min/max (6,) of the pose, vel/acc/jerk (6,)
-    of the magnitudes, planar and current scalars; empty for an empty block."""
-    if not pos.shape[0]:
+def _block_peaks(P, mags: dict, planar, amp) -> dict:
+    """{figure: (value(s), row(s))} of one block: min/max (6,) of the pose P (6, n), vel/acc/jerk
+    (6,) of the magnitudes (6, n), planar and current scalars; empty for an empty block."""
+    if not P.shape[1]:
         return {}
-    out = {"min": (pos.min(axis=0), pos.argmin(axis=0)), "max": (pos.max(axis=0), pos.argmax(axis=0))}
+    out = {"min": (P.min(axis=1), P.argmin(axis=1)), "max": (P.max(axis=1), P.argmax(axis=1))}
     for f, m in mags.items():
-        out[f] = (m.max(axis=0), m.argmax(axis=0))
+        out[f] = (m.max(axis=1), m.argmax(axis=1))
     out["planar"] = (float(planar.max()), int(planar.argmax()))
     out["current"] = (float(amp.max()), int(amp.argmax()))
     return out
