@@ -107,3 +107,19 @@ def test_the_hard_range_lies_beyond_the_soft_one_with_the_margin(tmp_path):
     bad.write_text("[sensors]\nx_range_m = [-0.06, 0.06]\n")
     r = CliRunner().invoke(cli, ["check", "programs/step_x.prog", "--stage", str(bad)])
     assert r.exit_code == 2 and "must lie inside the hard range sensors.x_range_m" in r.output
+
+
+def test_the_noise_margins_hold_the_standstill_noise_with_room():
+    """The margins are 10 sigma of the true pose's motion at rest: its peaks over a few
+    seconds stay under half of them (docs/model.md, 'Soft and hard limits')."""
+    import numpy as np
+
+    from maglevctl.sim.loop import Simulator
+
+    st = load_stage()
+    home = np.array(st.home.pose)
+    res = Simulator(st).run(np.tile(home, (25_000, 1)))
+    dev = np.abs(res.true[5_000:] - home).max(axis=0)
+    m = st.limits
+    assert np.all(dev[:3] < m.noise_margin_m / 2) and np.all(dev[3:] < m.noise_margin_rad / 2), dev
+    assert np.all(dev[:3] > m.noise_margin_m / 20), dev  # and the margin is not far beyond the noise
