@@ -100,8 +100,9 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
             ref, acc, stmt, line, site = _plan_piece(sp, a, b, s1, N, D, feedforward)
             n = state.advance(ref, acc, out, out_w=out_w)
             true = out[:n]
-            err = true - ref
-            tracker.add(site, line, ref, err, err, g0, a)
+            if n_sites:  # a program without sites has no errors to track
+                err = true - ref
+                tracker.add(site, line, ref, err, err, g0, a)
             exc.add(true, stmt, g0)
             cur.add(out_w[:n], true, stmt, g0)
             continue
