@@ -123,3 +123,22 @@ def test_the_noise_margins_hold_the_standstill_noise_with_room():
     m = st.limits
     assert np.all(dev[:3] < m.noise_margin_m / 2) and np.all(dev[3:] < m.noise_margin_rad / 2), dev
     assert np.all(dev[:3] > m.noise_margin_m / 20), dev  # and the margin is not far beyond the noise
+
+
+@pytest.mark.parametrize("ff", [False, True])
+def test_the_predictions_poses_are_the_streams(ff):
+    """LazySetpoints.poses (what the prediction samples: compiled line moves, dwells copied)
+    gives the values, statements, lines and sites of the sampled stream, bit for bit."""
+    import numpy as np
+
+    from maglevctl.pipeline import build
+
+    st = load_stage()
+    for prog in ("programs/wafer.prog", "programs/circle.prog", "programs/helix.prog", "programs/sine.prog"):
+        sp = build(prog, st, lazy=True).stream
+        for a in (0, 777, len(sp) // 2, max(len(sp) - 3000, 0)):
+            pos, acc, stmt, line, site = sp.poses(a, a + 20_000, with_acc=ff)
+            c = sp.chunk(a, a + 20_000)
+            assert np.array_equal(pos, c.pos) and np.array_equal(stmt, c.stmt), (prog, a)
+            assert np.array_equal(line, c.line) and np.array_equal(site, c.site), (prog, a)
+            assert not ff or np.array_equal(acc, c.acc)

@@ -31,6 +31,7 @@ def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step,
     count = ips[1]
     done = 0
     g = step[0]
+    slot = g % nslot  # the ring slot of period g, carried (no division per period)
     for k in range(n):
         inside = True
         for i in range(6):
@@ -51,15 +52,17 @@ def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step,
                 for j in range(6):
                     a += Mm[i, j] * acc[k, j]
                 w[i] += a
-        slot = g % nslot
         keep = out_w.shape[0] > k
         for i in range(6):
             dbuf[slot, i] = w[i]
             if keep:
                 out_w[k, i] = w[i]
-        rs = (g + 1) % nslot  # written D periods ago
+        rs = slot + 1  # (g + 1) % nslot: written D periods ago
+        if rs == nslot:
+            rs = 0
         for i in range(6):
             f[i] = dbuf[rs, i]
+        slot = rs
         if dense:
             for i in range(12):
                 v = 0.0

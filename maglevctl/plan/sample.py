@@ -152,31 +152,41 @@ class LazySetpoints:
         if not traj.segments:
             c = self.chunk(start, stop)
             return np.ascontiguousarray(c.pos), (np.ascontiguousarray(c.acc) if with_acc else None), c.stmt, c.line, c.site
-        k = np.arange(start, stop, dtype=np.int64)
-        n = k.shape[0]
-        idx = np.clip(np.searchsorted(traj.start_cycle, k, side="right") - 1, 0, len(traj.segments) - 1)
+        n = max(stop - start, 0)
         pos = np.empty((n, 6))
         acc = np.zeros((n, 6)) if with_acc else None
-        bounds = np.concatenate([[0], np.flatnonzero(np.diff(idx)) + 1, [n]])
+        st, _, si, _, lines_by_stmt = self._tables
+        nst = len(traj.statements)
+        stmt = np.empty(n, dtype=st.dtype)
+        line = np.empty(n, dtype=lines_by_stmt.dtype)
+        site = np.empty(n, dtype=si.dtype)
+        S = len(traj.segments)
+        i = max(int(np.searchsorted(traj.start_cycle, start, side="right")) - 1, 0)
         starts = traj.starts_s
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            i = int(idx[a])
+        a = 0
+        sc = traj.start_cycle
+        while a < n:  # the segments that own the samples, run by run (a sample at a start belongs to it)
+            while i + 1 < S and sc[i + 1] <= start + a:  # past it, or of no cycles: the next owns the sample
+                i += 1
+            b = min(int(sc[i + 1]) - start, n) if i + 1 < S else n
             seg = traj.segments[i]
             if isinstance(seg, Hold):
                 pos[a:b] = seg.pose
-                continue
-            if isinstance(seg, Line) and not with_acc:  # compiled, the same values
-                ln = seg.line
-                pr = ln.profile
-                line_poses(int(k[a]), T, float(starts[i]), pr.breaks, pr.coef, float(pr.duration_s), ln.start, ln.delta,
-                           ln.target, pos[a:b])
-                continue
-            P, V, A, J = np.empty((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a))
-            seg.write(k[a:b] * T - starts[i], P, V, A, J)
-            pos[a:b] = P.T
-            if with_acc:
-                acc[a:b] = A.T
-        st, _, si, _, lines_by_stmt = self._tables
-        stmt = st[idx]
-        line = lines_by_stmt[np.where((stmt >= 0) & (stmt < len(traj.statements)), stmt, len(traj.statements))]
-        return pos, acc, stmt, line, si[idx]
+            elif isinstance(seg, Line) and not with_acc:  # compiled, the same values
+                ln, pr = seg.line, seg.line.profile
+                line_poses(start + a, T, float(starts[i]), pr.breaks, pr.coef, float(pr.duration_s), ln.start,
+                           ln.delta, ln.target, pos[a:b])
+            else:
+                kk = np.arange(start + a, start + b, dtype=np.int64)
+                P, V, A, J = np.empty((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a))
+                seg.write(kk * T - starts[i], P, V, A, J)
+                pos[a:b] = P.T
+                if with_acc:
+                    acc[a:b] = A.T
+            s_i = int(st[i])
+            stmt[a:b] = s_i
+            line[a:b] = lines_by_stmt[s_i if 0 <= s_i < nst else nst]
+            site[a:b] = si[i]
+            a = b
+            i += 1
+        return pos, acc, stmt, line, site
