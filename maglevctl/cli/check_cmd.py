@@ -53,7 +53,8 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
     plant = load_plant_or_exit(plant_path, stage)
     try:
         b = (check_stream(program, stage, bool(feedforward), settle_m, plant) if is_stream else
-             build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant))
+             build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant,
+                   lazy=True))
     except DiagnosticError as err:
         if as_json:
             from maglevctl.check.report import stage_limits_json
@@ -61,7 +62,8 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
             click.echo(strictjson.dumps({"ok": False, "duration_s": None, "samples": 0,
                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
                                          "limits": stage_limits_json(stage), "program_limits": None,
-                                         "peaks": None}, indent=2))
+                                         "peaks": None, "peak_at": None, "limit_at_peak": None,
+                                         "predicted": None}, indent=2))
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check

@@ -93,7 +93,7 @@ def _fault_lines(faults: list[dict]) -> list[str]:
 
 def _soft_range_lines(r: RunResult) -> list[str]:
     """Each excursion of the true pose past the soft range, with its time and source line."""
-    from maglevctl.sim.excursions import describe
+    from maglevctl.run.excursion_text import describe
 
     return ["Soft range (the true pose past a soft limit by more than the noise margin)"] + [
         f"  t = {j['t_s']:.4f} s  {where_line(j['line'], 'line')}: {describe(x, 'true')}"
