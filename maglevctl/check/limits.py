@@ -188,11 +188,20 @@ class _Limits:
         st = {f: np.array([getattr(lims.axis(a), f) for a in AXES]) for f in ("vel", "acc", "jerk")}
         self.per = {f: np.tile(st[f], (S, 1)) for f in st}
         self.planar = np.full(S, lims.planar_speed_mps)
+        # per distinct limits object, then spread over its segments (200,000 at the op cap)
+        kinds: dict[int, int] = {}
+        used, which = [], []
         for i, m in enumerate(traj.limits[: len(traj.segments)] if traj.limits else ()):
             if m is not None:
-                for f in st:
-                    self.per[f][i] = np.minimum(st[f], getattr(m, f))
-                self.planar[i] = min(lims.planar_speed_mps, m.planar_speed_mps)
+                if id(m) not in kinds:
+                    kinds[id(m)] = len(used)
+                    used.append(m)
+                which.append((i, kinds[id(m)]))
+        if which:
+            seg, k = np.array(which).T
+            for f in st:
+                self.per[f][seg] = np.array([np.minimum(st[f], getattr(m, f)) for m in used])[k]
+            self.planar[seg] = np.array([min(lims.planar_speed_mps, m.planar_speed_mps) for m in used])[k]
 
     def arc(self, i: int):
         return self.lo, self.hi, self.per["vel"][i], self.per["acc"][i], self.per["jerk"][i], self.planar[i]

@@ -10,9 +10,9 @@
   ||j_xy|| <= r (|th'''| + th'^3 + 3 th' |th''|) from the profile's exact peaks.  When every
   bound is inside its limit nothing between samples can break one; otherwise the arc is
   evaluated on a grid ``OVERSAMPLE`` times finer than the sample period, and that decides.
-* Wave (sine): bounds from the envelope (:func:`wave_within_bounds`); when one is not inside
-  its limit, the two envelope ramps are evaluated on the ``OVERSAMPLE`` grid and the steady
-  middle, exactly A sin(w t), at its extrema w t = k pi/2.
+* Wave (sine): the steady middle, exactly A sin(w t), at its extrema w t = k pi/2 (exact),
+  and the two envelope ramps on the ``OVERSAMPLE`` grid, unless the wave is so slow that the
+  samples alone find its peaks to within the tolerance (``SLOW``).
 * Hold: constant, nothing between samples.
 
 The points come in blocks of at most about ``block`` (:func:`extra_time_blocks`), so a long
@@ -24,7 +24,6 @@ acceleration extrema; the commutation angle between samples is not searched).
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -89,44 +88,6 @@ def _below(v: float, limit: float) -> bool:
     return v <= limit * (1 + REL_TOL)
 
 
-@functools.cache
-def _smoothstep_peaks() -> tuple[float, ...]:
-    """Peaks over [0, 1] of |E| and of its first three derivatives, E the envelope's order-7
-    smoothstep (plan.trajectory._smoothstep7), at the roots of the next derivative or the ends."""
-    E = np.polynomial.Polynomial([0, 0, 0, 0, 35, -84, 70, -20])
-    out = []
-    for k in range(4):
-        d = E.deriv(k) if k else E
-        xs = [0.0, 1.0] + [float(x.real) for x in d.deriv().roots() if abs(x.imag) < 1e-9 and 0 <= x.real <= 1]
-        out.append(max(abs(float(d(x))) for x in xs) * (1 + 1e-12))  # round up the roots' round-off
-    return tuple(out)
-
-
-def wave_within_bounds(seg: Wave, lims) -> bool:
-    """True when bounds of ``seg``'s pose, |velocity|, |acceleration| and |jerk| are all inside
-    ``lims`` (as for :func:`arc_within_bounds`).
-
-    q = base + A [e sin(w t) + sin(w T) h]: only one of the envelope's ramps moves at a time,
-    so |e^(k)| and |h^(k)| / |sin(w T)| are at most E_k / R^k (E_k the smoothstep's peaks, R
-    the ramp), and |q^(n)| / A <= sum_k C(n, k) E_k w^(n - k) / R^k + |sin(w T)| E_n / R^n.
-    A wave on z, theta or psi moves the vertical sensors: it is never passed on bounds.
-    """
-    lo, hi, vel, acc, jerk, planar = lims
-    i, A, w, R = seg.axis, abs(seg.amplitude), seg.omega, seg.ramp_s
-    if i in (2, 3, 4):
-        return False
-    E = _smoothstep_peaks()
-    q = abs(math.sin(w * seg.wave_s))
-
-    def peak(n: int) -> float:
-        return A * (sum(math.comb(n, k) * E[k] / R**k * w ** (n - k) for k in range(n + 1)) + q * E[n] / R**n)
-
-    x0 = seg.base[i]
-    ok = (_inside(x0 - peak(0), x0 + peak(0), lo[i], hi[i]) and _below(peak(1), vel[i])
-          and (i > 1 or _below(peak(1), planar)) and _below(peak(2), acc[i]) and _below(peak(3), jerk[i]))
-    return bool(ok)
-
-
 def _fine_grid(t0: float, c0: int, c1: int, T: float, block: int):
     """Blocks of the OVERSAMPLE grid strictly between the samples of cycles c0 .. c1 (absolute s)."""
     step = max(1, block // OVERSAMPLE)
@@ -135,15 +96,24 @@ def _fine_grid(t0: float, c0: int, c1: int, T: float, block: int):
         yield t0 + k[k % OVERSAMPLE != 0] * (T / OVERSAMPLE)
 
 
+SLOW = math.sqrt(8 * REL_TOL) / 4
+"""w T (rad per sample) below which a wave needs no fine grid: a sampled peak of a sinusoid
+of rate W lies within (W T)^2 / 8 of the true one, and the enveloped wave's rates are bounded
+by W = 4 w (the order-7 envelope over one period adds about 7 f), so that is below REL_TOL."""
+
+
 def _wave_times(seg: Wave, t0: float, n: int, T: float, block: int):
-    """The ramps on the fine grid and the steady middle's extrema, in blocks."""
+    """The ramps on the fine grid (unless the wave is SLOW) and the steady middle's extrema."""
     R, w = seg.ramp_s, seg.omega
+    fast = w * T > SLOW
     up, down = min(n, math.ceil(R / T)), max(0, math.floor((seg.wave_s - R) / T))
     if down <= up:  # no steady middle (under two cycles): all of it on the fine grid
-        yield from _fine_grid(t0, 0, n, T, block)
+        if fast:
+            yield from _fine_grid(t0, 0, n, T, block)
         return
-    yield from _fine_grid(t0, 0, up, T, block)
-    yield from _fine_grid(t0, down, n, T, block)
+    if fast:
+        yield from _fine_grid(t0, 0, up, T, block)
+        yield from _fine_grid(t0, down, n, T, block)
     # R .. T - R is exactly A sin(w t): its pose and rates peak where w t is a multiple of pi/2
     quarter = 0.5 * math.pi / w
     k0, k1 = math.ceil(R / quarter), math.floor((seg.wave_s - R) / quarter)
@@ -156,21 +126,29 @@ def extra_time_blocks(traj: Trajectory, seg_limits=None, block: int = BLOCK):
     where the trajectory's extrema may lie.
 
     ``seg_limits(i)`` gives the limits tuple of :func:`arc_within_bounds` for segment i;
-    without it every arc and wave is evaluated on the fine grid.
+    without it every arc is evaluated on the fine grid.
     """
     T = traj.cycle_s
     small: list[np.ndarray] = []
     held = 0
+    rel: dict[int, np.ndarray] = {}  # per profile: repeated moves share theirs (plan.ptp.plan_line)
+
+    def times(prof, t0):
+        x = rel.get(id(prof))
+        if x is None:
+            x = rel[id(prof)] = np.concatenate(_profile_times(prof))
+        return [t0 + x]
+
     for i, (seg, t0, n) in enumerate(zip(traj.segments, traj.starts_s, traj.cycles)):
         if isinstance(seg, Line):
-            part = [t0 + x for x in _profile_times(seg.line.profile)]
+            part = times(seg.line.profile, t0)
         elif isinstance(seg, Arc):
-            part = [t0 + x for x in _profile_times(seg.profile)]
+            part = times(seg.profile, t0)
             if seg_limits is None or not arc_within_bounds(seg, seg_limits(i)):
                 yield from _fine_grid(t0, 0, int(n), T, block)
         else:
             part = []
-            if isinstance(seg, Wave) and (seg_limits is None or not wave_within_bounds(seg, seg_limits(i))):
+            if isinstance(seg, Wave):
                 yield from _wave_times(seg, t0, int(n), T, block)
         small += part
         held += sum(x.shape[0] for x in part)

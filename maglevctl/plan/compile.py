@@ -59,8 +59,8 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
     segs: list = []
     exposures: list = []
     diags: list[Diagnostic] = []
-    total = 0
-    limit_cycles = max_samples - 1
+    total, limit_cycles = 0, max_samples - 1
+    profiles: dict = {}  # line moves with the same unit limits share one profile (ptp.plan_line)
 
     def add(seg, lim=None) -> None:
         nonlocal total
@@ -94,13 +94,13 @@ def plan(program: ir.MotionProgram, stage, max_samples: int = MAX_SAMPLES) -> Tr
                 add(Hold(cur.copy(), e.n_expose * cycle_s, op.origin), None)
                 continue
             if isinstance(op, ir.Move):
-                add(Line(plan_line(cur, op.target, op.limits, op.speed_mps, cycle_s), op.origin), op.limits)
+                add(Line(plan_line(cur, op.target, op.limits, op.speed_mps, cycle_s, profiles), op.origin), op.limits)
                 cur = np.asarray(op.target, dtype=float)
                 continue
             here = tuple(float(v) for v in cur)
             first = np.asarray(ir.start_pose(op, here), dtype=float)
             if isinstance(op, (ir.Circle, ir.Star)):
-                add(Line(plan_line(cur, first, op.limits, None, cycle_s), op.origin, approach=True), op.limits)
+                add(Line(plan_line(cur, first, op.limits, None, cycle_s, profiles), op.origin, approach=True), op.limits)
             if isinstance(op, ir.Circle):
                 new, errs = path.plan_circle(op, first, cycle_s)
             elif isinstance(op, ir.Star):

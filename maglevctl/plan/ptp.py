@@ -99,19 +99,16 @@ class LineProfile:
         return self.profile.duration_s
 
 
-def _line_limits(delta: np.ndarray, limits: ir.MotionLimits, speed_mps: float | None) -> tuple[float, float, float]:
+def _line_limits(delta, limits: ir.MotionLimits, speed_mps: float | None) -> tuple[float, float, float]:
     """(vel_u, acc_u, jerk_u) in 1/s, 1/s^2, 1/s^3 for the line parameter u."""
-    ad = np.abs(delta)
-    moving = ad > TINY
-    vel = np.asarray(limits.vel, dtype=float)
-    acc = np.asarray(limits.acc, dtype=float)
-    jerk = np.asarray(limits.jerk, dtype=float)
-    for name, arr in (("velocity", vel), ("acceleration", acc), ("jerk", jerk)):
-        if not np.all(np.isfinite(arr[moving])) or np.any(arr[moving] <= 0):
-            raise PlanError(f"{name} limits must be positive and finite for moving axes, got {arr.tolist()}")
-    v_u = float(np.min(vel[moving] / ad[moving]))
-    a_u = float(np.min(acc[moving] / ad[moving]))
-    j_u = float(np.min(jerk[moving] / ad[moving]))
+    # plain floats: six of them cost less than the numpy calls (200,000 moves at the op cap)
+    ad = [abs(float(x)) for x in delta]
+    moving = [i for i in range(6) if ad[i] > TINY]
+    rows = (("velocity", limits.vel), ("acceleration", limits.acc), ("jerk", limits.jerk))
+    for name, arr in rows:
+        if not all(math.isfinite(arr[i]) and arr[i] > 0 for i in moving):
+            raise PlanError(f"{name} limits must be positive and finite for moving axes, got {[float(x) for x in arr]}")
+    v_u, a_u, j_u = (min(float(arr[i]) / ad[i] for i in moving) for _, arr in rows)
     planar = math.hypot(delta[0], delta[1])
     if planar > 0.0:
         if not limits.planar_speed_mps > 0:
@@ -120,7 +117,7 @@ def _line_limits(delta: np.ndarray, limits: ir.MotionLimits, speed_mps: float | 
     if speed_mps is not None:
         if not (speed_mps > 0 and math.isfinite(speed_mps)):
             raise PlanError(f"requested speed must be positive and finite, got {speed_mps}")
-        trans = planar if planar > 0.0 else float(np.linalg.norm(delta[:3]))
+        trans = planar if planar > 0.0 else float(np.linalg.norm(np.asarray(delta[:3], dtype=float)))
         if trans > 0.0:
             v_u = min(v_u, speed_mps / trans)
     return v_u, a_u, j_u
@@ -216,20 +213,38 @@ def plan_unit(v_u: float, a_u: float, j_u: float, cycle_s: float) -> UnitProfile
     )
 
 
+def _key(v: float) -> float:
+    """``v`` to 12 significant digits: unit limits that differ by less than 1e-11 relative share
+    one profile, which MARGIN (1e-10) keeps inside both moves' limits."""
+    return float(f"{v:.12g}")
+
+
 def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = None,
-              cycle_s: float | None = None) -> LineProfile:
+              cycle_s: float | None = None, profiles: dict | None = None) -> LineProfile:
     """Plan the straight, synchronised, rest-to-rest move ``start`` -> ``target`` (see module doc)
-    in whole cycles of ``cycle_s`` (the stage's sample period; None: the built-in stage's)."""
+    in whole cycles of ``cycle_s`` (the stage's sample period; None: the built-in stage's).
+
+    ``profiles``: a dict the caller keeps over one program, in which moves whose unit limits
+    agree to 1e-11 share their (immutable) UnitProfile: a repeated step plans once.
+    """
     cycle_s = builtin_cycle_s() if cycle_s is None else cycle_s
     start = np.asarray(start, dtype=float)
     target = np.asarray(target, dtype=float)
     delta = target - start
-    if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
+    d = delta.tolist()  # six plain floats: cheaper to test than numpy calls are to make
+    if not all(map(math.isfinite, start.tolist() + target.tolist())):
         raise PlanError(f"move poses must be finite, got {start.tolist()} -> {target.tolist()}")
-    if not np.any(np.abs(delta) > TINY):
+    if not any(abs(x) > TINY for x in d):
         e = np.zeros((0,))
         return LineProfile(start, delta, UnitProfile(0.0, e, np.zeros((0, 4)), 0.0, 0.0, 0.0, e), target)
-    return LineProfile(start, delta, plan_unit(*_line_limits(delta, limits, speed_mps), cycle_s), target)
+    lims = _line_limits(d, limits, speed_mps)
+    if profiles is None:
+        return LineProfile(start, delta, plan_unit(*lims, cycle_s), target)
+    key = (*(_key(v) for v in lims), cycle_s)
+    prof = profiles.get(key)
+    if prof is None:
+        prof = profiles[key] = plan_unit(*lims, cycle_s)
+    return LineProfile(start, delta, prof, target)
 
 
 def line_move_duration(start: ir.Pose, target: ir.Pose, limits: ir.MotionLimits,

@@ -20,7 +20,7 @@ Segment kinds:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -222,6 +222,72 @@ class Wave:
 
 Segment = Hold | Line | Arc | Wave
 
+VECTOR_RUNS = 64
+"""A block of points that spans this many segments or more evaluates its line moves through
+:class:`LineTable` in one pass instead of one call per segment (a program at the op cap has
+200,000 of them)."""
+
+
+class LineTable:
+    """The line moves of a trajectory as arrays, to evaluate points of many of them at once.
+
+    Per segment (S,): ``row`` its profile's row (-1 for a segment that is not a Line), and
+    start, delta, target (S, 6); per distinct profile (U,): breaks (U, 7) padded with +inf,
+    coef (U, 7, 4), phase count and duration. The arithmetic is :func:`evaluate_u` and
+    :meth:`Line.write`'s, operation for operation, so the values are the same to the bit.
+    """
+
+    def __init__(self, segments):
+        S = len(segments)
+        self.row = np.full(S, -1, dtype=np.int64)
+        self.start, self.delta, self.target = np.zeros((S, 6)), np.zeros((S, 6)), np.zeros((S, 6))
+        rows: dict[int, int] = {}
+        profs = []
+        for i, seg in enumerate(segments):
+            if not isinstance(seg, Line) or seg.line.profile.coef.shape[0] == 0:
+                continue
+            prof = seg.line.profile
+            r = rows.get(id(prof))
+            if r is None:
+                r = rows[id(prof)] = len(profs)
+                profs.append(prof)
+            self.row[i] = r
+            self.start[i], self.delta[i], self.target[i] = seg.line.start, seg.line.delta, seg.line.target
+        U = len(profs)
+        self.breaks = np.full((U, 7), np.inf)
+        self.coef = np.zeros((U, 7, 4))
+        self.nk = np.zeros(U, dtype=np.int64)
+        self.dur = np.zeros(U)
+        for r, prof in enumerate(profs):
+            K = prof.coef.shape[0]
+            self.breaks[r, :K], self.coef[r, :K], self.nk[r], self.dur[r] = prof.breaks, prof.coef, K, prof.duration_s
+
+    def write(self, seg: np.ndarray, s: np.ndarray, cols: np.ndarray, P, V, A, J) -> None:
+        """Fill columns ``cols`` of the (6, n) buffers for times ``s`` (m,) relative to the
+        start of each point's segment ``seg`` (m,); V, A, J arrive zeroed."""
+        r = self.row[seg]
+        dur = self.dur[r]
+        tc = np.minimum(np.maximum(s, 0.0), dur)
+        B = self.breaks[r]
+        k = np.clip((B <= tc[:, None]).sum(axis=1) - 1, 0, self.nk[r] - 1)
+        c = self.coef[r, k]
+        sb = tc - B[np.arange(r.shape[0]), k]
+        c0, c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+        u = c0 + sb * (c1 + sb * (c2 + sb * c3))
+        du = c1 + sb * (2.0 * c2 + sb * (3.0 * c3))
+        ddu = 2.0 * c2 + sb * (6.0 * c3)
+        dddu = 6.0 * c3
+        end, out = s >= dur, (s >= dur) | (s < 0.0)
+        u = np.where(end, 1.0, np.where(s < 0.0, 0.0, u))
+        du, ddu, dddu = (np.where(out, 0.0, x) for x in (du, ddu, dddu))
+        for i in range(6):
+            d, p0 = self.delta[seg, i], self.start[seg, i]
+            still = d == 0.0
+            P[i, cols] = np.where(end, self.target[seg, i], np.where(still, p0, u * d + p0))
+            V[i, cols] = np.where(still, 0.0, du * d)
+            A[i, cols] = np.where(still, 0.0, ddu * d)
+            J[i, cols] = np.where(still, 0.0, dddu * d)
+
 
 @dataclass(frozen=True, slots=True)
 class Trajectory:
@@ -242,6 +308,7 @@ class Trajectory:
     statements: tuple[ir.Statement, ...] = ()
     limits: tuple[ir.MotionLimits | None, ...] = ()  # per segment: the op's limits in force
     exposures: tuple = ()  # plan.exposure.Exposure, in plan order
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)  # the LineTable, built on first need
 
     @property
     def starts_s(self) -> np.ndarray:
@@ -289,7 +356,14 @@ class Trajectory:
         cuts = np.flatnonzero(np.diff(idx)) + 1
         bounds = np.concatenate([[0], cuts, [n]])
         starts = self.starts_s
-        for a, b in zip(bounds[:-1], bounds[1:]):
+        runs = zip(bounds[:-1], bounds[1:])
+        if len(cuts) >= VECTOR_RUNS:  # many short segments: every line move's points at once
+            table = self._cache.get("lines") or self._cache.setdefault("lines", LineTable(self.segments))
+            cols = np.flatnonzero(table.row[idx] >= 0)
+            if cols.size:
+                table.write(idx[cols], t[cols] - starts[idx[cols]], cols, P, V, A, J)
+            runs = [(a, b) for a, b in runs if table.row[idx[a]] < 0]
+        for a, b in runs:
             i = idx[a]
             self.segments[i].write(t[a:b] - starts[i], P[:, a:b], V[:, a:b], A[:, a:b], J[:, a:b])
         if order is not None:
