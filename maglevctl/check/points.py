@@ -96,16 +96,22 @@ def _fine_grid(t0: float, c0: int, c1: int, T: float, block: int):
         yield t0 + k[k % OVERSAMPLE != 0] * (T / OVERSAMPLE)
 
 
-SLOW = math.sqrt(8 * REL_TOL) / 4
-"""w T (rad per sample) below which a wave needs no fine grid: a sampled peak of a sinusoid
-of rate W lies within (W T)^2 / 8 of the true one, and the enveloped wave's rates are bounded
-by W = 4 w (the order-7 envelope over one period adds about 7 f), so that is below REL_TOL."""
+SLOW = math.sqrt(8 * REL_TOL)
+"""W T (rad per sample) below which a wave needs no fine grid: a sampled peak of a signal of
+rate W lies within (W T)^2 / 8 of the true one, below REL_TOL then. The enveloped wave's rate
+is taken as W = 4 (w + 2 pi / R) (:func:`wave_rate`): the carrier and an order-7 envelope
+over the ramp R, with room to spare."""
+
+
+def wave_rate(seg: Wave) -> float:
+    """W (rad/s) of :data:`SLOW` for a wave segment."""
+    return 4.0 * (seg.omega + 2.0 * math.pi / seg.ramp_s)
 
 
 def _wave_times(seg: Wave, t0: float, n: int, T: float, block: int):
     """The ramps on the fine grid (unless the wave is SLOW) and the steady middle's extrema."""
     R, w = seg.ramp_s, seg.omega
-    fast = w * T > SLOW
+    fast = wave_rate(seg) * T > SLOW
     up, down = min(n, math.ceil(R / T)), max(0, math.floor((seg.wave_s - R) / T))
     if down <= up:  # no steady middle (under two cycles): all of it on the fine grid
         if fast:

@@ -69,6 +69,24 @@ def _speeds(args: Args, rise: float) -> tuple[float, float]:
     return vxy, math.hypot(vxy, vz)
 
 
+def _arc_speeds(cx: Lowering, args: Args, rise: float) -> tuple[float, float] | None:
+    """:func:`_speeds`, once the radius and the arc it sweeps are at least MIN_SIZE_M and the
+    speed is above zero; None (an error at the argument) otherwise."""
+    if not big_enough(cx, args, "radius"):
+        return None
+    arc = 2 * math.pi * args["radius"] * args["turns"]
+    if not arc >= MIN_SIZE_M:
+        cx.err("E-range", f"turns={args['turns']:.6g} sweeps {_tiny(arc, LENGTH)} of arc, below the smallest "
+               f"pattern size {_tiny(MIN_SIZE_M, LENGTH)} (1 pm)", args.span("turns"))
+        return None
+    vxy, v = _speeds(args, rise)
+    if not vxy > 0:
+        name = "omega" if "omega" in args.given else "speed"
+        cx.err("E-nonpositive", f"{name}= gives a path speed of {vxy:g} m/s at this radius", args.span(name))
+        return None
+    return vxy, v
+
+
 def big_enough(cx: Lowering, args: Args, name: str) -> bool:
     """Is the size ``name`` at least MIN_SIZE_M? E-range at it otherwise."""
     v = args[name]
@@ -88,18 +106,17 @@ def start_angle(cx: Lowering, args: Args, reach: float, what: str) -> float | No
         return math.remainder(start, 2 * math.pi)
     # the largest |start| whose float step is within the resolution at this reach
     top = 2.0 ** (52 + math.floor(math.log2(ANGLE_RESOLUTION_M / reach)) + 1)
-    cx.err("E-range", f"start={fmt(start, ANGLE, 6)} cannot be an angle of this {what}: one float step of it is "
+    cx.err("E-range", f"start={start:.10g} rad cannot be an angle of this {what}: one float step of it is "
            f"{fmt(math.ulp(start), ANGLE, 3)}, {fmt(step, LENGTH, 3)} at {fmt(reach, LENGTH)} from the centre, "
-           f"past the {fmt(ANGLE_RESOLUTION_M, LENGTH)} resolution", args.span("start"),
-           f"|start| must be below {top:.4g} rad here; give the angle reduced modulo 2 pi")
+           f"past the {fmt(ANGLE_RESOLUTION_M, LENGTH)} resolution",
+           args.span("start") if "start" in args.given else cx.stmt.span,
+           f"|start| must be below {top:.10g} rad here; give the angle reduced modulo 2 pi")
     return None
 
 
 def _check_arc(cx: Lowering, node: ast.Command, args: Args, vxy: float) -> float | None:
     """The arc's rates and extent against the limits in force; its start angle reduced, or None."""
     center, radius, turns = args["center"], args["radius"], args["turns"]
-    if not big_enough(cx, args, "radius"):
-        return None
     start = start_angle(cx, args, radius, node.name)
     lim, name = path_speed_limit(cx)
     span = args.span("omega" if "omega" in args.given else "speed")
@@ -124,7 +141,10 @@ def _check_arc(cx: Lowering, node: ast.Command, args: Args, vxy: float) -> float
 def lower_circle(cx: Lowering, node: ast.Command, args: Args) -> None:
     if not args.ok:
         return
-    vxy, v = _speeds(args, 0.0)
+    speeds = _arc_speeds(cx, args, 0.0)
+    if speeds is None:
+        return
+    vxy, v = speeds
     start = _check_arc(cx, node, args, vxy)
     if start is None:
         return
@@ -140,7 +160,10 @@ def lower_helix(cx: Lowering, node: ast.Command, args: Args) -> None:
     if not args.ok:
         return
     radius, turns = args["radius"], args["turns"]
-    vxy, v = _speeds(args, rise)
+    speeds = _arc_speeds(cx, args, rise)
+    if speeds is None:
+        return
+    vxy, v = speeds
     start = _check_arc(cx, node, args, vxy)
     ok = start is not None
     vz = abs(vxy * rise / (2 * math.pi * radius * turns))

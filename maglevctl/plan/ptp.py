@@ -125,7 +125,7 @@ def _line_limits(delta, limits: ir.MotionLimits, speed_mps: float | None) -> tup
 
 def _ruckig_profile(V: float, A: float, min_duration: float | None):
     """Normalised rest-to-rest 0 -> 1 profile with jerk 1: (phase durations (7,), jerks (7,))."""
-    from ruckig import InputParameter, Result, Ruckig, Trajectory
+    from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 
     inp = InputParameter(1)
     inp.current_position = [0.0]
@@ -141,6 +141,8 @@ def _ruckig_profile(V: float, A: float, min_duration: float | None):
         name = res.name if res not in (Result.Working, Result.Finished) else None
     except ValueError as exc:  # a result code the binding's enum lacks (-101, ...)
         name = f"result {str(exc).split()[0]}"
+    except RuckigError as exc:  # its input check refused the limits
+        name = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0]}"
     if name is not None:
         raise PlanError(f"ruckig could not plan the move ({name}; vel {V:.6g}, acc {A:.6g}, jerk 1 normalised"
                         + (f", duration {min_duration:.6g}" if min_duration is not None else "") + ")")
