@@ -43,7 +43,8 @@ def test_restrict_makes_a_lenient_document_strict():
     ["run", "tests/hostile/programs/escapes.prog", "--json"],  # refused
     ["model", "--json", "--linear-only"],
     ["grid", "--wafer", "100mm", "--field", "10mm", "--format", "json"],
-    ["grid", "--wafer", "100mm", "--field", "10mm", "--format", "json", "--wafer-offset", "1e308m,1e308m"],
+    ["grid", "--wafer", "100mm", "--field", "10mm", "--format", "json", "--wafer-offset", "1000mm,-1000mm"],  # at the
+    # edge of its sane range (1e308m, which wrote Infinity, is a usage error: tests/test_hostile_numbers.py)
 ])
 def test_every_command_s_json_parses_strictly(args, monkeypatch):
     monkeypatch.chdir(ROOT)
