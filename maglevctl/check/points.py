@@ -142,7 +142,7 @@ def extra_time_blocks(traj: Trajectory, seg_limits=None, block: int = BLOCK):
     def times(prof, t0):
         x = rel.get(id(prof))
         if x is None:
-            x = rel[id(prof)] = np.concatenate(_profile_times(prof))
+            x = rel[id(prof)] = np.unique(np.concatenate(_profile_times(prof)))  # a phase's end starts the next
         return [t0 + x]
 
     for i, (seg, t0, n) in enumerate(zip(traj.segments, traj.starts_s, traj.cycles)):

@@ -63,7 +63,10 @@ def move_time(cx: Lowering, new, speed: float | None) -> float:
     """Lower bound of a move's duration (s) from the pose: the slowest axis at its speed limit,
     or rest to rest at its acceleration limit (2 sqrt(d/a)) or jerk limit (cbrt(32 d/j)),
     whichever is longest (a tiny acceleration limit then meets the duration cap here)."""
-    t = max(max(d / v, 2 * math.sqrt(d / a), (32 * d / j) ** (1 / 3))
-            for d, v, a, j in ((abs(n - p), v, a, j) for n, p, v, a, j in zip(new, cx.pose, cx.vel, cx.acc, cx.jerk)))
+    t = 0.0
+    for n, p, v, a, j in zip(new, cx.pose, cx.vel, cx.acc, cx.jerk):
+        d = abs(n - p)
+        if d:
+            t = max(t, d / v, 2 * math.sqrt(d / a), (32 * d / j) ** (1 / 3))
     d = math.hypot(new[0] - cx.pose[0], new[1] - cx.pose[1])
     return max(t, d / (speed or cx.planar))
