@@ -224,7 +224,6 @@ MAX_LINES = 80
 EXEMPT = {"maglevctl/sim/kernel.py"}  # the kernel's step helpers are judged by their own rule (one screen)
 KNOWN_LONG = {  # files others are changing now; the entry goes when its functions are short
     "maglevctl/run/runner.py": "execute (run/, changed in parallel for issue 13)",
-    "maglevctl/run/plots.py": "plot_run (run/, changed in parallel for issue 13)",
     "maglevctl/cli/run_cmd.py": "run (cli/; the join of build and execute is issue 13's library entry point)",
     "maglevctl/plan/load.py": "load_stream (plan/load.py, changed in parallel for issue 14)",
     "maglevctl/stage/description.py": "_validate (stage/, changed in parallel for issue 13's physics model)",

@@ -323,7 +323,7 @@ def test_run_duration_is_the_programs_as_check_says(tmp_path):
 def test_zoom_keeps_the_full_rate_error_vector_and_short_rests_give_no_spectrum(tmp_path, stage):
     import warnings
 
-    from maglevctl.run.plots import plot_run
+    from maglevctl.plots.figure import plot_run
     from maglevctl.run.analysis import standstill_noise
 
     sp = build(PROGRAMS / "backforth.prog", stage).stream

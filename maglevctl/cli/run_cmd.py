@@ -27,7 +27,10 @@ number is a typo (10**23 was saved as a pickled object)."""
 @loop_options
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
-              help="Draw XY path, tracking error, coil power and the standstill noise spectrum (.png, .svg or .pdf).")
+              help="Draw the program's experiments as the paper does: steps, paths with their contour error, "
+                   "velocity profiles, the site map (.png, .svg or .pdf).")
+@click.option("--html", "html_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.html",
+              help="Write a self-contained interactive report (verdict, tables, zoomable plots, clickable site map).")
 @click.option("--save", "save_path", type=click.Path(dir_okay=False), default=None, metavar="RESULT.npz",
               help="Write the time series (setpoint, measured, true, control, phase currents, power).")
 @click.option("--save-every", type=click.IntRange(1, MAX_SAVE_EVERY), default=None,
@@ -39,8 +42,8 @@ number is a typo (10**23 was saved as a pickled object)."""
               help="Start from (or, without --learn, run with) the feedforward --save-learned wrote.")
 @click.option("--save-learned", "save_learned", type=click.Path(dir_okay=False), default=None, metavar="FILE.npz",
               help="Write the learned feedforward the last trial ran with.")
-def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, plant_path, as_json, plot_path, save_path,
-        save_every, learn_n, learned_path, save_learned):
+def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, plant_path, as_json, plot_path, html_path,
+        save_path, save_every, learn_n, learned_path, save_learned):
     """Run PROGRAM on the simulated stage and report tracking error and coil power.
 
     The program is compiled and checked first; on any violation nothing runs and the
@@ -60,6 +63,7 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
     Examples:
       maglevctl run programs/wafer.prog
       maglevctl run programs/backforth.prog --feedforward --plot backforth.png
+      maglevctl run programs/wafer.prog --html wafer.html
       maglevctl run circle.npz --json --seed 3
     """
     from maglevctl import strictjson
@@ -69,10 +73,10 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
     from maglevctl.run.runner import execute
     from maglevctl.text import escape
 
-    check_outputs([("--plot", plot_path, PLOT_FORMATS), ("--save", save_path, (".npz",)),
+    check_outputs([("--plot", plot_path, PLOT_FORMATS), ("--html", html_path, (".html",)), ("--save", save_path, (".npz",)),
                    ("--save-learned", save_learned, (".npz",))],
                   inputs=(source, stage_path, plant_path, learned_path))
-    to_stderr = messages_to_stderr(plot_path, save_path, save_learned)  # the report must not land inside an output
+    to_stderr = messages_to_stderr(plot_path, html_path, save_path, save_learned)  # the report must not land inside an output
     if save_learned and not learn_n:
         raise click.BadParameter("only applies with --learn N", param_hint="--save-learned")
     if (learn_n or learned_path) and feedforward is None:
@@ -134,8 +138,10 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
         if save_learned:
             save(save_learned, trials.wrench, sp)
     else:
+        from maglevctl.plots import TRACE_POINTS
+
         result = execute(stage, sp, **loop, learned=learned, save_every=save_every if save_path else None,
-                         progress=progress)
+                         progress=progress, **({"trace_points": TRACE_POINTS} if plot_path or html_path else {}))
     if progress:
         progress(len(sp), len(sp), finished=True)
     wall = time.perf_counter() - t0
@@ -148,14 +154,19 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
         with atomic_path(save_path) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(fh, every=np.int64(save_every), **series)
+    title = f"{escape(source)}: {'ideal' if ideal else f'seed {result.seed}'}{', feedforward' if feedforward else ''}"
     if plot_path:
         from maglevctl.io import atomic_path
-        from maglevctl.run.plots import plot_run
+        from maglevctl.plots.figure import plot_run
 
         with atomic_path(plot_path) as tmp:
-            plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:],
-                     title=f"{escape(source)}: {'ideal' if ideal else f'seed {result.seed}'}"
-                     f"{', feedforward' if feedforward else ''}")
+            plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:], title=title, stage=stage)
+    if html_path:
+        from maglevctl.io import atomic_path
+        from maglevctl.plots.html import write_html
+
+        with atomic_path(html_path) as tmp:
+            write_html(result, tmp, title, to_text(result, escape(source), escape(stage.source)))
     out = to_json(result, source, stage.source)
     if trials is not None:
         from maglevctl.run.report import learning_json, learning_text

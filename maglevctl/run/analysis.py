@@ -1,7 +1,7 @@
 """Signal analysis of a run: the standstill noise and its spectrum (cf. the paper's Fig. 10).
 
 Works on a RunResult (run/result.py); the report (run/report.py) and the plots
-(run/plots.py) show what it finds.
+(maglevctl/plots/) show what it finds.
 """
 
 from __future__ import annotations

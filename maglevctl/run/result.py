@@ -121,7 +121,8 @@ class RunResult:
     in-position, fewer when a fault stopped it). by_statement: statement index -> its
     ErrorStats (its approach move apart, in by_approach; -1 the end-of-program hold);
     by_iteration: (statement, iteration) -> ErrorStats. sites: run.sites.SiteResult in run
-    order. trace: decimated series (t, ref, true, err, meas_err, power, line) for plots;
+    order. trace: decimated series (t, ref, true, err, meas_err, power, line; the planned vel, stmt,
+    site and approach flag) for plots;
     series: the --save time series, when asked for.
     """
 

@@ -218,7 +218,9 @@ def execute(
         acc_p["sum_i2"] += summ.phase_sum_sq_A2  # this chunk's sum, sample by sample
         acc_p["dac_sat"] += int(res.dac_saturations)
         acc_p["cur_sat"] += int(res.current_saturations)
-        trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
+        trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line,
+                  vel=c.vel, stmt=c.stmt, site=c.site,  # the plots find each part of the program by these
+                  approach=np.zeros(n, bool) if c.approach is None else c.approach)
         if series is not None:
             series.add(t=t, ref=c.pos, measured=res.measured[:n], true=res.true[:n],
                        control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
