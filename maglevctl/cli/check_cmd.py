@@ -6,16 +6,20 @@ import sys
 
 import click
 
-from maglevctl.cli.common import (SHOWN_DIAGNOSTICS, fail_with_diagnostics, load_plant_or_exit, load_stage_or_exit,
-                                  loop_options, readable_file_or_exit, stage_option)
+from maglevctl.cli.common import (PLOT_FORMATS, SHOWN_DIAGNOSTICS, check_outputs, fail_with_diagnostics,
+                                  load_plant_or_exit, load_stage_or_exit, loop_options, plot_preview_to,
+                                  readable_file_or_exit, stage_option)
 
 
 @click.command("check")
 @click.argument("program", type=click.Path(), metavar="PROGRAM")  # checked by readable_file_or_exit
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (SI units).")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
+              help="Draw the planned path and its speed, acceleration and jerk against the limits, without "
+                   "simulating (.png, .svg or .pdf; drawn when the limits are broken too).")
 @stage_option
 @loop_options
-def check(program, as_json, stage_path, feedforward, commutation, settle_m, plant_path):
+def check(program, as_json, plot_path, stage_path, feedforward, commutation, settle_m, plant_path):
     """Parse, compile and check PROGRAM against every limit of the stage.
 
     Travel, vertical range and every vertical sensor reading, angles, planar speed, per-axis
@@ -34,6 +38,7 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
     Examples:
       maglevctl check programs/wafer.prog
       maglevctl check programs/circle.prog --json
+      maglevctl check programs/star.prog --plot star-plan.png
       maglevctl check my.prog --stage heavy.toml
     """
     from maglevctl import strictjson
@@ -42,6 +47,7 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
     from maglevctl.pipeline import build
     from maglevctl.text import escape
 
+    check_outputs([("--plot", plot_path, PLOT_FORMATS)], inputs=(program, stage_path, plant_path))
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)
@@ -58,6 +64,8 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check
+    if plot_path:
+        plot_preview_to(plot_path, b, program, stage)
     if as_json:
         click.echo(strictjson.dumps(rep.to_json(), indent=2))
     else:

@@ -183,6 +183,17 @@ def check_output_paths(*outputs: tuple[str, str | None, tuple[str, ...]]) -> Non
     check_outputs(list(outputs))
 
 
+def plot_preview_to(path: str, build, program: str, stage) -> None:
+    """Write the preview of ``build``'s planned stream (plots/preview.py) to ``path``,
+    atomically, in the format its suffix names (check --plot, compile --plot)."""
+    from maglevctl.io import atomic_path
+    from maglevctl.plots.preview import plot_preview
+    from maglevctl.text import escape
+
+    with atomic_path(path) as tmp:
+        plot_preview(build.trajectory, build.stream, tmp, escape(program), fmt=Path(path).suffix.lower()[1:], stage=stage)
+
+
 def messages_to_stderr(*outputs) -> bool:
     """True when one of ``outputs`` is this process's stdout (e.g. -o /dev/stdout): the
     command's own report then goes to stderr, so it never lands inside the output."""

@@ -6,18 +6,21 @@ import sys
 
 import click
 
-from maglevctl.cli.common import (check_outputs, echo_warnings, fail_with_diagnostics, load_plant_or_exit,
-                                  load_stage_or_exit, loop_options, messages_to_stderr, readable_file_or_exit,
-                                  stage_option)
+from maglevctl.cli.common import (PLOT_FORMATS, check_outputs, echo_warnings, fail_with_diagnostics,
+                                  load_plant_or_exit, load_stage_or_exit, loop_options, messages_to_stderr,
+                                  plot_preview_to, readable_file_or_exit, stage_option)
 
 
 @click.command("compile")
 @click.argument("program", type=click.Path(), metavar="PROGRAM")  # checked by readable_file_or_exit
 @click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False), metavar="FILE.npz|FILE.csv",
               help="Output stream: .npz (arrays t, pos, vel, acc, jerk, line, stmt, iteration, site) or .csv.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
+              help="Also draw the planned path and its speed, acceleration and jerk against the limits "
+                   "(.png, .svg or .pdf; drawn when the limits are broken too, though nothing is compiled then).")
 @stage_option
 @loop_options
-def compile(program, output, stage_path, feedforward, commutation, settle_m, plant_path):  # noqa: A001 - the command's name
+def compile(program, output, plot_path, stage_path, feedforward, commutation, settle_m, plant_path):  # noqa: A001
     """Compile PROGRAM to its 5 kHz setpoint stream and write it to FILE.
 
     The program is checked first; when the check fails nothing is written. The .npz holds
@@ -42,7 +45,8 @@ def compile(program, output, stage_path, feedforward, commutation, settle_m, pla
     from maglevctl.plan.export import write_stream
     from maglevctl.text import escape
 
-    check_outputs([("-o", output, (".npz", ".csv"))], inputs=(program, stage_path))
+    check_outputs([("-o", output, (".npz", ".csv")), ("--plot", plot_path, PLOT_FORMATS)],
+                  inputs=(program, stage_path, plant_path))
     readable_file_or_exit(program, "program")
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)
@@ -50,6 +54,8 @@ def compile(program, output, stage_path, feedforward, commutation, settle_m, pla
         b = build(program, stage, predict=True, feedforward=bool(feedforward), settle_m=settle_m, plant=plant)
     except DiagnosticError as err:
         fail_with_diagnostics(err, getattr(err, "sources", None))
+    if plot_path:
+        plot_preview_to(plot_path, b, program, stage)
     if not b.check.ok:
         click.echo(render_all(b.check.diagnostics, b.sources), err=True)
         n = sum(d.severity == "error" for d in b.check.diagnostics)

@@ -78,7 +78,7 @@ def xy_limits(ax, x, y, k: float, travel=None, margin: float = 0.2) -> None:
         for lim, (lo, hi) in zip(lims, travel):
             pad = margin * (hi - lo) / 2
             shift = max(0.0, (lo - pad) - lim[0]) - max(0.0, lim[1] - (hi + pad))
-            lim[0], lim[1] = lim[0] + shift, lim[1] + shift
+            lim[0], lim[1] = max(lim[0] + shift, lo - pad), min(lim[1] + shift, hi + pad)
     ax.set_xlim(lims[0][0] * k, lims[0][1] * k)
     ax.set_ylim(lims[1][0] * k, lims[1][1] * k)
     ax.set_aspect("equal", adjustable="box")

@@ -31,6 +31,7 @@ class StepResponse:
     settle_s: float | None
     overshoot: float
     band: float
+    rise_from_s: float | None = None  # when the 10 % level is reached, from t0
 
 
 def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
@@ -46,28 +47,30 @@ def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
 
 def step_response(t, ref, act, t0: float, t1: float) -> StepResponse:
     """The response to the setpoint's move from ``t0`` on, read until ``t1`` (the next move or
-    the end). t (n,) s, ref and act (n,) m of one axis, at the trace's rate."""
+    the end). t (n,) s, ref and act (n,) m of one axis, at the trace's rate. A response whose
+    rest is noisy (more than 0.5 % of the step) is read through a SMOOTH_S moving mean."""
     w = (t >= t0) & (t <= t1)
-    if np.count_nonzero(w) < 3:
+    k0 = int(np.searchsorted(t, t0))
+    if k0 > 0:  # from the sample before the move: a setpoint that jumps at t0 starts from there
+        w[k0 - 1] = True
+    if np.count_nonzero(w) < 3 or ref[w][-1] == ref[w][0]:
         return StepResponse(t0, 0.0, None, None, 0.0, 0.0)
     tw, rw = t[w], ref[w]
+    y0, size = rw[0], rw[-1] - rw[0]
+    raw = (act[w] - y0) / size
     dt = float(np.median(np.diff(tw)))
-    aw = moving_mean(act[w], max(1, int(round(SMOOTH_S / dt))))
-    y0, y1 = rw[0], rw[-1]
-    size = y1 - y0
-    if size == 0:
-        return StepResponse(t0, 0.0, None, None, 0.0, 0.0)
-    frac = (aw - y0) / size
+    noisy = len(raw) > 4 and float(np.std(raw[len(raw) // 2:])) > 0.005
+    frac = moving_mean(raw, max(1, int(round(SMOOTH_S / dt)))) if noisy else raw
     tail = frac[len(frac) // 2:]
     band = max(SETTLE_BAND, 4.0 * float(np.std(tail)) if len(tail) > 2 else 0.0)
-    rise = _crossing(tw, frac, 0.9) - _crossing(tw, frac, 0.1) if frac.max() >= 0.9 else None
+    rise_from = _crossing(tw, frac, 0.1) if frac.max() >= 0.9 else None
+    rise = None if rise_from is None else _crossing(tw, frac, 0.9) - rise_from
     outside = np.flatnonzero(np.abs(frac - 1.0) > band)
     settle = None if len(outside) and outside[-1] == len(frac) - 1 else (
         float(tw[outside[-1] + 1] - t0) if len(outside) else 0.0)
-    # an overshoot inside the band is noise, not overshoot
-    over = float(frac.max() - 1.0)
-    return StepResponse(t0, float(size), None if rise is None else float(rise), settle,
-                        over if over > band else 0.0, band * abs(size))
+    over = float(frac.max() - 1.0)  # an overshoot inside the band is noise, not overshoot
+    return StepResponse(t0, float(size), rise, settle, over if over > band else 0.0, band * abs(size),
+                        None if rise_from is None else rise_from - t0)
 
 
 def _crossing(t, frac, level: float) -> float:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from maglevctl.plots.axes import AXIS_NAMES, length_unit, mark_fault
-from maglevctl.plots.metrics import SMOOTH_S, _crossing, moving_mean, step_response
+from maglevctl.plots.metrics import SMOOTH_S, moving_mean, step_response
 
 MOST_NOTED = 4
 """Steps per axis that get their figures written beside them; the rest are marked only."""
@@ -48,7 +48,7 @@ def draw_steps(ax, r, mask, axis: int) -> None:
         shown_to = max(shown_to, s.t0 + max(2.5 * (s.settle_s or s.rise_s or 0.0), VIEW_MIN_S))
         ax.axvline(s.t0, color="0.3", lw=0.8, ls=":")
         if s.rise_s is not None:
-            lo = s.t0 + _first_at(t, ref, act, s, 0.1)
+            lo = s.t0 + s.rise_from_s
             ax.axvspan(lo, lo + s.rise_s, color="C1", alpha=0.25, lw=0)
         if s.settle_s is not None:
             ax.axvline(s.t0 + s.settle_s, color="C2", lw=1.0)
@@ -66,14 +66,6 @@ def draw_steps(ax, r, mask, axis: int) -> None:
                  fontsize=10)
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
-
-
-def _first_at(t, ref, act, s, level: float) -> float:
-    """When the smoothed response first reaches ``level`` of the step (s after its start)."""
-    w = t >= s.t0
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
-    frac = (moving_mean(act[w], max(1, int(round(SMOOTH_S / dt)))) - ref[w][0]) / s.size
-    return _crossing(t[w], frac, level) - s.t0
 
 
 def _ms(x: float | None) -> str:
