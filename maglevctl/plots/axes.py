@@ -6,7 +6,8 @@ import numpy as np
 
 AXIS_NAMES = ("x", "y", "z")
 SYMLOG_FROM_NM = 20.0
-"""Error axes are linear inside +-20 nm, the noise band, and logarithmic beyond it."""
+"""Error axes that reach past 1 µm are linear inside +-20 nm, the noise band, and logarithmic
+beyond it; smaller errors get a linear axis."""
 
 
 def length_unit(extent_m: float) -> tuple[float, str]:
@@ -28,7 +29,7 @@ def error_axis(ax, top_nm: float, label: str = "error (nm)") -> None:
     from matplotlib.ticker import NullFormatter, SymmetricalLogLocator
 
     top = max(float(top_nm), 1.0) * 1.15
-    if top < 5 * SYMLOG_FROM_NM:
+    if top < 50 * SYMLOG_FROM_NM:  # up to about 1 µm a linear axis reads better
         ax.set_ylim(-top, top)
         ax.set_ylabel(label)
         return

@@ -92,9 +92,11 @@ def _site_plots(r, full, xr):
     src = ColumnDataSource(rows)
     settle = [v for v in rows["settle"] if v == v]
     cmap = linear_cmap("settle", "Viridis256", min(settle, default=0), max(settle, default=1), nan_color="black")
-    m = figure(width=460, height=420, match_aspect=True, title="Sites by settle time (ms): select one",
+    m = figure(width=520, height=420, match_aspect=True, title="Sites by settle time (ms): select one",
                x_axis_label="x (mm)", y_axis_label="y (mm)", tools="tap,pan,wheel_zoom,reset")
-    m.scatter("x", "y", source=src, size=14, marker="square", color=cmap, line_color="white")
+    dots = m.scatter("x", "y", source=src, size=14, marker="square", color=cmap, line_color="white",
+                     nonselection_fill_alpha=0.6, nonselection_line_alpha=0.6)
+    m.add_layout(dots.construct_color_bar(title="settle (ms)", width=10), "right")
     m.select_one(TapTool).mode = "replace"
     site = ColumnDataSource({"t": [], "ex": [], "ey": []})
     tr = figure(height=420, sizing_mode="stretch_width", title="Selected site: |error| from the end of its move",
@@ -104,9 +106,11 @@ def _site_plots(r, full, xr):
     w = sites[0].window_m * 1e9
     tr.add_layout(BoxAnnotation(top=w, fill_alpha=0.12, fill_color="green"))
     tr.add_layout(Span(location=w, dimension="width", line_color="green", line_dash="dashed"))
+    shutter = Span(location=-1e9, dimension="height", line_color="darkorange", line_width=2)
+    tr.add_layout(shutter)
     info = Div(text="select a site on the map")
-    src.selected.js_on_change("indices", CustomJS(args=dict(map=src, full=full, site=site, info=info, xr=xr),
-                                                  code=html_js.SITE))
+    src.selected.js_on_change("indices", CustomJS(args=dict(map=src, full=full, site=site, info=info, xr=xr,
+                                                            shutter=shutter), code=html_js.SITE))
     worst = worst_site(sites)
     k = rows["index"].index(worst.index) if worst is not None and worst.index in rows["index"] else -1
     return src, k, column(row(m, tr, sizing_mode="stretch_width"), info, sizing_mode="stretch_width")

@@ -43,6 +43,7 @@ for (let k = i0; k < i1; k++) {
   ex.push(Math.max(Math.abs(full.data.ex[k]), 0.1)); ey.push(Math.max(Math.abs(full.data.ey[k]), 0.1));
 }
 site.data = {t: tt, ex: ex, ey: ey};
+shutter.location = isNaN(d.settle[i]) ? -1e9 : d.settle[i];  // the shutter opens there (ms)
 const text = `site ${d.index[i]} at (${d.x[i].toFixed(1)}, ${d.y[i].toFixed(1)}) mm: ${d.what[i]}`;
 info.text = text;
 const el = document.getElementById("site-status");

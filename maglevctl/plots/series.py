@@ -47,9 +47,11 @@ def draw_velocity(ax, r, mask, axis: int) -> None:
             label="actual (position difference over 1 ms)")
     peak = float(np.max(np.abs(vel))) if len(vel) else 0.0
     if peak:
-        ax.axhline(peak * 1e3 * np.sign(vel[np.argmax(np.abs(vel))]), color="C3", lw=0.7, ls="--")
-        ax.text(0.01, 0.97, f"peak planned {peak * 1e3:.3g} mm/s", transform=ax.transAxes, va="top", fontsize=8,
-                color="C3")
+        at = peak * 1e3 * np.sign(vel[np.argmax(np.abs(vel))])
+        ax.axhline(at, color="C3", lw=0.7, ls="--")
+        ax.annotate(f"peak planned {peak * 1e3:.3g} mm/s", (0.01, at), xycoords=("axes fraction", "data"),
+                    xytext=(0, -3 if at > 0 else 3), textcoords="offset points", va="top" if at > 0 else "bottom",
+                    fontsize=8, color="C3")
     mark_fault(ax, r)
     ax.set_xlabel("t (s)")
     ax.set_ylabel(f"v{AXIS_NAMES[axis]} (mm/s)")
