@@ -61,6 +61,14 @@ def test_a_pattern_leaves_out_its_approach_and_the_moves_around_it(tmp_path, sta
     planar = np.hypot(tr["err"][:, 0], tr["err"][:, 1])
     assert planar[part.mask].max() < planar.max()
     assert set(tr["stmt"][part.mask]) == {1}
+    from maglevctl.plots.paths import contour, largest, steady_from
+
+    err, _ = contour(r, part.mask)
+    s0 = steady_from(err)
+    i = largest(err, s0)
+    t = tr["t"][part.mask]
+    assert s0 > 0 and t[i] > t[s0 - 1] > tr["t"][tr["approach"]].max()  # the inset is past the approach's tail
+    assert err[i] < err[:s0].max()  # the tail of the approach, left out, is larger
 
 
 def test_step_response_of_a_first_order_lag_matches_its_formulas():

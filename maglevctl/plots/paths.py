@@ -42,6 +42,11 @@ def steady_from(err: np.ndarray) -> int:
     return int(head[-1]) + 1 if len(head) else 0
 
 
+def largest(err: np.ndarray, s0: int) -> int:
+    """The sample of the largest contour error of the steady path (from ``s0`` on): the inset's."""
+    return s0 + int(np.argmax(err[s0:]))
+
+
 def draw_xy(ax, r, mask, travel=None, title: str = "XY path") -> None:
     """Setpoint path and actual path, the actual's distance from the path magnified, in the
     part's own window (kept to the stage's ``travel``). The magnification and the inset are
@@ -94,7 +99,7 @@ def _inset(ax, loc: str, ref, act, err, near, t, s0: int) -> None:
     point of the path."""
     from mpl_toolkits.axes_grid1.inset_locator import inset_axes
 
-    i = s0 + int(np.argmax(err[s0:]))
+    i = largest(err, s0)
     emax = float(err[i])
     if not emax > 0:
         return

@@ -108,13 +108,17 @@ def _path(ax, p, travel, sites) -> None:
     if len(sites):
         ax.plot(sites[:, 0] * k, sites[:, 1] * k, "s", color="C2", ms=4, label=f"{len(sites)} sites")
         ax.legend(fontsize=8, loc="upper left")
-    xy_limits(ax, pos[:, 0], pos[:, 1], k, travel)
-    if travel is not None:
+    xs, ys = pos[:, 0], pos[:, 1]
+    wide = travel is not None and extent >= 0.1 * (travel[0][1] - travel[0][0])
+    if wide:  # a path across a good part of the stage is seen on the whole stage
         (x0, x1), (y0, y1) = travel
         ax.plot(np.array([x0, x1, x1, x0, x0]) * k, np.array([y0, y0, y1, y1, y0]) * k, color="0.5", lw=0.8, ls="--")
+        xs, ys = np.r_[xs, x0, x1], np.r_[ys, y0, y1]
+    xy_limits(ax, xs, ys, k, travel, margin=0.05 if wide else 0.2)
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"y ({unit})")
-    ax.set_title("Planned XY path (red: where each source line starts; dashed: travel)", fontsize=10)
+    ax.set_title("Planned XY path (red: where each source line starts" + ("; dashed: the travel)" if wide else ")"),
+                 fontsize=10)
     ax.grid(alpha=0.3)
 
 
