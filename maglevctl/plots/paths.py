@@ -33,13 +33,23 @@ def magnification(emax: float, extent: float) -> float:
     return float(max(m * p for m in (1, 2, 5) if m * p <= raw))
 
 
+STEADY_SAMPLES = 100
+"""Samples (20 ms at the full rate) the contour error must stay low for the path to count as
+drawn in: a single dip of the approach's tail through the level does not."""
+
+
 def steady_from(err: np.ndarray) -> int:
     """The first sample after the pattern has drawn in: the stage arrives from the approach
     move still settling (the paper's loop has a slow tail), and its error there is the
-    approach's, not the path's. Steady after the last sample of the pattern's first quarter
-    whose error is more than five times the median."""
-    head = np.flatnonzero(err[: len(err) // 4] > 5.0 * float(np.median(err))) if len(err) else ()
-    return int(head[-1]) + 1 if len(head) else 0
+    approach's, not the path's. Steady from the first sample that starts STEADY_SAMPLES in a
+    row within three times the median error (0 when there is no such stretch)."""
+    if not len(err):
+        return 0
+    low = err <= 3.0 * float(np.median(err))
+    w = min(STEADY_SAMPLES, len(err))
+    runs = np.convolve(low.astype(np.int32), np.ones(w, np.int32), mode="valid")  # lows in each window
+    full = np.flatnonzero(runs == w)
+    return int(full[0]) if len(full) else 0
 
 
 def largest(err: np.ndarray, s0: int) -> int:
@@ -75,7 +85,8 @@ def draw_xy(ax, r, mask, travel=None, title: str = "XY path") -> None:
     ax.grid(alpha=0.3)
     corners = _corners(ax, ref, k)
     _inset(ax, corners[0], ref, act, err, near, tr["t"][mask], s0)
-    ax.legend(loc=corners[1], fontsize=7.5)
+    row = corners[0].split()[0]  # the legend is wide: it goes to the other row, not beside the inset
+    ax.legend(loc=next(c for c in corners if not c.startswith(row)), fontsize=7.5)
 
 
 def _corners(ax, ref, k: float) -> list[str]:
