@@ -37,7 +37,7 @@ def compile(program, output, plot_path, stage_path, feedforward, commutation, se
     \b
     Examples:
       maglevctl compile programs/circle.prog -o circle.npz
-      maglevctl compile programs/wafer.prog -o wafer.csv --stage heavy.toml
+      maglevctl compile programs/wafer.prog -o wafer.csv --stage examples/heavy.toml
     """
     from maglevctl.diagnostics import DiagnosticError, render_all
     from maglevctl.io import writing

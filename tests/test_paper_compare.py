@@ -5,7 +5,7 @@ import math
 import pytest
 
 from maglevctl.physics.plant import axis_inertia
-from maglevctl.report import model as report
+from maglevctl.paper import compare as report
 from maglevctl.stage import load_stage
 
 
@@ -61,7 +61,8 @@ def test_table_lists_every_figure(base):
     text = report.format_table(base)
     for f in base.figures:
         assert f.name in text
-    assert "paper" in text and "MODEL.md" in text and "model" in text
+    assert "paper" in text and "derived" in text and "model" in text
+    assert "docs/model.md" in text
     assert "2 % of the step" in text
 
 
