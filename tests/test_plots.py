@@ -152,6 +152,9 @@ def test_run_check_and_compile_plot_exit_codes(tmp_path):
     r = runner.invoke(cli, ["compile", str(p), "-o", str(tmp_path / "s.npz"), "--plot", str(tmp_path / "k.png")])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "k.png").exists() and (tmp_path / "s.npz").exists()
+    r = runner.invoke(cli, ["check", str(tmp_path / "s.npz"), "--plot", str(tmp_path / "n.png")])  # a stream too
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "n.png").stat().st_size > 20_000
     for cmd in (["check", str(p)], ["run", str(p)], ["compile", str(p), "-o", str(tmp_path / "x.npz")]):
         r = runner.invoke(cli, cmd + ["--plot", str(tmp_path / "p.txt")])
         assert r.exit_code == 2 and "must end in .png or .svg or .pdf" in r.output

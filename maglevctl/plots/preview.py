@@ -17,13 +17,14 @@ BLOCK = 250_000
 """Samples read at a time from a long stream."""
 
 
-def profiles(traj, stream) -> dict:
+def profiles(traj, stream, stage=None) -> dict:
     """Per bucket of the stream: t (s), pos (m, 3), the largest |vel| |acc| |jerk| (3 each) and
     planar speed, the limits in force there (from the op that made the sample: ``limits``
-    statements tighten the stage's), and the source line. Read block by block."""
+    statements tighten the stage's; a compiled stream, ``traj`` None, has only ``stage``'s),
+    and the source line. Read block by block."""
     n = len(stream)
     k = max(1, -(-n // BUCKETS))
-    lim = _segment_limits(traj)
+    lim = _segment_limits(traj, stage)
     out = {key: [] for key in ("t", "pos", "vel", "acc", "jerk", "speed", "line", "seg")}
     for a in range(0, n, BLOCK):
         c = stream.chunk(a, min(n, a + BLOCK))
@@ -31,7 +32,8 @@ def profiles(traj, stream) -> dict:
         out["t"].append(c.t[edges])
         out["pos"].append(c.pos[edges, :3])
         out["line"].append(c.line[edges])
-        out["seg"].append(np.clip(np.searchsorted(traj.start_cycle, a + edges, side="right") - 1, 0, None))
+        out["seg"].append(np.zeros(len(edges), int) if traj is None else
+                          np.clip(np.searchsorted(traj.start_cycle, a + edges, side="right") - 1, 0, None))
         for key in ("vel", "acc", "jerk"):
             out[key].append(np.maximum.reduceat(np.abs(getattr(c, key)[:, :3]), edges, axis=0))
         out["speed"].append(np.maximum.reduceat(np.hypot(c.vel[:, 0], c.vel[:, 1]), edges))
@@ -42,9 +44,18 @@ def profiles(traj, stream) -> dict:
     return prof
 
 
-def _segment_limits(traj) -> dict:
-    """(S,) planar speed and (S, 3) vel, acc, jerk limits per segment (NaN where none)."""
-    rows = [lim for lim in traj.limits] or []
+def _segment_limits(traj, stage) -> dict:
+    """(S,) planar speed and (S, 3) vel, acc, jerk limits per segment (NaN where none); one
+    row of ``stage``'s limits without a trajectory."""
+    if traj is None:
+        from types import SimpleNamespace
+
+        ax = [stage.limits.axis(a) for a in ("x", "y", "z")] if stage is not None else None
+        rows = [None if ax is None else SimpleNamespace(
+            planar_speed_mps=stage.limits.planar_speed_mps, vel=[a.vel for a in ax], acc=[a.acc for a in ax],
+            jerk=[a.jerk for a in ax])]
+    else:
+        rows = list(traj.limits)
     nan3 = (np.nan,) * 3
     return {"speed": np.array([np.nan if r is None else r.planar_speed_mps for r in rows]),
             "vel": np.array([nan3 if r is None else r.vel[:3] for r in rows]).reshape(-1, 3),
@@ -59,7 +70,7 @@ def plot_preview(traj, stream, path, title: str, fmt: str = "png", stage=None) -
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    p = profiles(traj, stream) if len(stream) else None
+    p = profiles(traj, stream, stage) if len(stream) else None
     fig, axs = plt.subplots(2, 2, figsize=(13.2, 9.0), constrained_layout=True)
     fig.suptitle(title + " (planned, not simulated)", fontsize=12)
     if p is None:
