@@ -59,9 +59,12 @@ def step_response(t, ref, act, t0: float, t1: float) -> StepResponse:
     y0, size = rw[0], rw[-1] - rw[0]
     raw = (act[w] - y0) / size
     dt = float(np.median(np.diff(tw)))
-    noisy = len(raw) > 4 and float(np.std(raw[len(raw) // 2:])) > 0.005
+    rest = np.flatnonzero(rw != rw[-1])
+    rest0 = int(rest[-1]) + 1 if len(rest) else 0  # where the setpoint has arrived
+    half = rest0 + (len(raw) - rest0) // 2  # the second half of the rest after it: noise, not motion
+    noisy = len(raw) - half > 4 and float(np.std(raw[half:])) > 0.005
     frac = moving_mean(raw, max(1, int(round(SMOOTH_S / dt)))) if noisy else raw
-    tail = frac[len(frac) // 2:]
+    tail = frac[half:]
     band = max(SETTLE_BAND, 4.0 * float(np.std(tail)) if len(tail) > 2 else 0.0)
     rise_from = _crossing(tw, frac, 0.1) if frac.max() >= 0.9 else None
     rise = None if rise_from is None else _crossing(tw, frac, 0.9) - rise_from
