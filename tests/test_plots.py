@@ -23,6 +23,7 @@ PROGRAMS = {
     "sine": "sine axis=y amplitude=1um freq=20Hz cycles=3\n",
     "helix": "helix center=(0mm,0mm) radius=200um turns=0.5 rise=5um omega=5rad/s\n",
     "sites": "grid cols=2 rows=1 pitch=1mm origin=(0mm,0mm) expose=10ms settle=5um\n",
+    "rest": "dwell 300ms\n",
     "mixed": "circle center=(0mm,0mm) radius=1mm omega=2rad/s turns=0.3\n"
              "grid cols=2 rows=1 pitch=1mm origin=(0mm,0mm) expose=10ms settle=5um\n",
 }
@@ -33,6 +34,7 @@ PANELS = {
     "sine": ["sine position", "sine error"],
     "helix": ["helix xy", "helix z", "contour error", "run error"],
     "sites": ["wafer map", "worst site"],
+    "rest": ["fft", "run error"],  # nothing moves: the noise at rest and its spectrum
     "mixed": ["circle xy", "contour error", "wafer map", "worst site"],
 }
 

@@ -10,6 +10,7 @@ import numpy as np
 from maglevctl.plots import paths, series, steps, wafer
 from maglevctl.plots.axes import travel_of
 from maglevctl.plots.parts import Part, parts_of
+from maglevctl.run.analysis import has_standstill
 
 PANEL_W, PANEL_H = 6.6, 4.4
 """One panel's size (inches)."""
@@ -20,8 +21,6 @@ def panels_of(part: Part, r, travel) -> list[tuple[str, object]]:
     m = part.mask
     if part.kind == "steps":
         out = [(f"step {'xyz'[i]}", lambda ax, i=i: steps.draw_steps(ax, r, m, i)) for i in steps.step_axes(r.trace, m)[:2]]
-        from maglevctl.run.analysis import has_standstill
-
         if has_standstill(r):
             out.append(("fft", lambda ax: steps.draw_spectrum(ax, r)))
         return out
@@ -56,7 +55,7 @@ def panel_names(r, stage=None) -> list[str]:
 def _panels(r, stage) -> list[tuple[str, object]]:
     travel = travel_of(stage)
     out = [p for part in parts_of(r.statements, r.trace) for p in panels_of(part, r, travel)]
-    if out and len(out) % 2:  # an empty cell of the grid is the whole run's error instead
+    if len(out) % 2 or not out:  # an empty cell of the grid (or a program that only rests): the whole run's error
         every = np.ones(len(r.trace["t"]), bool)
         out.append(("run error", lambda ax: series.draw_error(ax, r, every, title="Tracking error over the whole run")))
     return out
