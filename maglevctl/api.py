@@ -103,7 +103,8 @@ def load(source: str | Path, stage) -> Program:
 def run_program(source: str | Path | Program, stage=None, *, seed: int | None = None, ideal: bool = False,
                 feedforward: bool | str = False, settle_m: float = DEFAULT_WINDOW_M, save_every: int | None = None,
                 progress=None, threads: bool | None = None, plant=None, commutation: str | None = None,
-                learned=None, learn: int | None = None, warm_up: bool = False) -> ProgramRun:
+                learned=None, learn: int | None = None, warm_up: bool = False,
+                trace_points: int | None = None) -> ProgramRun:
     """Compile, check and run ``source`` (a program file, a stream .npz from ``compile``, or a
     Program from ``load``) on ``stage`` (default: the built-in paper stage), starting
     levitated at rest at the stream's first pose. Options as ``maglevctl run``'s:
@@ -112,7 +113,8 @@ def run_program(source: str | Path | Program, stage=None, *, seed: int | None = 
     "measured" or "predicted"; ``learned`` a run.learn.Signal of this stream; ``learn`` N runs
     N + 1 learning trials (run.learn.learn; ``save_every`` and ``progress`` do not apply);
     ``warm_up`` runs one sample first, so that ``wall_s`` leaves out loading the compiled loop.
-    ``save_every`` keeps the time series (``result.series``). Raises DiagnosticError when the
+    ``save_every`` keeps the time series (``result.series``); ``trace_points`` how many samples
+    ``result.trace`` keeps for plots (runner.execute's default when None). Raises DiagnosticError when the
     program does not pass its check, ValueError when ``learn`` cannot learn this run."""
     from maglevctl.run.runner import execute
     from maglevctl.stage import load_stage
@@ -135,6 +137,7 @@ def run_program(source: str | Path | Program, stage=None, *, seed: int | None = 
         trials = run_trials(stage, sp, learn, wrench=learned, **loop)
         result = trials.trials[-1].result
     else:
-        result = execute(stage, sp, **loop, learned=learned, save_every=save_every, progress=progress)
+        result = execute(stage, sp, **loop, learned=learned, save_every=save_every, progress=progress,
+                         **({} if trace_points is None else {"trace_points": trace_points}))
     return ProgramRun(prog.source, stage, prog.build, sp, result, prog.warnings, trials, load_s,
                       time.perf_counter() - t0)

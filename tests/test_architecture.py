@@ -223,8 +223,7 @@ print(' '.join(bad))
 MAX_LINES = 80
 EXEMPT = {"maglevctl/sim/kernel.py"}  # the kernel's step helpers are judged by their own rule (one screen)
 KNOWN_LONG = {  # files others are changing now; the entry goes when its functions are short
-    "maglevctl/run/plots.py": "plot_run (the plots of issue 12, changed in parallel)",
-    "maglevctl/cli/run_cmd.py": "run (its output, changed in parallel for issue 12's text and HTML report)",
+    "maglevctl/cli/run_cmd.py": "run (its options and output: issue 12's text and HTML report and issue 13's entry point met here)",
     "maglevctl/stage/description.py": "_validate (the stage's limit keys, changed in parallel for issue 11)",
 }
 

@@ -7,16 +7,20 @@ import sys
 import click
 from click.core import ParameterSource
 
-from maglevctl.cli.common import (SHOWN_DIAGNOSTICS, fail_with_diagnostics, load_plant_or_exit, load_stage_or_exit,
-                                  loop_options, readable_file_or_exit, settle_warnings, stage_option)
+from maglevctl.cli.common import (PLOT_FORMATS, SHOWN_DIAGNOSTICS, check_outputs, fail_with_diagnostics,
+                                  load_plant_or_exit, load_stage_or_exit, loop_options, plot_preview_to,
+                                  readable_file_or_exit, settle_warnings, stage_option)
 
 
 @click.command("check")
 @click.argument("program", type=click.Path(), metavar="PROGRAM|STREAM.npz")  # checked by readable_file_or_exit
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (SI units).")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, metavar="FILE.png",
+              help="Draw the planned path and its speed, acceleration and jerk against the limits, without "
+                   "simulating (.png, .svg or .pdf; drawn when the limits are broken too).")
 @stage_option
 @loop_options
-def check(program, as_json, stage_path, feedforward, commutation, settle_m, plant_path):
+def check(program, as_json, plot_path, stage_path, feedforward, commutation, settle_m, plant_path):
     """Parse, compile and check PROGRAM (or a compiled STREAM.npz) against every limit of the stage.
 
     Travel, vertical range and every vertical sensor reading, angles, planar speed, per-axis
@@ -39,6 +43,7 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
       maglevctl check programs/wafer.prog
       maglevctl check programs/circle.prog --json
       maglevctl check programs/star.prog --stage examples/heavy.toml
+      maglevctl check programs/star.prog --plot star-plan.png
       maglevctl check circle.npz
     """
     from maglevctl import strictjson
@@ -47,6 +52,7 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
     from maglevctl.pipeline import build
     from maglevctl.text import escape
 
+    check_outputs([("--plot", plot_path, PLOT_FORMATS)], inputs=(program, stage_path, plant_path))
     is_stream = program.lower().endswith(".npz")
     readable_file_or_exit(program, "stream" if is_stream else "program")
     stage = load_stage_or_exit(stage_path)
@@ -69,6 +75,8 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
     rep = b.check
     given = click.get_current_context().get_parameter_source("settle_m") is not ParameterSource.DEFAULT
     extra = settle_warnings(b.stream, settle_m) if given and getattr(b, "stream", None) is not None else []
+    if plot_path:
+        plot_preview_to(plot_path, b, program, stage)
     if as_json:
         out = rep.to_json()
         out["diagnostics"] = [*out["diagnostics"], *(diagnostic_json(d) for d in extra)]
@@ -83,9 +91,11 @@ def check(program, as_json, stage_path, feedforward, commutation, settle_m, plan
 class _Checked:
     """A checked stream in the shape of pipeline.Build, for the output above."""
 
-    def __init__(self, check):
+    def __init__(self, check, stream=None):
         self.check = check
         self.sources: dict = {}
+        self.trajectory = None  # a stream has no plan: its preview is drawn against the stage's limits
+        self.stream = stream
 
 
 def check_stream(path, stage, feedforward: bool, settle_m, plant):
@@ -98,4 +108,4 @@ def check_stream(path, stage, feedforward: bool, settle_m, plant):
     rep = check_setpoints(sp, stage)
     if rep.ok:
         rep = with_prediction(rep, stage, sp, feedforward, settle_m, plant)
-    return _Checked(rep)
+    return _Checked(rep, sp)

@@ -249,7 +249,9 @@ class _Execution:
         self.sites.add(c.site, c.line, ref, err, meas_err, g0, -1 if isinstance(job, WaitJob) else job.a + step.offset)
         self.soft.add(res.true[:n], c.stmt, g0)
         self._fold_power(res)
-        self.trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line)
+        self.trace.add(t=t, ref=c.pos, true=res.true[:n], err=err, meas_err=meas_err, power=p, line=c.line,
+                       vel=c.vel, stmt=c.stmt, site=c.site,  # the plots find each part of the program by these
+                       approach=np.zeros(n, bool) if c.approach is None else c.approach)
         if self.series is not None:
             self.series.add(t=t, pos=c.pos, measured=res.measured[:n], true=res.true[:n],
                             control=res.control[:n], phase_currents=res.phase_currents[:n], power=p, line=c.line)
