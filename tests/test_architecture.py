@@ -223,8 +223,6 @@ print(' '.join(bad))
 MAX_LINES = 80
 EXEMPT = {"maglevctl/sim/kernel.py"}  # the kernel's step helpers are judged by their own rule (one screen)
 KNOWN_LONG = {  # files others are changing now; the entry goes when its functions are short
-    "maglevctl/cli/run_cmd.py": "run (its options and output: issue 12's text and HTML report and issue 13's entry point met here)",
-    "maglevctl/stage/description.py": "_validate (the stage's limit keys, changed in parallel for issue 11)",
 }
 
 

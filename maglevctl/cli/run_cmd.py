@@ -91,51 +91,19 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
       maglevctl run programs/wafer.prog --html wafer.html
       maglevctl compile programs/circle.prog -o circle.npz && maglevctl run circle.npz --json --seed 3
     """
-    from maglevctl import strictjson
-    from maglevctl.api import load, run_program
-    from maglevctl.diagnostics import DiagnosticError
+    from maglevctl.api import run_program
     from maglevctl.plots import TRACE_POINTS
-    from maglevctl.run.report import to_json
-    from maglevctl.run.text import to_text, verdict_line
     from maglevctl.text import escape
 
-    check_outputs([("--plot", plot_path, PLOT_FORMATS), ("--html", html_path, (".html",)), ("--save", save_path, (".npz",)),
-                   ("--save-learned", save_learned, (".npz",))],
-                  inputs=(source, stage_path, plant_path, learned_path))
-    to_stderr = messages_to_stderr(plot_path, html_path, save_path, save_learned)  # the report must not land inside an output
-    if save_learned and not learn_n:
-        raise click.BadParameter("only applies with --learn N", param_hint="--save-learned")
-    if (learn_n or learned_path) and feedforward is None:
-        feedforward = "full"  # what is learned adds to the model feedforward
-    if source.lower().endswith(".csv"):
-        raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
-                                 param_hint="PROGRAM|STREAM.npz")
-    if save_every is not None and save_path is None:
-        raise click.BadParameter("only applies with --save", param_hint="--save-every")
-    _refuse_conflicts(seed, ideal, as_json, show_sites, quiet)
-    save_every = save_every or 1
-    is_stream = source.lower().endswith(".npz")
-    readable_file_or_exit(source, "stream" if is_stream else "program")
+    outputs = dict(plot_path=plot_path, html_path=html_path, save_path=save_path, save_learned=save_learned)
+    feedforward = _check_options(source, stage_path, plant_path, learned_path, feedforward, seed, ideal, as_json,
+                                 show_sites, quiet, save_every, learn_n, **outputs)
+    to_stderr = messages_to_stderr(*outputs.values())  # the report must not land inside an output
+    readable_file_or_exit(source, "stream" if source.lower().endswith(".npz") else "program")
     stage = load_stage_or_exit(stage_path)
     plant = load_plant_or_exit(plant_path, stage)
-
-    def refuse(err: DiagnosticError, sources) -> None:
-        if as_json:  # machines get the diagnostics on stdout too, as check --json gives them
-            from maglevctl.check.report import diagnostic_json
-
-            click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
-                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]},
-                                         indent=JSON_INDENT))
-        fail_with_diagnostics(err, sources)
-
-    try:
-        prog = load(source, stage)
-    except DiagnosticError as err:
-        refuse(err, getattr(err, "sources", None))
-    warnings, sp = list(prog.warnings), prog.stream
-    if click.get_current_context().get_parameter_source("settle_m") is not ParameterSource.DEFAULT:
-        warnings += settle_warnings(sp, settle_m)
-    echo_warnings(warnings, prog.sources)
+    prog, warnings = _load_or_refuse(source, stage, as_json, settle_m)
+    sp = prog.stream
 
     # on an interactive terminal, a progress bar once the run has taken a second
     progress = _progress_bar(len(sp)) if sys.stderr.isatty() and not quiet else None
@@ -145,66 +113,127 @@ def run(source, stage_path, seed, ideal, feedforward, commutation, settle_m, pla
     try:  # warm_up: one sample first, so that the speed printed below is the simulation's own
         ran = run_program(prog, stage, seed=seed, ideal=ideal, feedforward=feedforward, commutation=commutation,
                           settle_m=settle_m, plant=plant, learned=learned, learn=learn_n, warm_up=True,
-                          save_every=save_every if save_path else None, progress=progress,
+                          save_every=(save_every or 1) if save_path else None, progress=progress,
                           trace_points=TRACE_POINTS if plot_path or html_path else None)
     except ValueError as exc:
         if not learn_n:
             raise
         raise click.BadParameter(str(exc), param_hint="--learn") from None
-    result, trials, load, wall = ran.result, ran.trials, ran.load_s, ran.wall_s
+    if progress:
+        progress(len(sp), len(sp), finished=True)
+    title = f"{escape(source)}: {'ideal' if ideal else f'seed {ran.result.seed}'}{', feedforward' if feedforward else ''}"
+    _write_outputs(ran, sp, stage, source, title, save_every or 1, **outputs)
+    ok = _report(ran, source, stage, warnings, as_json=as_json, quiet=quiet, show_sites=show_sites, err=to_stderr)
+    if not ok:  # a fault, or a site that timed out or was exposed out of spec
+        sys.exit(1)
+
+
+def _check_options(source, stage_path, plant_path, learned_path, feedforward, seed, ideal, as_json, show_sites, quiet,
+                   save_every, learn_n, plot_path, html_path, save_path, save_learned):
+    """Usage errors before anything is read; the feedforward in force (--learn and --learned
+    add to the model feedforward, so they switch it on)."""
+    check_outputs([("--plot", plot_path, PLOT_FORMATS), ("--html", html_path, (".html",)), ("--save", save_path, (".npz",)),
+                   ("--save-learned", save_learned, (".npz",))],
+                  inputs=(source, stage_path, plant_path, learned_path))
+    if save_learned and not learn_n:
+        raise click.BadParameter("only applies with --learn N", param_hint="--save-learned")
+    if source.lower().endswith(".csv"):
+        raise click.BadParameter("streams run from .npz (maglevctl compile -o FILE.npz); .csv is for reading",
+                                 param_hint="PROGRAM|STREAM.npz")
+    if save_every is not None and save_path is None:
+        raise click.BadParameter("only applies with --save", param_hint="--save-every")
+    _refuse_conflicts(seed, ideal, as_json, show_sites, quiet)
+    if (learn_n or learned_path) and feedforward is None:
+        return "full"
+    return feedforward
+
+
+def _load_or_refuse(source, stage, as_json: bool, settle_m: float):
+    """The Program of ``source`` and its warnings (shown here); on a program error or a
+    refused stream the diagnostics (on stdout too with --json, as check --json gives them), exit 1."""
+    from maglevctl import strictjson
+    from maglevctl.api import load
+    from maglevctl.diagnostics import DiagnosticError
+
+    try:
+        prog = load(source, stage)
+    except DiagnosticError as err:
+        if as_json:
+            from maglevctl.check.report import diagnostic_json
+
+            click.echo(strictjson.dumps({"ok": False, "program": source, "ran": False,
+                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics]},
+                                         indent=JSON_INDENT))
+        fail_with_diagnostics(err, getattr(err, "sources", None))
+    warnings = list(prog.warnings)
+    if click.get_current_context().get_parameter_source("settle_m") is not ParameterSource.DEFAULT:
+        warnings += settle_warnings(prog.stream, settle_m)
+    echo_warnings(warnings, prog.sources)
+    return prog, warnings
+
+
+def _write_outputs(ran, sp, stage, source, title, save_every, plot_path, html_path, save_path, save_learned) -> None:
+    """--save-learned, --save, --plot and --html, each written atomically."""
+    from maglevctl.io import atomic_path
+    from maglevctl.text import escape
+
+    result = ran.result
     if save_learned:
         from maglevctl.run.learn import save
 
-        save(save_learned, trials.wrench, sp)
-    if progress:
-        progress(len(sp), len(sp), finished=True)
+        save(save_learned, ran.trials.wrench, sp)
     if save_path:
         import numpy as np
 
-        from maglevctl.io import atomic_path
-
-        series = result.series or {}
         with atomic_path(save_path) as tmp:
             with open(tmp, "wb") as fh:
-                np.savez(fh, every=np.int64(save_every), **series)
-    title = f"{escape(source)}: {'ideal' if ideal else f'seed {result.seed}'}{', feedforward' if feedforward else ''}"
+                np.savez(fh, every=np.int64(save_every), **(result.series or {}))
     if plot_path:
-        from maglevctl.io import atomic_path
         from maglevctl.plots.figure import plot_run
 
         with atomic_path(plot_path) as tmp:
             plot_run(result, tmp, fmt=Path(plot_path).suffix.lower()[1:], title=title, stage=stage)
     if html_path:
-        from maglevctl.io import atomic_path
         from maglevctl.plots.html import write_html
+        from maglevctl.run.text import to_text
 
         with atomic_path(html_path) as tmp:
             write_html(result, tmp, title, to_text(result, escape(source), escape(stage.source)))
+
+
+def _report(ran, source, stage, warnings, *, as_json: bool, quiet: bool, show_sites: bool, err: bool) -> bool:
+    """Print the report (JSON, the verdict line, or the text with the speed line); True when ok."""
+    from maglevctl import strictjson
+    from maglevctl.run.report import to_json
+    from maglevctl.run.text import to_text, verdict_line
+    from maglevctl.text import escape
+
+    result, trials, load, wall = ran.result, ran.trials, ran.load_s, ran.wall_s
     out = to_json(result, source, stage.source)
     if trials is not None:
         from maglevctl.run.report import learning_json
-        from maglevctl.run.text import learning_text
 
         out["learning"] = learning_json(trials)
     if as_json:
-        out["wall_s"] = wall
-        out["load_s"] = load
         from maglevctl.check.report import diagnostic_json
 
+        out["wall_s"] = wall
+        out["load_s"] = load
         out["warnings"] = [diagnostic_json(d) for d in warnings]  # as in check --json
-        click.echo(strictjson.dumps(out, indent=JSON_INDENT), err=to_stderr)
+        click.echo(strictjson.dumps(out, indent=JSON_INDENT), err=err)
     elif quiet:
-        click.echo(verdict_line(escape(source), out), err=to_stderr)
+        click.echo(verdict_line(escape(source), out), err=err)
     else:
         if trials is not None:
-            click.echo(learning_text(trials), err=to_stderr)
-        click.echo(to_text(result, escape(source), escape(stage.source), sites=show_sites), nl=False, err=to_stderr)
+            from maglevctl.run.text import learning_text
+
+            click.echo(learning_text(trials), err=err)
+        click.echo(to_text(result, escape(source), escape(stage.source), sites=show_sites), nl=False, err=err)
         speed = result.n_run * result.period_s / max(wall, 1e-9)
         click.echo(f"  simulated {result.n_run * result.period_s:.3f} s in {wall:.3f} s wall"
                    + (f" ({speed:.0f}x real time)" if speed >= 1 else "")
-                   + f", after {load:.2f} s loading the compiled loop", err=to_stderr)
-    if not out["ok"]:  # a fault, or a site that timed out or was exposed out of spec
-        sys.exit(1)
+                   + f", after {load:.2f} s loading the compiled loop", err=err)
+    return bool(out["ok"])
 
 
 def _refuse_conflicts(seed, ideal, as_json, show_sites, quiet) -> None:

@@ -438,6 +438,20 @@ def _validate(s: Stage, where: str) -> None:
         if not cond:
             raise StageError(f"{where}: key '{key}' {msg}")
 
+    for part in (_validate_body, _validate_sensing, _validate_controllers, _validate_limits):
+        part(s, need)
+    c, fl = s.coils, s.force_law
+    problem = check_geometry(s)
+    need(problem is None, "motors", f"give a singular force allocation: {problem}")
+    amp = hover_phase_amplitudes(s)
+    worst = max(range(3), key=lambda k: amp[k])
+    need(amp[worst] <= c.max_current_A, "coils.max_current_A",
+         f"({c.max_current_A} A) cannot levitate the platen: at hover motor {MOTORS[worst]} needs a phase "
+         f"amplitude of {amp[worst]:.3g} A (mass.mass_kg = {s.mass.mass_kg}, K_f = {fl.force_constant_NpA:.4g} N/A)")
+
+
+def _validate_body(s: Stage, need) -> None:
+    """The name, the mass, the motors, the force law, the coils, the DAC and the springs."""
     need(len(s.name) <= MAX_NAME_CHARS and escape(s.name) == s.name, "name",
          f"must be at most {MAX_NAME_CHARS} characters without control characters, got {_show(s.name)}")
     need(s.mass.mass_kg > 0, "mass.mass_kg", f"must be positive, got {s.mass.mass_kg}")
@@ -471,6 +485,10 @@ def _validate(s: Stage, where: str) -> None:
     need(s.dac.span_A > 0, "dac.span_A", f"must be positive, got {s.dac.span_A}")
     for key in ("kz_Npm", "ktheta_Nmprad", "kpsi_Nmprad"):
         need(getattr(s.springs, key) >= 0, f"springs.{key}", f"must not be negative, got {getattr(s.springs, key)}")
+
+
+def _validate_sensing(s: Stage, need) -> None:
+    """The sensors, their noise and the disturbance on the platen."""
     se = s.sensors
     need(se.interferometer_resolution_m >= 0, "sensors.interferometer_resolution_m", "must not be negative")
     need(se.vertical_resolution_m >= 0, "sensors.vertical_resolution_m", "must not be negative")
@@ -501,6 +519,10 @@ def _validate(s: Stage, where: str) -> None:
     # f^2, which underflows): the stage fuzzer found 1e-8 and less crashing the simulator
     need(n.white_fraction == 0 or n.white_fraction >= 1e-4, "noise.white_fraction",
          f"must be 0 or at least 1e-4, got {n.white_fraction:g}")
+
+
+def _validate_controllers(s: Stage, need) -> None:
+    """The lead-lag controllers and their sampling."""
     ct = s.controllers
     need(ct.discretisation in ("matched", "paper"), "controllers.discretisation",
          f"must be \"matched\" or \"paper\", got {ct.discretisation!r}")
@@ -523,6 +545,10 @@ def _validate(s: Stage, where: str) -> None:
     if ct.discretisation == "paper":
         need(any(ct.axis(a).has_paper_form for a in AXES), "controllers.discretisation",
              "is \"paper\" but no axis has printed discrete coefficients")
+
+
+def _validate_limits(s: Stage, need) -> None:
+    """The soft limits, the noise margins, the hard ranges and the home pose."""
     L = s.limits
     need(L.planar_speed_mps > 0, "limits.planar_speed_mps", f"must be positive, got {L.planar_speed_mps}")
     for a in AXES:
@@ -533,7 +559,7 @@ def _validate(s: Stage, where: str) -> None:
     need(L.noise_margin_m >= 0, "limits.noise_margin_m", f"must not be negative, got {L.noise_margin_m}")
     need(L.noise_margin_rad >= 0, "limits.noise_margin_rad", f"must not be negative, got {L.noise_margin_rad}")
     for a, key in (("x", "x_range_m"), ("y", "y_range_m"), ("z", "vertical_range_m")):
-        lo, hi = getattr(se, key)
+        lo, hi = getattr(s.sensors, key)
         al = L.axis(a)
         need(lo < hi, f"sensors.{key}", f"must be [low, high] with low < high, got {[lo, hi]}")
         # the true pose may pass a soft limit by the margin: the hard range must hold it
@@ -546,10 +572,4 @@ def _validate(s: Stage, where: str) -> None:
     for a, v in zip(AXES, s.home.pose):
         al = L.axis(a)
         need(al.min <= v <= al.max, "home.pose", f"{a} = {v} lies outside limits.{a} [{al.min}, {al.max}]")
-    problem = check_geometry(s)
-    need(problem is None, "motors", f"give a singular force allocation: {problem}")
-    amp = hover_phase_amplitudes(s)
-    worst = max(range(3), key=lambda k: amp[k])
-    need(amp[worst] <= c.max_current_A, "coils.max_current_A",
-         f"({c.max_current_A} A) cannot levitate the platen: at hover motor {MOTORS[worst]} needs a phase "
-         f"amplitude of {amp[worst]:.3g} A (mass.mass_kg = {s.mass.mass_kg}, K_f = {fl.force_constant_NpA:.4g} N/A)")
+
