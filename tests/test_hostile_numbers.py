@@ -126,6 +126,7 @@ def test_extreme_numbers_plan_finite_or_fail_at_the_statement(stage, kind, a, b,
         assert np.all(np.isfinite(arr))
 
 
+@pytest.mark.slow
 @FAST
 @given(amp_um=st.floats(0.05, 400), freq=st.floats(0.5, 200), cycles=st.floats(0.3, 6))
 def test_the_check_finds_the_peaks_of_a_sine(stage, amp_um, freq, cycles):

@@ -41,6 +41,7 @@ def report(tmp_path_factory):
     return d / "report.html"
 
 
+@pytest.mark.slow
 def test_the_report_needs_no_network(report):
     text = report.read_text(encoding="utf-8")
     assert not re.search(r"<(script|link)[^>]+(src|href)=[\"']?(https?:)?//", text)  # nothing fetched
@@ -55,6 +56,7 @@ def _chromium(exe, tmp_path, *args) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=180)
 
 
+@pytest.mark.slow
 def test_the_report_renders_in_headless_chromium(report, tmp_path):
     exe = _browser()
     dom = _chromium(exe, tmp_path, "--dump-dom", report.as_uri()).stdout

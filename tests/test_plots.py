@@ -141,6 +141,7 @@ def test_the_star_stays_within_the_stage_travel(tmp_path, stage):
     plt.close(fig)
 
 
+@pytest.mark.slow
 def test_run_check_and_compile_plot_exit_codes(tmp_path):
     p = tmp_path / "s.prog"
     p.write_text(PROGRAMS["steps"])
