@@ -20,7 +20,7 @@ from maglevctl.diagnostics import Diagnostic, DiagnosticError, Span
 from maglevctl.lang import ast
 from maglevctl.lang.tables import line_parser
 from maglevctl.text import split_lines
-from maglevctl.units import DIMENSIONLESS, UnitError, parse_unit
+from maglevctl.units import DIMENSIONLESS, UnitError, parse_unit, scale
 
 MAX_DEPTH = 8
 """Deepest allowed nesting of ``repeat`` blocks."""
@@ -212,16 +212,6 @@ def _unit(text: str):
         return None, exc
 
 
-def _scale(value: float, factor: float) -> float:
-    """value * factor, dividing by 10**k for decimal prefixes so that 10um is exactly 1e-05."""
-    if 0.0 < factor < 1.0:
-        inv = 1.0 / factor
-        k = round(inv)
-        if abs(inv - k) <= 1e-9 * inv:
-            return value / k
-    return value * factor
-
-
 def _expected(names) -> str:
     names = set(names or ())
     if not names:
@@ -308,4 +298,4 @@ class _Builder:
             self.ok = False
             return ast.Quantity(float("nan"), DIMENSIONLESS, text, span)
         factor, dim = unit_dim
-        return ast.Quantity(_scale(float(number), factor), dim, text, span)
+        return ast.Quantity(scale(float(number), factor), dim, text, span)

@@ -501,24 +501,28 @@ def _validate_sensing(s: Stage, need) -> None:
     n = s.noise
     for key in ("lateral_rms_m", "vertical_rms_m", "angular_rms_rad"):
         need(getattr(n, key) >= 0, f"noise.{key}", f"must not be negative, got {getattr(n, key)}")
-    need(n.peak_hz > 0, "noise.peak_hz", f"must be positive, got {n.peak_hz}")
-    need(n.peak_hz < 0.5 / s.controllers.sample_period_s, "noise.peak_hz",
-         f"({n.peak_hz:g} Hz) must lie below the Nyquist frequency {0.5 / s.controllers.sample_period_s:g} Hz")
-    need(n.quality > 0.5, "noise.quality", f"must be above 0.5, got {n.quality}")
+    _validate_resonance(need, "noise", n, s.controllers.sample_period_s)
     need(0 <= n.white_fraction <= 1, "noise.white_fraction", f"must be in [0, 1], got {n.white_fraction}")
     d = s.disturbance
     for key in ("lateral_N", "vertical_N", "angular_Nm"):
         need(getattr(d, key) >= 0, f"disturbance.{key}", f"must not be negative, got {getattr(d, key)}")
-    need(d.peak_hz > 0, "disturbance.peak_hz", f"must be positive, got {d.peak_hz}")
-    need(d.peak_hz < 0.5 / s.controllers.sample_period_s, "disturbance.peak_hz",
-         f"({d.peak_hz:g} Hz) must lie below the Nyquist frequency {0.5 / s.controllers.sample_period_s:g} Hz")
-    need(d.quality > 0.5, "disturbance.quality", f"must be above 0.5, got {d.quality}")
+    _validate_resonance(need, "disturbance", d, s.controllers.sample_period_s)
     need(s.controllers.commutation in ("measured", "predicted"), "controllers.commutation",
          f"must be \"measured\" or \"predicted\", got {s.controllers.commutation!r}")
     # below 1e-4 the white share's innovation filter degenerates (its MA roots divide by
     # f^2, which underflows): the stage fuzzer found 1e-8 and less crashing the simulator
     need(n.white_fraction == 0 or n.white_fraction >= 1e-4, "noise.white_fraction",
          f"must be 0 or at least 1e-4, got {n.white_fraction:g}")
+
+
+def _validate_resonance(need, section: str, r, sample_period_s: float) -> None:
+    """A seeded resonance (the sensor noise's or the disturbance's): its peak positive and below
+    Nyquist, its quality above 0.5 (the band-pass filter's poles are then complex)."""
+    nyquist = 0.5 / sample_period_s
+    need(r.peak_hz > 0, f"{section}.peak_hz", f"must be positive, got {r.peak_hz}")
+    need(r.peak_hz < nyquist, f"{section}.peak_hz",
+         f"({r.peak_hz:g} Hz) must lie below the Nyquist frequency {nyquist:g} Hz")
+    need(r.quality > 0.5, f"{section}.quality", f"must be above 0.5, got {r.quality}")
 
 
 def _validate_controllers(s: Stage, need) -> None:
