@@ -179,20 +179,25 @@ def candidate_blocks(traj: Trajectory, seg_limits=None, block: int = BLOCK):
     a line at its start, end and the points of :func:`_profile_times` (its extrema there are
     exact: see the module docstring); an arc or a wave at its own samples (and an arc at those
     points), plus the between-sample points of :func:`extra_time_blocks` (unordered blocks):
-    an arc's fine grid when its bounds pass a limit, a wave's steady extrema and its ramps. So a program of moves and dwells costs a few points per statement,
-    whatever it lasts, and an arc or a wave at most ``block`` points at a time. A segment's
+    an arc's fine grid when its bounds pass a limit, a wave's steady extrema and its ramps.
+    So a program of moves and dwells costs a few points per statement, whatever it lasts, and an arc or a wave at most ``block`` points at a time. A segment's
     end is evaluated as its own (``seg`` names it), not as the next one's start.
     """
     T = traj.cycle_s
     small_t: list[np.ndarray] = []
     small_s: list[np.ndarray] = []
     held = 0
+    rel: dict[int, np.ndarray] = {}  # per profile: repeated moves share theirs (plan.ptp.plan_line)
     for i, (seg, t0, n) in enumerate(zip(traj.segments, traj.starts_s, traj.cycles)):
         n = int(n)
         if isinstance(seg, Hold):
             t = np.array([t0])
         elif isinstance(seg, Line):
-            t = np.concatenate([[t0, t0 + seg.duration_s], *(t0 + x for x in _profile_times(seg.line.profile))])
+            prof = seg.line.profile
+            x = rel.get(id(prof))
+            if x is None:
+                x = rel[id(prof)] = np.concatenate([np.zeros(0), *_profile_times(prof)])
+            t = np.concatenate([[t0, t0 + seg.duration_s], t0 + x])
         else:
             if small_t:  # keep time order: what came before this segment goes first
                 yield np.concatenate(small_t), np.concatenate(small_s), True
@@ -200,8 +205,8 @@ def candidate_blocks(traj: Trajectory, seg_limits=None, block: int = BLOCK):
             for a in range(0, n + 1, block):
                 tb = t0 + np.arange(a, min(a + block, n + 1)) * T
                 yield tb, np.full(tb.shape[0], i, dtype=np.int64), True
-            lims = None if seg_limits is None else seg_limits(i)
             if isinstance(seg, Arc):
+                lims = None if seg_limits is None else seg_limits(i)
                 for x in _profile_times(seg.profile):
                     if x.shape[0]:
                         tb = np.clip(t0 + x, t0, t0 + n * T)
