@@ -3,7 +3,8 @@
 The reference below shares no code with maglevctl.grid: it walks every cell and every die in
 plain Python, with its own die arithmetic (dies added one at a time while they still fit),
 and tests completeness on the four corners (exact for a disc and a flat: the farthest point
-of a rectangle from the centre, and its lowest point, are corners).
+of a rectangle from the centre, and its lowest point, are corners). A rectangle that touches
+the usable edge counts as inside, with the layout's 1 nm of slack (1e-6 mm here).
 """
 
 import math
@@ -16,6 +17,7 @@ from maglevctl.grid.dies import die_grid
 from maglevctl.grid.layout import GridError, plan_wafer
 
 mm = 1e-3
+TOUCH = 1e-6  # mm: the layout's slack for a rectangle that touches the edge
 
 
 def brute_dies(D, edge, flat, field, scribe, die, die_scribe, offset, policy):
@@ -39,7 +41,8 @@ def brute_dies(D, edge, flat, field, scribe, die, die_scribe, offset, policy):
 
     def complete(cx, cy, w, h):
         corners = [(cx + sx * w / 2, cy + sy * h / 2) for sx in (-1, 1) for sy in (-1, 1)]
-        return all(x * x + y * y <= Ru * Ru for x, y in corners) and cy - h / 2 >= fy + edge
+        return (all(x * x + y * y <= (Ru + TOUCH) ** 2 for x, y in corners)
+                and cy - h / 2 >= fy + edge - TOUCH)
 
     def touches(cx, cy, w, h):
         nx_, ny_ = min(max(0.0, cx - w / 2), cx + w / 2), min(max(0.0, cy - h / 2), cy + h / 2)
@@ -90,6 +93,8 @@ CASES = [
     (100, 8, None, (12, 8), 0.0, (5.9, 3.9), 0.2, (0.7, 3.31), "skip"),
     (75, 2, 22.22, (10, 10), 0.0, (3.2, 3.2), 0.1, (0, 0), "expose"),     # 3 x 3 dies
     (100, 3, None, (10, 10), 0.0, None, 0.0, (0, 0), "expose"),           # no die: the field is the die
+    # corners of fields (+-4, -3) land exactly on the 25 mm edge: touching counts as complete
+    (50, 0, None, (4, 4), 0.5, (3.999, 3.999), 0.0, (0, 0.5), "skip"),
 ]
 
 

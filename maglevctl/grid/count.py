@@ -74,7 +74,7 @@ def _count_by_rows(wafer: Wafer, offsets: np.ndarray, pitch, field_wh) -> np.nda
     px, py = pitch
     rows = _cell_range(wafer.radius_m, 0.0, py, h)
     cols = _cell_range(wafer.radius_m, 0.0, px, w)
-    ru2 = wafer.usable_radius_m ** 2
+    ru2 = wafer.fit_radius_sq
     if wafer.notch:  # rows whose bottom comes within the edge exclusion of the notch tip
         reach = wafer.notch_apex[1] + wafer.edge_m
         notch_rows = rows[(rows * py - 0.5 * h) < reach]
@@ -96,7 +96,7 @@ def _count_by_rows(wafer: Wafer, offsets: np.ndarray, pitch, field_wh) -> np.nda
             free &= ~np.isin(rows, notch_rows)[None, :]
         ok = free.copy()
         if wafer.flat_y_m is not None:
-            ok &= y0 >= wafer.flat_y_m + wafer.edge_m
+            ok &= y0 >= wafer.fit_flat_y_m
         n = (np.maximum(hi - lo - 1, 0) * ok).sum(axis=1)
         cand = np.stack([lo - 1, lo, hi, hi + 1], axis=-1)  # (k, rows, 4)
         fresh = np.ones(cand.shape, dtype=bool)  # each column once, when the run is short

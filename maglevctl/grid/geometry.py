@@ -18,6 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 NOTCH_DEPTH_M = 1.0e-3  # SEMI M1 orientation notch: 1.00 mm deep, 90 deg included angle
+# A rectangle that touches the edge-exclusion circle or the flat line counts as inside. Inputs
+# arrive in mm and are scaled to m, so a touching corner can land a rounding error outside;
+# 1 nm of slack keeps that rounding from deciding, far below any lithographic dimension.
+TOUCH_M = 1.0e-9
 
 
 class GridError(ValueError):
@@ -40,6 +44,17 @@ class Wafer:
     @property
     def usable_radius_m(self) -> float:
         return self.radius_m - self.edge_m
+
+    @property
+    def fit_radius_sq(self) -> float:
+        """(m^2) the square of the radius a complete rectangle's corners must lie within."""
+        return (self.usable_radius_m + TOUCH_M) ** 2
+
+    @property
+    def fit_flat_y_m(self) -> float | None:
+        """(m) the line a complete rectangle's bottom must lie above, or None without a flat."""
+        f = self.flat_y_m
+        return None if f is None else f + self.edge_m - TOUCH_M
 
     @property
     def flat_y_m(self) -> float | None:
@@ -104,9 +119,9 @@ def complete_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
     # the disc is convex: the rectangle is inside when its farthest corner is
     far_x = np.maximum(np.abs(x0), np.abs(x1))
     far_y = np.maximum(np.abs(y0), np.abs(y1))
-    ok = far_x * far_x + far_y * far_y <= wafer.usable_radius_m**2
+    ok = far_x * far_x + far_y * far_y <= wafer.fit_radius_sq
     if wafer.flat_y_m is not None:
-        ok &= y0 >= wafer.flat_y_m + wafer.edge_m
+        ok &= y0 >= wafer.fit_flat_y_m
     if wafer.notch:
         ax, ay = wafer.notch_apex
         t = NOTCH_DEPTH_M  # the 45 deg sides reach y = -R, outside the wafer, after NOTCH_DEPTH_M
@@ -120,7 +135,7 @@ def complete_mask(wafer: Wafer, cx, cy, w: float, h: float) -> np.ndarray:
             nx0, nx1, ny0, ny1 = (v[near] for v in b)
             clear = np.ones(nx0.shape, dtype=bool)
             for end in (left, right):
-                clear &= _rect_segment_distance(nx0, nx1, ny0, ny1, (ax, ay), end) >= e
+                clear &= _rect_segment_distance(nx0, nx1, ny0, ny1, (ax, ay), end) >= e - TOUCH_M
             # a rectangle wholly inside the notch would touch neither side
             for qx, qy in ((nx0, ny0), (nx1, ny0), (nx0, ny1), (nx1, ny1)):
                 clear &= ~(qy < ay - np.abs(qx))
