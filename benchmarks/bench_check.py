@@ -8,7 +8,9 @@ sites, 8 s dwell each: 18.6 million samples) and programs/wafer.prog. For each:
    (``check_trajectory``: the points where each segment's extrema lie) beside the per-sample
    one (``check_trajectory(dense=True)``: every 5 kHz sample and the between-sample extrema,
    the issue-3 check), and the ratio; both must find the same violations (none here);
-2. the closed-loop prediction ``check`` adds (check/predict.py), once;
+2. the closed-loop prediction ``check`` adds (check/predict.py), best of 3: as check runs it
+   (a loop at rest in a dwell is folded, not run) beside the same prediction run at every
+   sample (``skip_rest=False``, the peer), the ratio, and the share of periods it ran;
 3. the whole command, ``python -m maglevctl check PROGRAM`` in a fresh process (imports,
    numba's cache, plan, check, prediction), best of 3, beside the same pipeline with the
    per-sample check in place of the analytic one (``dense`` in the child below): wall time
@@ -81,7 +83,7 @@ def command(path: str, mode: str, n: int = 3) -> tuple[float, float]:
 
 def bench(name: str, path: str, stage) -> None:
     from maglevctl.check import check_trajectory
-    from maglevctl.pipeline import build, load, with_prediction
+    from maglevctl.pipeline import build, load
     from maglevctl.plan import plan
     from maglevctl.plan.sample import LazySetpoints
 
@@ -89,12 +91,18 @@ def bench(name: str, path: str, stage) -> None:
     t_new, new = best_of(lambda: check_trajectory(traj, stage))
     t_old, old = best_of(lambda: check_trajectory(traj, stage, dense=True))
     assert new.ok == old.ok and len(new.diagnostics) == len(old.diagnostics)
-    t_pred = best_of(lambda: with_prediction(new, stage, LazySetpoints(traj, stage), False, None), 1)[0]
+    from maglevctl.check.predict import predict
+
+    lazy = LazySetpoints(traj, stage)
+    t_pred, fast = best_of(lambda: predict(stage, lazy))
+    t_full, full = best_of(lambda: predict(stage, lazy, skip_rest=False))
+    assert [s.status for s in fast.sites] == [s.status for s in full.sites] and fast.samples == full.samples
     c_new, c_old = command(path, "analytic"), command(path, "dense")
     b = build(path, stage)
     print(f"{name}: {traj.duration_s:.0f} s, {len(traj.segments)} segments, {b.check.samples:,} samples")
     print(f"  limit check: analytic {t_new:.3f} s, per-sample {t_old:.3f} s: {t_old / t_new:.0f}x")
-    print(f"  closed-loop prediction: {t_pred:.3f} s")
+    print(f"  closed-loop prediction: {t_pred:.3f} s, at every sample {t_full:.3f} s: {t_full / t_pred:.1f}x "
+          f"(ran {fast.simulated:,} of {full.simulated:,} periods, {fast.simulated / full.simulated:.0%})")
     print(f"  `maglevctl check` (fresh process, best of 3): {c_new[0]:.2f} s wall, {c_new[1]:.2f} s CPU; "
           f"with the per-sample check {c_old[0]:.2f} s wall, {c_old[1]:.2f} s CPU: {c_old[1] / c_new[1]:.1f}x in CPU")
 

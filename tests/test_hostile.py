@@ -1,10 +1,12 @@
 """The hostile corpus (tests/hostile/cases.py), each case through the CLI in a process of its
-own: within 30 s and 1 GB of address space it ends with its exact exit code, its message and
+own: within 120 s and 1 GB of address space it ends with its exact exit code, its message and
 no traceback (issue 14).
 
 The cases run two at a time in the background from the first test on, so the corpus costs
 about half its sum; each test waits for its own case. The guards are generous on purpose:
-they catch hangs and unbounded memory, not speed.
+they catch hangs and unbounded memory, not speed. The slowest case, `repeat 200000` at the
+op cap, is pure-Python work per statement: its check took 9-13 s on one 2-core VM and 37 s
+on another (docs/performance.md), so the time guard is a few times that.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from cases import CASES, PROGRAMS, Case  # noqa: E402
 import make  # noqa: E402
 
 HOSTILE = Path(__file__).parent / "hostile"
-TIME_GUARD_S = 30
+TIME_GUARD_S = 120
 MEMORY_GUARD_BYTES = 1 << 30
 WORKERS = 2
 
@@ -62,7 +64,7 @@ def _path() -> str:
     return os.pathsep.join([root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
 
 
-@pytest.mark.slow  # every case is a fresh interpreter, with a 30 s guard
+@pytest.mark.slow  # every case is a fresh interpreter, with a time guard
 @pytest.mark.parametrize("case", [pytest.param(c, id=c.id) for c in CASES])
 def test_hostile_input(corpus, case):
     code, out, err, fields = corpus[case.id].result()

@@ -2,8 +2,10 @@
 figure (issue 13). Regenerate deliberately with MAGLEVCTL_UPDATE_GOLDEN=1 when the behaviour
 changes on purpose, and say so in the commit.
 
-Each saved file holds ``check --json`` and ``run --json`` (seed 0, without the wall-clock
-keys) of one program, and for a few programs the same run with --feedforward or --ideal."""
+Each saved file holds, of one program (without the wall-clock keys): ``check --json`` and
+``run --ideal --json``, whose every figure must agree (tests/golden_compare.py), and the noisy
+``run --json`` (seed 0), whose keys, statuses and strings must; for a few programs the same
+with --feedforward."""
 
 import json
 import os
@@ -12,12 +14,14 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+from golden_compare import differences
 from maglevctl.cli import cli
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = Path(__file__).parent / "golden" / "reports"
 PROGRAMS = sorted(p.name for p in (ROOT / "programs").glob("*.prog"))
-VARIANTS = {"wafer.prog": (["--feedforward"],), "backforth.prog": (["--feedforward"],), "circle.prog": (["--ideal"],)}
+VARIANTS = {"wafer.prog": (["--feedforward"],), "backforth.prog": (["--feedforward"],)}
+NOISY = ("run", "run --feedforward")  # sections compared by their shape only
 CLOCK = ("wall_s", "load_s")
 
 
@@ -32,10 +36,11 @@ def _json(args):
 
 def reports(prog: str) -> dict:
     path = str(ROOT / "programs" / prog)
-    out = {"check": _json(["check", path, "--json"]), "run": _json(["run", path, "--json", "--seed", "0"])}
+    out = {"check": _json(["check", path, "--json"]), "run": _json(["run", path, "--json", "--seed", "0"]),
+           "run --ideal": _json(["run", path, "--json", "--ideal"])}
     for extra in VARIANTS.get(prog, ()):
-        seed = [] if "--ideal" in extra else ["--seed", "0"]  # an ideal run draws nothing: --seed is refused
-        out["run " + " ".join(extra)] = _json(["run", path, "--json", *seed, *extra])
+        out["run " + " ".join(extra)] = _json(["run", path, "--json", "--seed", "0", *extra])
+        out["run --ideal " + " ".join(extra)] = _json(["run", path, "--json", "--ideal", *extra])
     return out
 
 
@@ -49,4 +54,8 @@ def test_reports_are_the_saved_ones(prog):
     if os.environ.get("MAGLEVCTL_UPDATE_GOLDEN"):
         saved.write_text(text + "\n", encoding="utf-8")
     assert saved.exists(), f"no saved report {saved.name}; run with MAGLEVCTL_UPDATE_GOLDEN=1"
-    assert text + "\n" == saved.read_text(encoding="utf-8")
+    old = json.loads(saved.read_text(encoding="utf-8"))
+    new = json.loads(text)
+    assert sorted(new) == sorted(old)
+    diffs = [f"{k}{d}" for k in sorted(new) for d in differences(new[k], old[k], numbers=k not in NOISY)]
+    assert not diffs, "\n".join(diffs[:40])

@@ -50,22 +50,34 @@ def wafer(request):
     os.chdir(ROOT)
     try:
         return {k: invoke(["run", "programs/wafer.prog", *a]) for k, a in
-                (("default", []), ("sites", ["--sites"]), ("quiet", ["-q"]))}
+                (("default", []), ("sites", ["--sites"]), ("quiet", ["-q"]), ("ideal", ["--ideal"]))}
     finally:
         os.chdir(old)
 
 
-@pytest.mark.slow
-def test_wafer_report_is_the_saved_one(wafer):
-    """The whole default report, but the wall-clock line (regenerate with MAGLEVCTL_UPDATE_GOLDEN=1)."""
-    r = wafer["default"]
-    assert r.exit_code == 0, r.output
-    text = CLOCK.sub("  simulated ... (wall clock)", r.stdout)
-    saved = GOLDEN / "wafer.prog.txt"
+def _against_saved(text: str, name: str) -> str:
+    saved = GOLDEN / name
     if os.environ.get("MAGLEVCTL_UPDATE_GOLDEN"):
         saved.parent.mkdir(exist_ok=True)
         saved.write_text(text, encoding="utf-8")
-    assert text == saved.read_text(encoding="utf-8")
+    return saved.read_text(encoding="utf-8")
+
+
+@pytest.mark.slow
+def test_wafer_report_is_the_saved_one(wafer):
+    """The whole default report but the wall-clock line: its layout, words and units, with the
+    numbers masked (a noisy run's figures differ between machines: tests/golden_compare.py);
+    and the ideal run's report, figures and all (regenerate with MAGLEVCTL_UPDATE_GOLDEN=1)."""
+    from golden_compare import mask_numbers
+
+    r = wafer["default"]
+    assert r.exit_code == 0, r.output
+    text = CLOCK.sub("  simulated ... (wall clock)", r.stdout)
+    assert mask_numbers(text) == mask_numbers(_against_saved(text, "wafer.prog.txt"))
+    r = wafer["ideal"]
+    assert r.exit_code == 0, r.output
+    text = CLOCK.sub("  simulated ... (wall clock)", r.stdout)
+    assert text == _against_saved(text, "wafer.prog.ideal.txt")
 
 
 @pytest.mark.slow

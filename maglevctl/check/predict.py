@@ -28,7 +28,7 @@ from maglevctl.check.predicted_current import CurrentTracker
 from maglevctl.sim.excursions import ExcursionTracker
 from maglevctl.physics.feedforward import aligned_feedforward
 from maglevctl.physics.linear import _NO_ACC, LinearLoop, LinearState
-from maglevctl.plan.exposure import Schedule
+from maglevctl.plan.exposure import Schedule, chunk_bounds
 
 CHUNK = 50_000
 
@@ -47,6 +47,7 @@ class Prediction:
     extremes: dict = field(default_factory=dict)  # name -> (min, max) of the predicted pose and readings
     current_peak: tuple = (0.0, -1, -1)  # predicted peak phase current amplitude (A), its sample, statement
     current_over: dict = field(default_factory=dict)  # statement -> (A, phase, sample) past the amplifier limit
+    simulated: int = 0  # periods the loop ran; the others were folded at rest (predict's docstring)
 
 
 def _plan_piece(sp, a: int, b: int, s1: int, N: int, D: int, feedforward: bool):
@@ -72,58 +73,166 @@ def _plan_piece(sp, a: int, b: int, s1: int, N: int, D: int, feedforward: bool):
     return np.ascontiguousarray(pos[:n], dtype=float), acc, stmt, line, site
 
 
-def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, plant=None) -> Prediction:
+REST_HOLD = 1000
+"""Periods (0.2 s, two time constants of the loop's slowest pole) the error must stay inside
+±REST_EPS on every axis before a still stretch's loop counts as at rest."""
+REST_EPS = 1e-13
+"""m or rad: what a loop at rest may still move. It is far below every figure check prints
+(nm with three decimals) and every margin it keeps."""
+
+
+def still_runs(sp, min_len: int) -> np.ndarray:
+    """(R, 2) plan-sample ranges [s, e), each at least ``min_len`` long, over which the
+    setpoint is one constant pose of one statement and site: a program's holds (its dwells,
+    read off the trajectory's segments) or, for a stream in memory, runs of equal rows."""
+    traj = getattr(sp, "traj", None)
+    if traj is not None:
+        from maglevctl.plan.trajectory import Hold
+
+        rows = [(int(c), int(c + n)) for seg, c, n in zip(traj.segments, traj.start_cycle, traj.cycles)
+                if isinstance(seg, Hold) and n >= min_len]
+        return np.array(rows, dtype=np.int64).reshape(-1, 2)
+    pos, stmt, site = sp.pos, sp.stmt, sp.site
+    if len(pos) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    same = np.all(pos[1:] == pos[:-1], axis=1) & (stmt[1:] == stmt[:-1]) & (site[1:] == site[:-1])
+    edges = np.diff(np.concatenate([[0], same.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) + 1
+    keep = ends - starts >= min_len
+    return np.stack([starts[keep], ends[keep]], axis=1).astype(np.int64)
+
+
+def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, plant=None,
+            skip_rest: bool = True) -> Prediction:
     """Run the stream ``sp`` (Setpoints or LazySetpoints) on the linear loop of ``stage``'s
     controllers and feedforward and ``plant``'s plant (default the stage's), its sites
-    waiting for in-position as in ``maglevctl run``."""
-    from maglevctl.run.sites import SiteTracker
+    waiting for in-position as in ``maglevctl run``.
+
+    The cost follows the statements, not the duration: inside a still stretch (a dwell) the
+    loop runs until it is at rest (its error inside ±REST_EPS for REST_HOLD periods), and the
+    rest of the stretch is folded at once, as the rows it would give are all the same.
+    ``skip_rest=False`` runs every sample (the tests compare the two)."""
     from maglevctl.sim.loop import InPosition
 
+    run = _Run(stage, sp, feedforward, settle_m, plant)
     N = len(sp)
-    T = sp.sample_period_s
-    loop = LinearLoop.of(stage, plant)
-    exposures = tuple(e for e in getattr(sp, "exposures", ()) or () if e.sample < N)
-    n_sites = max(max((e.site for e in exposures), default=-1) + 1, sp.n_sites)
-    state = LinearState(loop, sp.chunk(0, 1).pos[0] if N else loop.home)
-    tracker = SiteTracker(exposures, settle_m, T, n_sites)
-    schedule = Schedule(N, exposures, CHUNK)
-    out = np.empty((CHUNK, 6))  # plan pieces and wait pieces are at most CHUNK long
-    out_w = np.empty((CHUNK, 6))
-    exc = ExcursionTracker(stage, len(sp.statements))
-    cur = CurrentTracker(stage, len(sp.statements))
-    waited = 0
-    D = loop.delay
+    # the feedforward looks D + 1 samples ahead: a still stretch is skipped only that far from its end
+    runs = still_runs(sp, 3 * REST_HOLD) if skip_rest else np.zeros((0, 2), dtype=np.int64)
+    runs[:, 1] -= run.D + 2
+    rest_window = np.full(6, REST_EPS)
+    schedule = Schedule(N, run.exposures, CHUNK)
     for item in schedule:
-        g0 = int(state.step[0])
-        if item[0] == "plan":
-            _, a, b, s1 = item
-            ref, acc, stmt, line, site = _plan_piece(sp, a, b, s1, N, D, feedforward)
-            n = state.advance(ref, acc, out, out_w=out_w)
-            true = out[:n]
-            if n_sites:  # a program without sites has no errors to track
-                err = true - ref
-                tracker.add(site, line, ref, err, err, g0, a)
-            exc.add(true, stmt, g0)
-            cur.add(out_w[:n], true, stmt, g0)
+        if item[0] == "wait":
+            if not run.wait(item[1]):
+                schedule.skip(item[1].end)
             continue
-        e = item[1]
-        test = InPosition(e.window(settle_m), e.n_hold)
-        c = sp.chunk(e.sample, e.sample + 1)
+        _, a, b, s1 = item
+        for u, v, still in _pieces(a, b, runs):
+            if not still:
+                run.plan(u, v, s1)
+                continue
+            rest = InPosition(rest_window, REST_HOLD)
+            u += run.plan(u, v, s1, rest)
+            if rest.reached and u < v:
+                run.rest(u, v)
+    return run.result()
+
+
+class _Run:
+    """The linear loop and the folds of one prediction (sites, excursions, currents), fed
+    piece by piece by :func:`predict`."""
+
+    def __init__(self, stage, sp, feedforward: bool, settle_m: float, plant):
+        from maglevctl.run.sites import SiteTracker
+
+        self.sp, self.feedforward, self.settle_m = sp, feedforward, settle_m
+        self.N = len(sp)
+        loop = LinearLoop.of(stage, plant)
+        self.D = loop.delay
+        self.exposures = tuple(e for e in getattr(sp, "exposures", ()) or () if e.sample < self.N)
+        self.n_sites = max(max((e.site for e in self.exposures), default=-1) + 1, sp.n_sites)
+        self.state = LinearState(loop, sp.chunk(0, 1).pos[0] if self.N else loop.home)
+        self.sites = SiteTracker(self.exposures, settle_m, sp.sample_period_s, self.n_sites)
+        self.exc = ExcursionTracker(stage, len(sp.statements))
+        self.cur = CurrentTracker(stage, len(sp.statements))
+        self.out = np.empty((CHUNK, 6))  # plan pieces and wait pieces are at most CHUNK long
+        self.out_w = np.empty((CHUNK, 6))
+        self.last = np.empty((2, 6))  # the true pose and the wrench of the last period run
+        self.waited = 0  # periods spent waiting for in-position
+        self.ran = 0  # periods the loop ran
+
+    def _fold(self, n: int, ref, stmt, site, line, g0: int, a: int) -> None:
+        """Fold the n periods just run (ref (n, 6) and their tags; a: their first plan sample, -1 in a wait)."""
+        true, w = self.out[:n], self.out_w[:n]
+        if self.n_sites:  # a program without sites has no errors to track
+            err = true - ref
+            self.sites.add(site, line, ref, err, err, g0, a)
+        self.exc.add(true, stmt, g0)
+        self.cur.add(w, true, stmt, g0)
+        self.last[0], self.last[1] = true[n - 1], w[n - 1]
+        self.ran += n
+
+    def plan(self, a: int, b: int, s1: int, rest=None) -> int:
+        """Run plan samples [a, b) of the stretch that ends at s1 and fold them; with ``rest``
+        (an InPosition test) stop where it fires. Returns the periods run."""
+        g0 = int(self.state.step[0])
+        ref, acc, stmt, line, site = _plan_piece(self.sp, a, b, s1, self.N, self.D, self.feedforward)
+        if rest is None:
+            n = self.state.advance(ref, acc, self.out, out_w=self.out_w)
+        else:
+            n = self.state.advance(ref, acc, self.out, rest.window, rest.state, out_w=self.out_w)
+        self._fold(n, ref[:n], stmt[:n], site[:n], line[:n], g0, a)
+        return n
+
+    def rest(self, a: int, b: int) -> None:
+        """Plan samples [a, b) of a still stretch with the loop at rest: every row equals the
+        last one run, so each fold takes that row once (the sites with its count)."""
+        g0 = int(self.state.step[0])
+        c = self.sp.chunk(a, a + 1)
+        true, w = self.last[:1].copy(), self.last[1:].copy()
+        self.exc.add(true, c.stmt, g0)
+        self.cur.add(w, true, c.stmt, g0)
+        if self.n_sites:
+            self.sites.add_still(int(c.site[0]), int(c.line[0]), c.pos[0], true[0] - c.pos[0], b - a, g0, a)
+        self.state.step[0] += b - a
+
+    def wait(self, e) -> bool:
+        """Hold the pose of exposure ``e`` until in position or its timeout; True if it got there."""
+        from maglevctl.sim.loop import InPosition
+
+        g0 = int(self.state.step[0])
+        test = InPosition(e.window(self.settle_m), e.n_hold)
+        c = self.sp.chunk(e.sample, e.sample + 1)
         got = 0
         while got < e.n_timeout and not test.reached:
             n = min(e.n_timeout - got, CHUNK)
             ref = np.ascontiguousarray(np.repeat(c.pos, n, axis=0))
-            k = state.advance(ref, _NO_ACC if not feedforward else np.zeros((n, 6)), out, test.window, test.state,
-                              out_w=out_w)
-            err = out[:k] - ref[:k]
-            rep = (lambda v: np.repeat(v, k))
-            tracker.add(rep(c.site), rep(c.line), ref[:k], err, err, g0 + got)
-            exc.add(out[:k], rep(c.stmt), g0 + got)
-            cur.add(out_w[:k], out[:k], rep(c.stmt), g0 + got)
+            acc = np.zeros((n, 6)) if self.feedforward else _NO_ACC
+            k = self.state.advance(ref, acc, self.out, test.window, test.state, out_w=self.out_w)
+            self._fold(k, ref[:k], np.repeat(c.stmt, k), np.repeat(c.site, k), np.repeat(c.line, k), g0 + got, -1)
             got += k
-        waited += got
-        if not test.reached:
-            schedule.skip(e.end)
-    tracker.close()
-    return Prediction(tuple(tracker.sites), int(state.step[0]), waited, feedforward, tuple(exc.excursions()),
-                      exc.extremes(), cur.peak, dict(cur.over))
+        self.waited += got
+        return test.reached
+
+    def result(self) -> Prediction:
+        self.sites.close()
+        return Prediction(tuple(self.sites.sites), int(self.state.step[0]), self.waited, self.feedforward,
+                          tuple(self.exc.excursions()), self.exc.extremes(), self.cur.peak, dict(self.cur.over),
+                          self.ran)
+
+
+def _pieces(a: int, b: int, runs: np.ndarray):
+    """[a, b) cut at the still runs (R, 2): (u, v, still) in order."""
+    i = int(np.searchsorted(runs[:, 1], a, side="right"))
+    u = a
+    while u < b:
+        if i < len(runs) and runs[i, 0] < b and runs[i, 1] > u:
+            s, e = max(int(runs[i, 0]), u), min(int(runs[i, 1]), b)
+            if s > u:
+                yield u, s, False
+            yield s, e, True
+            u = e
+            i += 1
+        else:
+            yield u, b, False
+            u = b

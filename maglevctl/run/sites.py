@@ -31,6 +31,7 @@ from numba import njit
 
 NONE, MOVE, WAIT, EXPOSE, DWELL = 0, 1, 2, 3, 4
 _NO_PHASE = np.zeros(0, np.int8)
+_NO_REP = np.zeros(0, np.int64)
 
 # state st[...] (float64) of the open site
 _SITE, _LINE, _NMOVE, _NSETTLE, _NEXP, _COUNT, _OPEN, _START, _REFX, _REFY = range(10)
@@ -59,15 +60,18 @@ def _finish(st, out, j):
 
 
 @njit(cache=True, nogil=True)
-def _site_pass(site, line, phase, a, ref, err, meas_err, g0, win, hold, pstart, pend, pkind, st, out):
+def _site_pass(site, line, phase, a, ref, err, meas_err, g0, win, hold, pstart, pend, pkind, st, out, rep):
     """Advance the open-site state ``st`` over one chunk; finished sites go to ``out`` rows,
     returns how many. site, line (n,) int; ref, err, meas_err (n, 6); g0 the run sample of
     the chunk's first row; win (S, 6), hold (S,) per site index (the in-position test). The
     phase of row k is phase[k] when ``phase`` has rows; else WAIT when a < 0, else that of
-    plan sample a + k by the tables pstart, pend, pkind (S,) (Phases)."""
+    plan sample a + k by the tables pstart, pend, pkind (S,) (Phases). ``rep`` (n,) or
+    empty: row k stands for rep[k] equal periods, all in its phase (SiteTracker.add_still)."""
     n_out = 0
     given = phase.shape[0] > 0
+    weighted = rep.shape[0] > 0
     for k in range(site.shape[0]):
+        r = float(rep[k]) if weighted else 1.0
         s = site[k]
         if s != st[_SITE]:
             if st[_SITE] >= 0:
@@ -92,35 +96,45 @@ def _site_pass(site, line, phase, a, ref, err, meas_err, g0, win, hold, pstart, 
         st[_REFX] = ref[k, 0]
         st[_REFY] = ref[k, 1]
         if ph == MOVE:
-            st[_NMOVE] += 1.0
+            st[_NMOVE] += r
             continue
         if ph == NONE:
             continue
         if (ph == WAIT or ph == DWELL) and st[_OPEN] == 0.0 and s < win.shape[0]:
-            st[_NSETTLE] += 1.0
             inside = True
             for i in range(6):
                 if not abs(meas_err[k, i]) <= win[s, i]:
                     inside = False
-            st[_COUNT] = st[_COUNT] + 1.0 if inside else 0.0
-            if st[_COUNT] >= hold[s]:
-                st[_OPEN] = 1.0  # the shutter opens with the next period
-            continue
+            if not inside:
+                st[_COUNT] = 0.0
+                st[_NSETTLE] += r
+                continue
+            need = max(hold[s] - st[_COUNT], 1.0)  # periods until the test fires, this one included
+            if r < need:
+                st[_COUNT] += r
+                st[_NSETTLE] += r
+                continue
+            st[_COUNT] += need
+            st[_NSETTLE] += need
+            st[_OPEN] = 1.0  # the shutter opens with the next period
+            r -= need
+            if r == 0.0:
+                continue
         if ph == WAIT:  # a WAIT after the trigger: the loop should have stopped
-            st[_NSETTLE] += 1.0
+            st[_NSETTLE] += r
             continue
         # EXPOSE, or DWELL with the shutter open
         if st[_NEXP] == 0.0:
-            st[_START] = g0 + k
+            st[_START] = g0 + k + (float(rep[k]) - r if weighted else 0.0)
             for i in range(6):
                 st[_SHIFT + i] = err[k, i]
                 st[_S1 + i] = 0.0
                 st[_S2 + i] = 0.0
         for i in range(6):
             d = err[k, i] - st[_SHIFT + i]
-            st[_S1 + i] += d
-            st[_S2 + i] += d * d
-        st[_NEXP] += 1.0
+            st[_S1 + i] += r * d
+            st[_S2 + i] += r * d * d
+        st[_NEXP] += r
     return n_out
 
 
@@ -186,8 +200,32 @@ class SiteTracker:
         ph = _NO_PHASE if phase is None else np.asarray(phase, dtype=np.int8)
         P = self.phases
         k = _site_pass(np.asarray(site), np.asarray(line), ph, int(plan_start), ref, err, meas_err, int(g0),
-                       self._win, self._hold, P.start, P.end, P.kind, self._st, self._out)
+                       self._win, self._hold, P.start, P.end, P.kind, self._st, self._out, _NO_REP)
         self._collect(k)
+
+    def add_still(self, site: int, line: int, ref, err, n: int, g0: int, plan_start: int) -> None:
+        """n equal plan samples plan_start .. plan_start + n - 1 of one site, each with the pose
+        ``ref`` (6,) and the error ``err`` (6,) (true = measured): a loop at rest. As ``add`` of
+        the n rows would fold them, at the cost of one row per phase they cover."""
+        if n <= 0:
+            return
+        P = self.phases
+        cuts = [plan_start, plan_start + n]
+        if 0 <= site < len(P.start) - 1:
+            cuts[1:1] = [c for c in (int(P.start[site]), int(P.end[site])) if plan_start < c < plan_start + n]
+        k = len(cuts) - 1
+        if len(self._out) < k + 1:
+            self._out = np.empty((k + 1, _NOUT))
+        rows = np.repeat(np.asarray(err, dtype=float).reshape(1, 6), k, axis=0)
+        refs = np.repeat(np.asarray(ref, dtype=float).reshape(1, 6), k, axis=0)
+        rep = np.diff(np.array(cuts, dtype=np.int64))
+        done = 0
+        for j in range(k):  # one weighted row per phase, each at its own plan sample
+            done += _site_pass(np.full(1, site, np.int32), np.full(1, line, np.int32), _NO_PHASE, cuts[j],
+                               refs[j:j + 1], rows[j:j + 1], rows[j:j + 1], int(g0 + cuts[j] - plan_start),
+                               self._win, self._hold, P.start, P.end, P.kind, self._st, self._out[done:],
+                               rep[j:j + 1])
+        self._collect(done)
 
     @property
     def open_count(self) -> int:

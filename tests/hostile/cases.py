@@ -1,6 +1,6 @@
 """The hostile corpus: every case is one command line, run by tests/test_hostile.py in a
-process of its own under a 30 s and 1 GB guard, with the exit code it must end with and a
-piece of the message it must print.
+process of its own under its time and 1 GB memory guards, with the exit code it must end
+with and a piece of the message it must print.
 
 Placeholders in ``args``: ``{h}`` this folder, ``{gen}`` the files make.py makes,
 ``{tmp}`` a folder of the case's own, ``{programs}`` the repository's programs/ (in
