@@ -16,6 +16,9 @@ sites, 8 s dwell each: 18.6 million samples) and programs/wafer.prog. For each:
    per-sample check in place of the analytic one (``dense`` in the child below): wall time
    and the child's CPU time (the machine may be shared: the CPU time is the command's own).
 
+4. the start-up every command pays: ``check`` of a one-line program, beside a bare
+   ``python -c`` that imports numpy and numba and calls one cached compiled function, best of 3.
+
 Run: PYTHONPATH=. python benchmarks/bench_check.py [--quick]   (--quick: the wafer program only)
 """
 
@@ -81,6 +84,35 @@ def command(path: str, mode: str, n: int = 3) -> tuple[float, float]:
     return best, cpu
 
 
+NUMBA_ONLY = """
+import numpy
+from numba import njit
+
+@njit(cache=True)
+def f(x):
+    return x + 1
+
+f(1)
+"""
+
+
+def startup(d: str) -> None:
+    """The fixed cost of a fresh process: check of one move, and numba's import and first call."""
+    p = Path(d) / "one.prog"
+    p.write_text("move x=1mm\n")
+    check = command(str(p), "analytic")
+    script = Path(d) / "numba_only.py"
+    script.write_text(NUMBA_ONLY)
+    subprocess.run([sys.executable, str(script)], check=True)  # fills its cache
+    best = math.inf
+    for _ in range(3):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, str(script)], check=True)
+        best = min(best, time.perf_counter() - t)
+    print(f"start-up: `maglevctl check` of one move {check[0]:.2f} s wall ({check[1]:.2f} s CPU); "
+          f"python importing numba and calling one cached function {best:.2f} s wall")
+
+
 def bench(name: str, path: str, stage) -> None:
     from maglevctl.check import check_trajectory
     from maglevctl.pipeline import build, load
@@ -124,6 +156,7 @@ def main() -> None:
         build(progs[0][1], stage, predict=True)  # warm: numba's cache, the parser's tables
         for name, path in progs:
             bench(name, path, stage)
+        startup(d)
 
 
 if __name__ == "__main__":
