@@ -162,7 +162,7 @@ def test_check_predicts_the_settle_times_and_the_length(tmp_path):
     assert pred["duration_s"] == pytest.approx(ideal["duration_s"], rel=0.005)
     assert pred["exposure"]["exposed"] == 81
     text = CliRunner().invoke(cli, ["check", str(PROGRAMS / "wafer.prog")]).stdout
-    assert re.search(r"predicted duration 103\.\d+ s: the plan's 52\.1632 s and 50\.\d+ s waiting", text)
+    assert re.search(r"  duration 103\.\d+ s: the plan.s 52\.1632 s and 50\.\d+ s waiting", text)
 
 
 def test_a_compiled_stream_waits_and_exposes_as_its_program(tmp_path):

@@ -108,7 +108,8 @@ class CheckReport:
         lines.extend(prediction_lines(self.prediction, self.stage.sample_period_s, self.duration_s))
         lines.extend(peak_lines(self))
         if self.tightened:
-            lines.append("tightest limits in force from `limits` statements: " + _tight_text(self.tightened))
+            lines.extend(wrap_parts("tightest limits in force from `limits` statements: ", _tight_text(self.tightened),
+                                    "  "))
         n = sum(d.severity == "error" for d in self.diagnostics)
         w = sum(d.severity == "warning" for d in self.diagnostics)
         warned = f" ({w} warning{'s' if w != 1 else ''})" if w else ""
@@ -116,7 +117,7 @@ class CheckReport:
         return "\n".join(lines)
 
 
-def _tight_text(t: dict) -> str:
+def _tight_text(t: dict) -> list[str]:
     units = {"vel": ("mm/s", "mrad/s"), "acc": ("m/s^2", "rad/s^2"), "jerk": ("m/s^3", "rad/s^3")}
     parts = [f"planar speed {t['planar_speed_mps'] * 1e3:.5g} mm/s"] if "planar_speed_mps" in t else []
     for a in AXES:
@@ -124,7 +125,7 @@ def _tight_text(t: dict) -> str:
             lin = a in ("x", "y", "z")
             k = 1e3 if f == "vel" else 1.0
             parts.append(f"{a} {f} {v * k:.4g} {units[f][0 if lin else 1]}")
-    return ", ".join(parts)
+    return parts
 
 
 def stage_limits_json(stage) -> dict:
@@ -166,8 +167,9 @@ def prediction_json(pred, period_s: float) -> dict | None:
             "sites": [site_json(s) for s in pred.sites]}
 
 
-def _predicted_range_lines(pred, ff: str) -> list[str]:
-    """The predicted true pose of the axes that move, and the peak phase current amplitude."""
+def _predicted_range_lines(pred) -> list[str]:
+    """The predicted true pose of the axes that move, wrapped to the report's width, and the
+    peak phase current amplitude."""
     from maglevctl.stage.description import AXES
     from maglevctl.units import ANGLE, LENGTH, fmt
 
@@ -177,22 +179,49 @@ def _predicted_range_lines(pred, ff: str) -> list[str]:
         if hi - lo > 1e-12:
             d = LENGTH if i < 3 else ANGLE
             parts.append(f"{a} {fmt(lo, d, 7)} to {fmt(hi, d, 7)}")
-    text = ", ".join(parts) if parts else "at rest"
-    return [f"predicted true pose ({MODEL_TEXT}{ff}): {text}; peak phase current amplitude {pred.current_peak[0]:.4g} A"]
+    lines = wrap_parts("  true pose ", parts or ["at rest"], "    ")
+    return lines + [f"  peak phase current amplitude {pred.current_peak[0]:.4g} A"]
+
+
+def wrap_parts(head: str, parts: list[str], indent: str) -> list[str]:
+    """``head`` and ``parts`` joined by ", ", in lines of the report's width that break only
+    between parts (continuation lines start with ``indent``)."""
+    from maglevctl.run.text import WIDTH
+
+    lines, line = [], head
+    for i, p in enumerate(parts):
+        piece = p + ("," if i < len(parts) - 1 else "")
+        if line.strip() and line != head and len(line) + 1 + len(piece) > WIDTH:
+            lines.append(line)
+            line = indent + piece
+        else:
+            line = line + ("" if line == head else " ") + piece
+    return lines + [line]
 
 
 def prediction_lines(pred, period_s: float, planned_s: float) -> list[str]:
-    """The text lines of a prediction (none without one, or without waits and sites)."""
+    """The text lines of a prediction (none without one): a heading naming the model, then
+    the predicted pose and current, and with waits or sites the duration and the sites."""
     if pred is None:
         return []
     from maglevctl.run.exposure import summarise, verdict
 
     rate = 1.0 / period_s
     ex = summarise(pred.sites, period_s)
-    ff = ", feedforward" if pred.feedforward else ", feedback only"
-    out = _predicted_range_lines(pred, ff)
+    ff = "feedforward" if pred.feedforward else "feedback only"
+    out = [f"predicted by the {MODEL_TEXT}, {ff}:"] + _predicted_range_lines(pred)
     if ex is None and not pred.waited:
         return out
+    out.append(f"  duration {max(pred.samples - 1, 0) / rate:.4f} s: the plan's {planned_s:.4f} s and "
+               f"{pred.waited / rate:.4f} s waiting for in-position")
+    if ex is not None and ex.sites:
+        settles = [s.settle_s for s in pred.sites if s.settle_s is not None]
+        st = (f"; settle mean {np.mean(settles) * 1e3:.1f} ms, max {np.max(settles) * 1e3:.1f} ms" if settles else "")
+        out.append(f"  sites: {verdict(ex)}{st}")
+        out.append(f"  wafer time {ex.wafer_time_s:.3f} s, "
+                   + (f"{ex.sites_per_hour:.0f} sites/h, {ex.wafers_per_hour:.2f} wafers/h"
+                      if ex.sites_per_hour is not None else "no throughput"))
+    return out
     out += [f"predicted duration {max(pred.samples - 1, 0) / rate:.4f} s: the plan's {planned_s:.4f} s and "
            f"{pred.waited / rate:.4f} s waiting for in-position (a prediction of the {MODEL_TEXT}{ff})"]
     if ex is not None and ex.sites:
