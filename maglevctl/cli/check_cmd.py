@@ -7,7 +7,7 @@ import sys
 import click
 from click.core import ParameterSource
 
-from maglevctl.cli.common import (PLOT_FORMATS, SHOWN_DIAGNOSTICS, check_outputs, fail_with_diagnostics,
+from maglevctl.cli.common import (JSON_INDENT, PLOT_FORMATS, SHOWN_DIAGNOSTICS, check_outputs, fail_with_diagnostics,
                                   load_plant_or_exit, load_stage_or_exit, loop_options, plot_preview_to,
                                   readable_file_or_exit, settle_warnings, stage_option)
 
@@ -69,7 +69,7 @@ def check(program, as_json, plot_path, stage_path, feedforward, commutation, set
                                          "diagnostics": [diagnostic_json(d) for d in err.diagnostics],
                                          "limits": stage_limits_json(stage), "program_limits": None,
                                          "peaks": None, "peak_at": None, "limit_at_peak": None,
-                                         "predicted": None}, indent=2))
+                                         "predicted": None}, indent=JSON_INDENT))
             sys.exit(1)
         fail_with_diagnostics(err, getattr(err, "sources", None))
     rep = b.check
@@ -80,7 +80,7 @@ def check(program, as_json, plot_path, stage_path, feedforward, commutation, set
     if as_json:
         out = rep.to_json()
         out["diagnostics"] = [*out["diagnostics"], *(diagnostic_json(d) for d in extra)]
-        click.echo(strictjson.dumps(out, indent=2))
+        click.echo(strictjson.dumps(out, indent=JSON_INDENT))
     else:
         if rep.diagnostics or extra:
             click.echo(render_all([*rep.diagnostics, *extra], b.sources, limit=SHOWN_DIAGNOSTICS), err=True)

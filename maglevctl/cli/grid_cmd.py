@@ -7,8 +7,8 @@ import sys
 import click
 from click.core import ParameterSource
 
-from maglevctl.cli.common import (PLOT_FORMATS, LengthParam, check_outputs, load_stage_or_exit, messages_to_stderr,
-                                  stage_option)
+from maglevctl.cli.common import (JSON_INDENT, PLOT_FORMATS, LengthParam, check_outputs, load_stage_or_exit,
+                                  messages_to_stderr, stage_option)
 
 FORMATS = ("csv", "json", "prog", "g85", "e142", "asml")
 LISTS = ("fields", "dies", "marks")
@@ -296,7 +296,7 @@ def _render_or_exit(job, p, stage) -> str:
     if fmt == "json":  # strict: --wafer-offset 1e308m gave Infinity
         from maglevctl import strictjson
 
-        return strictjson.restrict(formats.to_json(job), indent=1) + "\n"
+        return strictjson.restrict(formats.to_json(job), indent=JSON_INDENT) + "\n"
     if fmt == "g85":
         from maglevctl.grid.g85 import to_g85
 

@@ -193,7 +193,7 @@ def to_json(layout: WaferLayout | StepperJob) -> str:
                            "exposed": (s.col, s.row) in exposed} for s in lay.partial]
     d["mark_sites"] = [{"name": m.name, "col": m.col, "row": m.row, "x_mm": _mm(m.x_m), "y_mm": _mm(m.y_m)}
                        for m in job.marks]
-    return json.dumps(d, indent=1) + "\n"
+    return json.dumps(d, indent=2) + "\n"
 
 
 def _site_args(job: StepperJob, s: Site) -> str:
