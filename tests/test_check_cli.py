@@ -343,7 +343,8 @@ def test_limit_violation_in_a_repeat_names_its_first_iteration(tmp_path):
     "move x=50mm z=80um theta=0.1mrad psi=0.1mrad phi=0.5mrad\ndwell 100ms\n",
     "limits speed=5mm/s x.acc=0.1m/s^2 y.acc=0.1m/s^2 z.acc=0.01m/s^2 x.jerk=2m/s^3 y.jerk=2m/s^3 "
     "theta.acc=0.1rad/s^2 psi.acc=0.1rad/s^2 phi.acc=0.1rad/s^2 z.vel=0.5mm/s\nmove x=-50mm y=40mm z=20um\n",
-], ids=["six-axes", "many-limits"])
+    "".join(f"site x={10 * (k % 2)}mm y=0mm expose=10ms timeout=5ms\n" for k in range(60)),
+], ids=["six-axes", "many-limits", "many-timeouts"])
 def test_check_text_fits_the_width(tmp_path, text):
     """Every line of check's text within the report width, however many axes move or limits
     tighten: the prediction and the tightened limits wrap between their parts."""
@@ -355,4 +356,4 @@ def test_check_text_fits_the_width(tmp_path, text):
     assert all(len(line) <= WIDTH and line == line.rstrip() for line in lines), [len(x) for x in lines]
     assert any(line.startswith("    ") for line in lines) or any(line.startswith("  y vel") for line in lines)
     flat = " ".join(line.strip() for line in lines)
-    assert "phi 0 to 500" in flat or "phi acc 0.1 rad/s^2" in flat  # nothing lost in the wrapping
+    assert any(s in flat for s in ("phi 0 to 500", "phi acc 0.1 rad/s^2", " in all)")), flat  # nothing lost

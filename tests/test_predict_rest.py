@@ -24,6 +24,9 @@ PROGRAMS = {
     "excursion": "move x=59.99mm\ndwell 5s\nmove x=0mm\ndwell 5s\n",
     # z and a tilt, so the vertical readings and the angular axes come to rest as well
     "vertical": "move z=80um theta=0.05mrad\ndwell 5s\nmove z=20um\ndwell 4s\n",
+    # an in-position window far below the rest test's 1e-13: the rest test tightens below it
+    "tiny_window": "move x=1mm\nsite x=2mm y=0mm dwell=5s settle=0.00001nm\nmove z=60um\n"
+                   "site x=0mm y=0mm dwell=5s settle_z=0.00001nm\n",
 }
 
 
@@ -57,6 +60,26 @@ def test_folding_the_rest_changes_nothing(tmp_path, name, ff):
     assert name != "excursion" or ff or full.excursions  # feedback only, the case holds what it is named for
     # (the peak's sample is not compared: at rest the current is the same, to rounding, for seconds)
     assert math.isclose(fast.current_peak[0], full.current_peak[0], rel_tol=1e-9)
+
+
+def test_a_stream_whose_acceleration_moves_in_a_dwell_is_not_folded(tmp_path):
+    """A stream is its own columns: a still pose with a nonzero acc (the feedforward reads it)
+    is not at rest. From a hand-edited stream, the case that found it in review."""
+    from dataclasses import replace
+
+    stage = load_stage()
+    p = tmp_path / "edge.prog"
+    p.write_text("limits x.vel=2mm/s x.acc=0.05m/s^2\nmove x=59.99mm\ndwell 6s\n")
+    sp = build(p, stage).setpoints
+    acc = sp.acc.copy()
+    k = len(sp) - 15_000
+    acc[k:k + 500, 0] = 0.3
+    sp = replace(sp, acc=acc)
+    fast = predict(stage, sp, feedforward=True)
+    full = predict(stage, sp, feedforward=True, skip_rest=False)
+    assert full.extremes["x"][1] > 60.01e-3  # the kick carries the pose past the soft range
+    assert fast.extremes["x"] == pytest.approx(full.extremes["x"], abs=1e-12)
+    assert [(x.quantity, x.side, x.stmt) for x in fast.excursions] == [(x.quantity, x.side, x.stmt) for x in full.excursions]
 
 
 def _exposure(site, sample, n_expose, fixed, hold):

@@ -20,6 +20,7 @@ same shape as a run's) and the predicted length in samples.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,8 +84,9 @@ REST_EPS = 1e-13
 
 def still_runs(sp, min_len: int) -> np.ndarray:
     """(R, 2) plan-sample ranges [s, e), each at least ``min_len`` long, over which the
-    setpoint is one constant pose of one statement and site: a program's holds (its dwells,
-    read off the trajectory's segments) or, for a stream in memory, runs of equal rows."""
+    setpoint is one constant pose of one statement and site, at zero acceleration: a program's
+    holds (its dwells, read off the trajectory's segments) or, for a stream in memory, runs of
+    equal rows."""
     traj = getattr(sp, "traj", None)
     if traj is not None:
         from maglevctl.plan.trajectory import Hold
@@ -95,7 +97,10 @@ def still_runs(sp, min_len: int) -> np.ndarray:
     pos, stmt, site = sp.pos, sp.stmt, sp.site
     if len(pos) < 2:
         return np.zeros((0, 2), dtype=np.int64)
-    same = np.all(pos[1:] == pos[:-1], axis=1) & (stmt[1:] == stmt[:-1]) & (site[1:] == site[:-1])
+    # a stream's acceleration is its own column (the feedforward reads it): still means zero there too
+    still = ~np.any(sp.acc, axis=1)
+    same = (np.all(pos[1:] == pos[:-1], axis=1) & (stmt[1:] == stmt[:-1]) & (site[1:] == site[:-1])
+            & still[1:] & still[:-1])
     edges = np.diff(np.concatenate([[0], same.astype(np.int8), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) + 1
     keep = ends - starts >= min_len
@@ -109,8 +114,9 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
     waiting for in-position as in ``maglevctl run``.
 
     The cost follows the statements, not the duration: inside a still stretch (a dwell) the
-    loop runs until it is at rest (its error inside ±REST_EPS for REST_HOLD periods), and the
-    rest of the stretch is folded at once, as the rows it would give are all the same.
+    loop runs until it is at rest (its error inside ±REST_EPS, or a tenth of the smallest
+    in-position window if that is less, for REST_HOLD periods), and the rest of the stretch is
+    folded at once, as the rows it would give are all the same.
     ``skip_rest=False`` runs every sample (the tests compare the two)."""
     from maglevctl.sim.loop import InPosition
 
@@ -119,7 +125,10 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
     # the feedforward looks D + 1 samples ahead: a still stretch is skipped only that far from its end
     runs = still_runs(sp, 3 * REST_HOLD) if skip_rest else np.zeros((0, 2), dtype=np.int64)
     runs[:, 1] -= run.D + 2
-    rest_window = np.full(6, REST_EPS)
+    # at rest the error must also be far inside every in-position window (settle= may be tiny)
+    smallest = min((min(settle_m if math.isnan(e.window_xy_m) else e.window_xy_m, e.window_z_m)
+                    for e in run.exposures), default=math.inf)
+    rest_window = np.full(6, min(REST_EPS, 0.1 * smallest))
     schedule = Schedule(N, run.exposures, CHUNK)
     for item in schedule:
         if item[0] == "wait":

@@ -204,7 +204,10 @@ def prediction_lines(pred, period_s: float, planned_s: float) -> list[str]:
     the predicted pose and current, and with waits or sites the duration and the sites."""
     if pred is None:
         return []
+    import textwrap
+
     from maglevctl.run.exposure import summarise, verdict
+    from maglevctl.run.text import WIDTH
 
     rate = 1.0 / period_s
     ex = summarise(pred.sites, period_s)
@@ -217,17 +220,9 @@ def prediction_lines(pred, period_s: float, planned_s: float) -> list[str]:
     if ex is not None and ex.sites:
         settles = [s.settle_s for s in pred.sites if s.settle_s is not None]
         st = (f"; settle mean {np.mean(settles) * 1e3:.1f} ms, max {np.max(settles) * 1e3:.1f} ms" if settles else "")
-        out.append(f"  sites: {verdict(ex)}{st}")
+        out.extend(textwrap.wrap(f"sites: {verdict(ex)}{st}", WIDTH, initial_indent="  ", subsequent_indent="    ",
+                                 break_long_words=False, break_on_hyphens=False))
         out.append(f"  wafer time {ex.wafer_time_s:.3f} s, "
-                   + (f"{ex.sites_per_hour:.0f} sites/h, {ex.wafers_per_hour:.2f} wafers/h"
-                      if ex.sites_per_hour is not None else "no throughput"))
-    return out
-    out += [f"predicted duration {max(pred.samples - 1, 0) / rate:.4f} s: the plan's {planned_s:.4f} s and "
-           f"{pred.waited / rate:.4f} s waiting for in-position (a prediction of the {MODEL_TEXT}{ff})"]
-    if ex is not None and ex.sites:
-        settles = [s.settle_s for s in pred.sites if s.settle_s is not None]
-        st = (f"settle mean {np.mean(settles) * 1e3:.1f} ms, max {np.max(settles) * 1e3:.1f} ms; " if settles else "")
-        out.append(f"predicted sites: {verdict(ex)}; {st}wafer time {ex.wafer_time_s:.3f} s, "
                    + (f"{ex.sites_per_hour:.0f} sites/h, {ex.wafers_per_hour:.2f} wafers/h"
                       if ex.sites_per_hour is not None else "no throughput"))
     return out
