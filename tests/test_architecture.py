@@ -15,6 +15,7 @@ Packages are ``maglevctl.X`` for every folder X and every top-level module (``ir
 from __future__ import annotations
 
 import ast
+import functools
 import subprocess
 import sys
 from collections import defaultdict
@@ -87,8 +88,9 @@ def _lazy() -> dict[str, list[str]]:
 LAZY = _lazy()
 
 
-def _edges() -> dict[str, dict[str, int]]:
-    """module -> {imported module: first line}."""
+@functools.cache
+def edges() -> dict[str, dict[str, int]]:
+    """module -> {imported module: first line}; parsed on first use, not at collection."""
     out: dict[str, dict[str, int]] = {}
     for name, path in MODULES.items():
         out[name] = {}
@@ -96,8 +98,6 @@ def _edges() -> dict[str, dict[str, int]]:
             out[name].setdefault(m, line)
     return out
 
-
-EDGES = _edges()
 
 
 def package(module: str) -> str:
@@ -108,7 +108,7 @@ def package(module: str) -> str:
 def package_edges() -> dict[tuple[str, str], list[str]]:
     """(package, package) -> the module imports that make that edge, as 'file:line imports module'."""
     out: dict[tuple[str, str], list[str]] = defaultdict(list)
-    for a, targets in EDGES.items():
+    for a, targets in edges().items():
         for b, line in targets.items():
             pa, pb = package(a), package(b)
             if pa != pb and "maglevctl" not in (pa, pb):
@@ -172,7 +172,7 @@ def _reach(start: str) -> dict[str, str]:
     todo = [start]
     while todo:
         m = todo.pop()
-        for n in EDGES[m]:
+        for n in edges()[m]:
             if n not in seen:
                 seen[n] = m
                 todo.append(n)
