@@ -194,6 +194,7 @@ def test_the_front_end_does_not_reach_the_planner(front):
     assert not far, "\n".join(_path(seen, m) for m in far)
 
 
+@pytest.mark.slow
 def test_lang_loads_no_planner():
     """Lowering every statement, wafers with every order and a site map among them, loads no
     planner, checker, simulator, route solver or trajectory library."""
@@ -238,6 +239,7 @@ def long_functions(path: Path) -> list[str]:
     return out
 
 
+@pytest.mark.slow
 def test_functions_are_short():
     rel = {str(p.relative_to(ROOT)): p for p in MODULES.values()}
     long = [f for r, p in rel.items() if r not in EXEMPT and r not in KNOWN_LONG for f in long_functions(p)]

@@ -24,6 +24,7 @@ def test_programs_exist():
             "helix", "backforth", "wafer"} <= names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("prog", PROGRAMS, ids=lambda p: p.stem)
 def test_every_program_passes_check(prog):
     r = CliRunner().invoke(cli, ["check", str(prog), "--json"])
@@ -151,6 +152,7 @@ def test_compile_writes_long_streams_block_by_block(tmp_path, monkeypatch):
 EMPTY_WARNING = "1:1: warning[W-empty]: program has no motion statements"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text", ["", "# comments only\nlet a = 5mm\nlimits speed=10mm/s\n"],
                          ids=["empty-file", "settings-only"])
 def test_program_without_motion_warns_in_check_compile_and_run(tmp_path, text):

@@ -36,6 +36,7 @@ NEAR_LIMIT = {  # name: (program, verdict without feedforward; with it every one
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ff", [False, True], ids=["feedback", "feedforward"])
 @pytest.mark.parametrize("name", sorted(NEAR_LIMIT))
 def test_check_and_run_give_the_same_verdict(tmp_path, name, ff):
@@ -125,6 +126,7 @@ def test_the_noise_margins_hold_the_standstill_noise_with_room():
     assert np.all(dev[:3] > m.noise_margin_m / 20), dev  # and the margin is not far beyond the noise
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ff", [False, True])
 def test_the_predictions_poses_are_the_streams(ff):
     """LazySetpoints.poses (what the prediction samples: compiled line moves, dwells copied)

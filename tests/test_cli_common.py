@@ -64,6 +64,7 @@ def test_cli_messages_exit_2(tmp_path, monkeypatch, argv, message):
     assert r.exit_code == 2 and r.stderr.rstrip().splitlines()[-1] == message
 
 
+@pytest.mark.slow
 def test_unit_hint_in_the_grid_command():
     a = CliRunner().invoke(cli, ["grid", "--wafer", "100mm", "--field", "10x12mm", "--offset", "1,2mm", "--format", "json"])
     b = CliRunner().invoke(cli, ["grid", "--wafer", "100mm", "--field", "10mmx12mm", "--offset", "1mm,2mm", "--format", "json"])

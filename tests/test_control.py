@@ -121,6 +121,7 @@ def test_settling_a_10mm_row_with_noise_feedforward_and_a_heavier_plant(tmp_path
     assert learned["plant"] is not None and full["plant"] is None
 
 
+@pytest.mark.slow
 def test_learning_on_the_full_simulator_converges(tmp_path):
     """Two trials of ILC on the ideal nonlinear loop with a heavier plant and M a feedforward:
     each trial's tracking error is a fraction of the one before, and what was saved runs
@@ -145,6 +146,7 @@ def test_without_a_plant_file_the_plant_is_the_stage(tmp_path):
     assert a["tracking"] == b["tracking"] and a["power"] == b["power"]
 
 
+@pytest.mark.slow
 def test_the_standstill_matches_the_papers_figure_10():
     """Paper Fig. 10 and Table 3: 10 nm rms at rest with its peak near 150 Hz. Three seeds of
     the shipped 50 nm step: measured rms within 20 % of 10 nm on x, y and z, the x spectrum's
@@ -201,6 +203,7 @@ def test_the_stage_key_selects_predicted_commutation(tmp_path):
     assert by_key["tracking"] == by_flag["tracking"]
 
 
+@pytest.mark.slow
 def test_model_plant_shows_the_mismatched_loop(tmp_path):
     heavy = PROGRAMS.parent / "examples" / "heavy.toml"
     r = CliRunner().invoke(cli, ["model", "--json", "--plant", str(heavy)])

@@ -20,6 +20,7 @@ def run(script, *args, cwd=ROOT):
     return r.stdout
 
 
+@pytest.mark.slow
 def test_compile_program():
     out = run("compile_program.py")
     assert "circle.prog" in out and "check ok" in out
@@ -44,6 +45,7 @@ def test_run_report(tmp_path):
     assert "W/N" in out and "4 of 4 sites exposed in spec" in out
 
 
+@pytest.mark.slow
 def test_readme_example_program_checks(tmp_path):
     from click.testing import CliRunner
 
@@ -58,6 +60,7 @@ def test_readme_example_program_checks(tmp_path):
     assert r.exit_code == 0, r.output
 
 
+@pytest.mark.slow
 def test_wafer_grid_writes_nothing_where_it_runs_without_a_folder(tmp_path):
     out = run("wafer_grid.py", cwd=tmp_path)
     assert list(tmp_path.iterdir()) == []  # the checkout (here: the folder it ran in) stays clean
@@ -68,6 +71,7 @@ def test_wafer_grid_writes_nothing_where_it_runs_without_a_folder(tmp_path):
     shutil.rmtree(written.parent)
 
 
+@pytest.mark.slow
 def test_wafer_grid_writes_where_it_is_told(tmp_path):
     out = run("wafer_grid.py", str(tmp_path / "o"), cwd=tmp_path)
     assert "complete fields" in out and (tmp_path / "o" / "wafer_grid.prog").exists()

@@ -94,6 +94,7 @@ def test_ma_and_msd_are_the_mean_and_std_of_the_true_error_over_the_exposure(tmp
     assert j["sites"][0]["expose_s"] == 0.03 and j["sites"][1]["expose_s"] == 0.015
 
 
+@pytest.mark.slow
 def test_each_status_and_its_exit_code(tmp_path):
     # in spec: exit 0
     ok = write(tmp_path, "site x=1mm y=0mm expose=20ms settle=200nm\n", "ok.prog")
@@ -165,6 +166,7 @@ def test_check_predicts_the_settle_times_and_the_length(tmp_path):
     assert re.search(r"  duration 103\.\d+ s: the plan.s 52\.1632 s and 50\.\d+ s waiting", text)
 
 
+@pytest.mark.slow
 def test_a_compiled_stream_waits_and_exposes_as_its_program(tmp_path):
     p = write(tmp_path, "spec ma_xy=80nm\nlimits accel=0.4m/s^2 jerk=15m/s^3\n"
                         "grid cols=2 rows=2 pitch=3mm origin=(0mm,0mm) expose=40ms settle=60nm hold=2ms\n"

@@ -25,6 +25,7 @@ def test_csv_to_stdout_summary_to_stderr():
     assert "unreachable:     0 of 49" in r.stderr
 
 
+@pytest.mark.slow
 def test_output_file_and_plot(tmp_path):
     out, png = tmp_path / "w.json", tmp_path / "w.png"
     r = run("--wafer", "100mm", "--field", "10mmx12mm", "--scribe", "0.1mm", "--order", "fastest",
@@ -38,6 +39,7 @@ def test_output_file_and_plot(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp files left
 
 
+@pytest.mark.slow
 def test_g85_and_prog(tmp_path):
     r = run("--wafer", "75mm", "--field", "5mm", "--notch", "--format", "g85")
     assert r.exit_code == 0, r.output
@@ -48,6 +50,7 @@ def test_g85_and_prog(tmp_path):
     assert "dwell=50ms" in p.read_text()
 
 
+@pytest.mark.slow
 def test_prog_with_unreachable_sites_is_an_error(tmp_path):
     p = tmp_path / "w.prog"
     r = run("--wafer", "150mm", "--field", "10mm", "--format", "prog", "-o", str(p))
@@ -56,6 +59,7 @@ def test_prog_with_unreachable_sites_is_an_error(tmp_path):
     assert not p.exists()
 
 
+@pytest.mark.slow
 def test_csv_with_unreachable_sites_warns():
     # half-x puts field centres at x = +-65 mm; centred ones would end exactly on +-60 mm (reachable)
     r = run("--wafer", "150mm", "--field", "10mm", "--offset", "half-x")
@@ -69,6 +73,7 @@ def test_csv_with_unreachable_sites_warns():
     assert r.stderr.count("  unreachable col ") == 6 and "unreachable col   6 row   0 at x   65.0000 mm" in r.stderr
 
 
+@pytest.mark.slow
 def test_json_lists_unreachable_sites_apart():
     r = run("--wafer", "150mm", "--field", "10mm", "--offset", "half-x", "--order", "fastest", "--format", "json")
     assert r.exit_code == 0, r.output
@@ -80,6 +85,7 @@ def test_json_lists_unreachable_sites_apart():
     assert not {(u["col"], u["row"]) for u in d["unreachable_sites"]} & {(s["col"], s["row"]) for s in d["sites"]}
 
 
+@pytest.mark.slow
 def test_wafer_offset_counts_unreachable_sites():
     # 100 mm wafer 20 mm right: field (4, 0) sits at 60 mm, on the travel limit (reachable);
     # 25 mm right it sits at 65 mm: 1 of 49 unreachable (see test_grid_layout)
@@ -124,6 +130,7 @@ def test_help_has_example():
     assert r.exit_code == 0 and "Example" in r.output and "--stage" in r.output
 
 
+@pytest.mark.slow
 def test_prog_output_always_passes_check(tmp_path):
     """--dwell 0 visits without dwelling; a program past the 4000 s cap is refused, not written."""
     out = tmp_path / "g.prog"
@@ -141,6 +148,7 @@ def test_prog_output_always_passes_check(tmp_path):
 DIES = ["--wafer", "100mm", "--field", "10mm", "--die", "4.95mm", "--die-scribe", "0.1mm"]
 
 
+@pytest.mark.slow
 def test_json_gains_dies_and_partial_fields():
     from maglevctl.grid import plan_wafer
     from maglevctl.stage import load_stage
@@ -161,6 +169,7 @@ def test_json_gains_dies_and_partial_fields():
     assert "partial fields:  " in r.stderr and "complete dies (exposed)" in r.stderr
 
 
+@pytest.mark.slow
 def test_csv_lists_dies_and_marks(tmp_path):
     r = run(*DIES, "--list", "dies")
     assert r.exit_code == 0, r.output
@@ -180,6 +189,7 @@ def test_csv_lists_dies_and_marks(tmp_path):
     assert "wrote " in r.stdout and "(csv, 8 marks)" in r.stdout
 
 
+@pytest.mark.slow
 def test_fem_in_csv_and_json():
     fem = ["--wafer", "100mm", "--field", "10mm", "--fem-dose", "20mJ/cm^2:2mJ/cm^2", "--fem-focus=-0.3um:0.1um",
            "--irradiance", "400mW/cm^2"]
@@ -197,6 +207,7 @@ def test_fem_in_csv_and_json():
     assert "focus-energy matrix: " in r.stderr and "at 400 mW/cm^2" in r.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, needle",
     [
@@ -244,6 +255,7 @@ def test_help_shows_the_library_default_exposure():
     assert f"[default: {DEFAULT_EXPOSE_S * 1e3:g}ms]" in " ".join(run("--help").output.split())
 
 
+@pytest.mark.slow
 def test_bare_ramp_starts_take_the_unit_of_the_step():
     a = json.loads(run("--wafer", "100mm", "--field", "10mm", "--fem-dose", "20:2mJ/cm^2", "--fem-focus=-0.3:0.1um",
                        "--format", "json").stdout)

@@ -121,6 +121,7 @@ def test_the_2x2_reticle_numbers(stage):
     assert expose.die_count - lay.die_count == sum(s.dies for s in expose.exposed_partial)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(
     D=st.sampled_from([50, 75, 100]),

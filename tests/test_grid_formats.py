@@ -113,6 +113,7 @@ def test_example_script_runs(tmp_path, capsys):
     assert (tmp_path / "wafer_grid.prog").read_text().count("\nsite ") == len(rows)
 
 
+@pytest.mark.slow
 def test_plot_draws_unreachable_sites_as_crosses_off_the_path(far):
     import matplotlib.pyplot as plt
     import numpy as np

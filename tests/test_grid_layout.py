@@ -102,6 +102,7 @@ def test_150mm_wafer_has_unreachable_sites(stage):
         lay.require_reachable()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("order", ["raster", "serpentine", "fastest"])
 def test_unreachable_sites_are_in_no_order_and_no_move_time(stage, order):
     """A site the stage cannot reach is listed apart, not visited: every order and every move
@@ -152,6 +153,7 @@ def _points_triangle_distance(p, tri):
     return d
 
 
+@pytest.mark.slow
 def test_notch_test_matches_brute_force():
     # Independent check of the rectangle-to-notch distance: sample each rectangle's boundary
     # (the closest point to a convex triangle lies on it) and skip cases near the threshold.

@@ -27,6 +27,7 @@ def layouts(stage):
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["100/10", "75/6x8", "50/4 notch"])
 def test_orders_are_permutations_of_the_same_sites(stage, layouts, name):
     lay = layouts[name]
@@ -38,6 +39,7 @@ def test_orders_are_permutations_of_the_same_sites(stage, layouts, name):
         assert len(path) == lay.count
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["100/10", "75/6x8", "50/4 notch"])
 def test_fastest_never_slower_than_serpentine_under_compiler_times(stage, layouts, name):
     lay = layouts[name]

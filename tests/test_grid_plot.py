@@ -31,6 +31,7 @@ def _by_gid(ax, gid):
     return [a for a in ax.collections + ax.lines if (a.get_gid() or "") == gid]
 
 
+@pytest.mark.slow
 def test_dies_partial_fields_and_marks_are_drawn(stage, figure):
     lay = plan_wafer(stage, 100 * mm, 10 * mm, die_m=4.95 * mm, die_scribe_m=0.1 * mm, partial="expose")
     job = make_job(lay, marks=MarkSpec((Mark("L", -4.9 * mm, 0.0), Mark("R", 4.9 * mm, 0.0)), "global"))
@@ -49,6 +50,7 @@ def test_dies_partial_fields_and_marks_are_drawn(stage, figure):
     assert np.allclose(got, sorted((m.x_m / mm, m.y_m / mm) for m in job.marks))
 
 
+@pytest.mark.slow
 def test_fem_values_are_written_per_column_and_row(stage, figure):
     lay = plan_wafer(stage, 100 * mm, 10 * mm)
     job = make_job(lay, dose=Ramp(200.0, 20.0), focus=Ramp(-0.3e-6, 0.1e-6))

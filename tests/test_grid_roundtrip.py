@@ -47,6 +47,7 @@ def test_wafer_statement_expands_to_the_grid_command_sites(stage):
     assert len(dwells) == layout.count and all(d.fixed and d.window_xy_m == pytest.approx(20e-9) for d in dwells)
 
 
+@pytest.mark.slow
 def test_wafer_partial_expose_has_the_grid_commands_sites(stage):
     """wafer ... die= partial=expose exposes the partial fields that hold a complete die, as
     `maglevctl grid --die ... --partial expose` lays them out."""

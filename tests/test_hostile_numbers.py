@@ -74,6 +74,7 @@ def test_any_start_angle_is_its_value_mod_2pi_or_an_error(stage, start, radius_m
     assert float(err_rad) * r <= 1.5 * ANGLE_RESOLUTION_M + 4 * math.ulp(math.pi) * r
 
 
+@pytest.mark.slow
 @FAST
 @given(turns=st.integers(0, 10**6))
 def test_a_start_whole_turns_away_plans_the_same_circle(stage, turns):
@@ -145,6 +146,7 @@ def test_the_check_finds_the_peaks_of_a_sine(stage, amp_um, freq, cycles):
         assert getattr(rep.peaks["x"], name) >= dense * (1 - tol), name
 
 
+@pytest.mark.slow
 @FAST
 @given(steps=st.lists(st.tuples(st.floats(-5e-3, 5e-3), st.floats(-5e-3, 5e-3), st.booleans()), min_size=1,
                       max_size=100))
@@ -219,6 +221,7 @@ def test_pattern_sizes_below_a_picometre_are_refused(stage):
     assert d.code == "E-range" and d.message == "radius=1e-300 m is below the smallest pattern size 1e-12 m (1 pm)"
 
 
+@pytest.mark.slow
 def test_nesting_past_the_cap_lowers_no_deeper(stage):
     text = "repeat 1 {\n" * 2000 + "move rel x=1nm\n" + "}\n" * 2000
     _, err = _lower(stage, text)

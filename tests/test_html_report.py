@@ -75,6 +75,7 @@ def test_the_report_renders_in_headless_chromium(report, tmp_path):
     assert ink > 0.03 and colours > 50, (ink, colours)
 
 
+@pytest.mark.slow
 def test_a_run_that_faults_still_writes_its_report_and_exits_1(tmp_path):
     p = tmp_path / "edge.prog"
     p.write_text("move x=59.99mm\n")  # the loop overshoots a fast move's end: past +-60 mm is a travel fault

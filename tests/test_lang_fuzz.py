@@ -53,12 +53,14 @@ def _run(stage, text: str) -> None:
     assert len(lower(parse(text, "fuzz.prog"), stage).ops) == len(prog.ops)
 
 
+@pytest.mark.slow
 @FAST
 @given(text=st.lists(ALPHABET, max_size=80).map("".join))
 def test_random_text_never_crashes(stage, text):
     _run(stage, text)
 
 
+@pytest.mark.slow
 @FAST
 @given(text=st.text(max_size=200))
 def test_arbitrary_unicode_never_crashes(stage, text):

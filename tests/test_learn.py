@@ -49,6 +49,7 @@ def test_a_heavier_plant_is_learned_away(stage, move):
     assert errs[1] < 0.03 * errs[0] and errs[3] < errs[1]  # the first trial learns most of it
 
 
+@pytest.mark.slow
 def test_the_convergence_factor_bounds_what_the_iterations_do(stage, move):
     """|Q (1 - alpha SP_true / SP_nom)| < 1 for a 2 % mass error at alpha = 1; at alpha = 2.2
     the same law overshoots (|1 - 2.2 / 1.02| > 1 at low frequency) and diverges."""

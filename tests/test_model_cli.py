@@ -15,6 +15,7 @@ def run(*args):
     return CliRunner().invoke(cli, ["model", *args])
 
 
+@pytest.mark.slow
 def test_model_json_linear_only():
     r = run("--json", "--linear-only")
     assert r.exit_code == 0, r.output
@@ -26,6 +27,7 @@ def test_model_json_linear_only():
     assert d["steps"]["z"]["model"] == "linear"
 
 
+@pytest.mark.slow
 def test_model_table():
     r = run("--linear-only")
     assert r.exit_code == 0, r.output

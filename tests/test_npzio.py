@@ -22,6 +22,7 @@ import make  # noqa: E402
 CAPS = {"t": 1 << 20, "pos": 1 << 24}
 
 
+@pytest.mark.slow
 def test_only_the_named_members_are_read_and_a_3gb_extra_is_never_inflated(tmp_path):
     p = tmp_path / "s.npz"
     with zipfile.ZipFile(p, "w", allowZip64=True) as zf:
@@ -35,6 +36,7 @@ def test_only_the_named_members_are_read_and_a_3gb_extra_is_never_inflated(tmp_p
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 200_000  # kB: not 3 GB
 
 
+@pytest.mark.slow
 def test_a_member_past_its_cap_is_refused_from_the_directory(tmp_path):
     p = tmp_path / "s.npz"
     with zipfile.ZipFile(p, "w", allowZip64=True) as zf:

@@ -97,6 +97,7 @@ def test_character_device_is_never_replaced(tmp_path, prog):
     assert leftovers(tmp_path) == ["null", "null.npz", "p.prog"]
 
 
+@pytest.mark.slow
 def test_dev_stdout_redirected_to_a_file_keeps_the_file(tmp_path, prog):
     """A path through /dev/stdout is written in place even when stdout is a regular file
     (a rename would unlink the shell's file), and the report moves to stderr."""
@@ -148,6 +149,7 @@ def test_two_outputs_that_are_one_file_are_refused(tmp_path, prog):
     assert r.exit_code == 2 and "is also the --save output" in r.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix, magic", [(".svg", b"<?xml"), (".pdf", b"%PDF"), (".png", b"\x89PNG")])
 def test_grid_plot_is_written_in_its_suffix_format(tmp_path, suffix, magic):
     out = tmp_path / f"w{suffix}"

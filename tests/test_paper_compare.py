@@ -24,6 +24,7 @@ def fig(rep, key):
     return {f.key: f for f in rep.figures}[key]
 
 
+@pytest.mark.slow
 def test_figures_cover_the_issue(base):
     keys = {f.key for f in base.figures}
     for k in ("constants.force_constant_NpA", "constants.force_quantum_N", "hover.power_W", "hover.w_per_n",
@@ -97,6 +98,7 @@ trip_current_A = 4.0
     assert f1["steps.x.rise_s"].model > f0["steps.x.rise_s"].model
 
 
+@pytest.mark.slow
 def test_hover_power_scales_as_mass_squared(tmp_path, base):
     heavy = load_stage(write(tmp_path, "[mass]\nmass_kg = 11.82\n[coils]\nmax_current_A = 2.0\ntrip_current_A = 4.0\n"))
     r = report.build(heavy, nonlinear=False)
@@ -112,6 +114,7 @@ def test_hover_power_scales_as_mass_squared(tmp_path, base):
     assert r.continuous["x"].crossover_hz < base.continuous["x"].crossover_hz
 
 
+@pytest.mark.slow
 def test_gains_and_delay_move_the_loops(tmp_path, base):
     s = load_stage(write(tmp_path, "[controllers]\ncomputation_delay_samples = 2\n[controllers.x]\ngain = 1.8e6\n"))
     r = report.build(s, nonlinear=False)
@@ -128,6 +131,7 @@ def full(stage):
     return report.build(stage)
 
 
+@pytest.mark.slow
 def test_nonlinear_steps_are_the_headline(full):
     r = full
     d = r.to_json()["steps"]

@@ -58,6 +58,7 @@ def test_speed_cap_and_planar_synchronisation(stage):
 pose_component = st.floats(-0.059, 0.059)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(
     x=pose_component, y=pose_component, z=st.floats(1e-6, 99e-6),

@@ -45,6 +45,7 @@ def _run(tmp_path, stage, text, name="p.prog"):
     return execute(stage, build(p, stage).stream, seed=1, trace_points=500_000)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", sorted(PROGRAMS))
 def test_the_panels_follow_what_the_program_does(tmp_path, stage, kind):
     r = _run(tmp_path, stage, PROGRAMS[kind])
@@ -98,6 +99,7 @@ def test_contour_error_of_a_circle_is_the_radius_difference():
     assert np.allclose(np.hypot(*near.T), 5e-3, atol=chord + 1e-12)
 
 
+@pytest.mark.slow
 @given(st.integers(10_000, 60_000), st.integers(0, 9_999), st.floats(1.0, 1e6))
 def test_min_max_decimation_keeps_a_one_sample_peak(n, at, peak):
     y = np.sin(np.arange(n) * 0.01)
@@ -165,6 +167,7 @@ def test_run_check_and_compile_plot_exit_codes(tmp_path):
     assert r.exit_code == 2 and "must end in .html" in r.output
 
 
+@pytest.mark.slow
 def test_check_plot_draws_a_program_that_breaks_a_limit(tmp_path):
     """The preview is drawn when the trajectory check fails (that is when it is most
     wanted), exit 1; a program that does not compile has nothing to draw: exit 1, no file."""

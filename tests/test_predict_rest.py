@@ -34,6 +34,7 @@ def _same(a, b, tol):
     return all(abs(x - y) <= tol for x, y in zip(a, b))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ff", [False, True], ids=["feedback", "feedforward"])
 @pytest.mark.parametrize("name", sorted(PROGRAMS))
 def test_folding_the_rest_changes_nothing(tmp_path, name, ff):

@@ -71,6 +71,7 @@ def test_same_seed_same_report_and_chunking_invariant(stage, hover_1s):
     assert a["tracking"]["x"]["rms_m"] != c["tracking"]["x"]["rms_m"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("feedforward", [False, True])
 def test_overlapped_loop_gives_the_serial_report(stage, feedforward):
     """threads=True runs the loop on chunk k while chunk k - 1 is reduced and k + 1's noise
@@ -253,6 +254,7 @@ def test_compiled_stream_runs_like_the_program(tmp_path):
     assert a["sites"][0]["window_m"] == pytest.approx(20e-9)  # the site's own settle= travels in the .npz
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("prog", sorted(p.name for p in PROGRAMS.glob("*.prog")))
 def test_every_shipped_program_runs_without_a_fault(prog):
     r = CliRunner().invoke(cli, ["run", str(PROGRAMS / prog), "--json"])
@@ -290,6 +292,7 @@ def test_feedforward_alignment_and_what_limits_it(stage):
     assert e_linear < 10e-9 < e_aligned
 
 
+@pytest.mark.slow
 def test_a_statements_settle_window_times_its_own_sites(tmp_path, stage):
     """site ... settle= sets that site's window; the others use --settle (QA: settle= was ignored)."""
     p = write(tmp_path, "site x=5mm y=0mm dwell=800ms settle=5um\n"
@@ -446,6 +449,7 @@ def _bad_stream(tmp_path, stage, **over):
     return p
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("over, message", [
     (dict(line=np.arange(10)), "line must have one value per sample"),
     (dict(stmt=np.full(200, 2**31 - 1)), "stmt must lie in [-1, 199]"),
@@ -495,6 +499,7 @@ def test_unwritable_output_folder_is_a_usage_error_even_for_root(tmp_path):
         assert r.exit_code == 2 and "cannot write '/proc/maglevctl.npz'" in r.output, (cmd, r.output)
 
 
+@pytest.mark.slow
 def test_plot_formats_and_upper_case_stream_suffix(tmp_path):
     p = write(tmp_path, "move x=1mm\ndwell 50ms\n")
     npz = tmp_path / "P.NPZ"
@@ -504,6 +509,7 @@ def test_plot_formats_and_upper_case_stream_suffix(tmp_path):
     assert (tmp_path / "r.svg").read_text(encoding="utf-8").lstrip().startswith("<?xml")
 
 
+@pytest.mark.slow
 def test_plot_of_a_run_that_faults_at_once(tmp_path, stage):
     """A stream that starts outside the travel runs no sample: the plot says so and names the fault."""
     p = _bad_stream(tmp_path, stage, pos=np.tile(np.array([0.05, 0, 5e-5, 0, 0, 0]), (200, 1)))
@@ -577,6 +583,7 @@ def test_stream_without_lines_says_so_in_faults(tmp_path, stage):
     assert r.exit_code == 1 and "no source line: travel fault" in r.output and "line -1" not in r.output, r.output
 
 
+@pytest.mark.slow
 def test_a_run_stopped_before_its_first_sample_has_no_power_figures(tmp_path, stage):
     p = _bad_stream(tmp_path, stage, pos=np.tile(np.array([0.05, 0, 5e-5, 0, 0, 0]), (200, 1)))
     plant = ["--plant", _short_plant(tmp_path)]

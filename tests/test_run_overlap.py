@@ -1,11 +1,13 @@
 """run/overlap.py: chunk bounds cover the stream exactly, with short first and last chunks."""
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from maglevctl.plan.exposure import chunk_bounds
 
 
+@pytest.mark.slow
 @given(st.integers(0, 200_000), st.integers(1, 60_000))
 def test_chunks_tile_the_stream(n, chunk):
     b = chunk_bounds(n, chunk)

@@ -117,6 +117,7 @@ TIMEOUT_PROG = ("site x=1mm y=0mm expose=100ms\n"
                 "site x=10mm y=0mm expose=100ms settle=1nm timeout=50ms\n")
 
 
+@pytest.mark.slow
 def test_a_failing_run_leads_with_fail_and_quiet_keeps_the_exit_status(tmp_path):
     p = write(tmp_path, TIMEOUT_PROG)
     r = invoke(["run", p, "--seed", "1"])
@@ -166,6 +167,7 @@ def test_options_that_cannot_hold_together_are_usage_errors(tmp_path, args, mess
     assert "Tracking error" not in r.output
 
 
+@pytest.mark.slow
 def test_settle_option_overridden_by_a_statement_says_so(tmp_path):
     p = write(tmp_path, "site x=1mm y=0mm expose=10ms settle=200nm\nsite x=0mm y=0mm expose=10ms\n")
     r = invoke(["run", p, "--settle", "300nm", "--seed", "1"])
@@ -195,6 +197,7 @@ def test_micro_falls_back_to_u_where_the_output_cannot_show_it(tmp_path):
     assert "[0, 100 µm]" in invoke(["check", p]).output
 
 
+@pytest.mark.slow
 def test_the_fallback_also_holds_on_a_real_ascii_terminal(tmp_path):
     p = write(tmp_path, "dwell 10ms\n")
     env = {**os.environ, "PYTHONIOENCODING": "ascii"}
@@ -220,6 +223,7 @@ def test_fit_stream_maps_only_what_the_encoding_lacks():
         assert buf.getvalue() == want, enc
 
 
+@pytest.mark.slow
 def test_no_compile_line_when_the_loop_is_cached(tmp_path):
     p = write(tmp_path, "dwell 10ms\n")
     assert invoke(["run", p]).exit_code == 0  # compiled (or loaded) in this process: the cache now holds it
@@ -241,6 +245,7 @@ def test_the_first_run_after_an_install_says_it_is_compiling(tmp_path):
     assert again.returncode == 0 and "compiling" not in again.stderr
 
 
+@pytest.mark.slow
 def test_a_stream_given_as_a_program_says_what_it_is(tmp_path):
     """compile reads programs only; check reads a program or a STREAM.npz, not the stream CSV."""
     p = write(tmp_path, "move x=1mm\n")
@@ -266,6 +271,7 @@ def test_run_save_names_the_setpoint_as_compile_does(tmp_path):
         assert np.array_equal(r["pos"], s["pos"])
 
 
+@pytest.mark.slow
 def test_json_is_indented_alike_in_check_run_and_model(tmp_path):
     p = write(tmp_path, "move x=1mm\n")
     outs = [invoke(["check", p, "--json"]).stdout, invoke(["run", p, "--json"]).stdout,
@@ -298,6 +304,7 @@ def test_help_examples_use_files_the_repository_ships():
             assert (ROOT / toml).exists(), f"maglevctl {name} --help cites {toml}"
 
 
+@pytest.mark.slow
 def test_learning_report_is_tidy_and_a_long_setup_line_wraps(tmp_path):
     p = write(tmp_path, "move x=2mm\ndwell 200ms\nmove x=0mm\ndwell 200ms\n")
     r = invoke(["run", p, "--learn", "1", "--plant", str(ROOT / "examples" / "heavy.toml")])
@@ -320,6 +327,7 @@ def test_a_run_past_the_soft_range_leads_with_fail_and_the_line(tmp_path):
     assert_tidy(r.stdout.replace(str(tmp_path), "<tmp>"))
 
 
+@pytest.mark.slow
 def test_sites_of_a_focus_energy_job_show_each_shot_s_dose_and_focus(tmp_path):
     p = write(tmp_path, "site x=0mm y=0mm expose=50ms dose=20mJ/cm^2 focus=-0.3um\n"
                         "site x=5mm y=0mm expose=60ms dose=24mJ/cm^2 focus=0.1um\n")

@@ -63,6 +63,7 @@ def _plant_step(params, x, f):
     kernel.plant_step(params[0].plant, x, f, np.empty(12))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["axis", "vblock", "dense"])
 def test_plant_step_is_the_models_zoh(stage, kind):
     """The kernel's plant step, which leaves out the exact zeros of (Ad, Bd) by structure,

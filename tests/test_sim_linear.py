@@ -12,6 +12,7 @@ N = 4000  # 0.8 s
 STEPS = {"x": 5e-6, "y": 20e-6, "z": 10e-6, "theta": 50e-6, "psi": -40e-6, "phi": 100e-6}
 
 
+@pytest.mark.slow
 def test_linear_mode_matches_scipy_dlsim(stage):
     ref = hold(stage, N)
     for i, a in enumerate(AXES):

@@ -10,6 +10,7 @@ from maglevctl.stage.geometry import hover_forces
 from sim_helpers import hold, smooth_step
 
 
+@pytest.mark.slow
 def test_hover_power_ideal(stage):
     res = simulate(stage, hold(stage, 5000), ideal=True)
     kf = stage.force_law.force_constant_NpA

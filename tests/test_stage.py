@@ -50,6 +50,7 @@ def test_override_subset(tmp_path):
     assert s.source.endswith("s.toml")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text, needle",
     [

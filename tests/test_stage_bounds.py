@@ -108,6 +108,7 @@ RISKY = ("mass.", "force_law.", "coils.", "noise.", "controllers.z.", "controlle
          "controllers.computation_delay_samples", "springs.kz_Npm", "sensors.vertical_resolution_m")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key, value", [c for c in corners() if c[0].startswith(RISKY)], ids=str)
 def test_a_stage_at_a_corner_loads_and_runs_or_is_refused(tmp_path, key, value):
     """No value inside the bounds breaks the simulator or the loop analysis."""

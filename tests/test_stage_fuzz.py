@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -77,6 +78,7 @@ def overrides(draw) -> str:
     return "".join(lines)
 
 
+@pytest.mark.slow
 @fuzz(25)
 @given(text=overrides())
 def test_overridden_keys_load_and_run_or_are_refused(tmp_path_factory, text):
@@ -106,6 +108,7 @@ def mutated_builtin(draw) -> bytes:
     return bytes(data)
 
 
+@pytest.mark.slow
 @fuzz(25)
 @given(data=mutated_builtin())
 def test_mutated_stage_files_load_and_run_or_are_refused(tmp_path_factory, data):

@@ -7,6 +7,7 @@ import io
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -82,6 +83,7 @@ def _write(d: dict, compressed: bool) -> bytes:
     return buf.getvalue()
 
 
+@pytest.mark.slow
 @fuzz(40)
 @given(d=streams(), compressed=st.booleans())
 def test_mutated_members_are_read_or_refused(stage, tmp_path_factory, d, compressed):
@@ -90,6 +92,7 @@ def test_mutated_members_are_read_or_refused(stage, tmp_path_factory, d, compres
     _check(p, stage)
 
 
+@pytest.mark.slow
 @fuzz(40)
 @given(n=st.integers(1, 40), compressed=st.booleans(),
        edits=st.lists(st.tuples(st.floats(0, 1), st.sampled_from(["flip", "cut", "insert", "zero"]),
@@ -111,6 +114,7 @@ def test_damaged_bytes_are_read_or_refused(stage, tmp_path_factory, n, compresse
     _check(p, stage)
 
 
+@pytest.mark.slow
 @fuzz(30)
 @given(files=st.lists(st.text(max_size=8), max_size=3), lines=st.one_of(
     st.lists(st.integers(-2**40, 2**40), max_size=3).map(lambda v: np.array(v, np.int64)),

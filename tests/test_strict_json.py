@@ -35,6 +35,7 @@ def test_restrict_makes_a_lenient_document_strict():
     assert strictjson.restrict('{"x": Infinity, "y": [NaN, 2]}') == '{"x": null, "y": [null, 2]}'
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args", [
     ["check", "programs/wafer.prog", "--json"],
     ["check", "tests/hostile/programs/sine_tiny_cycles.prog", "--json"],  # NaN accelerations in the report

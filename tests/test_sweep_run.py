@@ -45,6 +45,7 @@ def serial(prog, tmp_path_factory):
     return doc, out
 
 
+@pytest.mark.slow
 def test_json_document(serial):
     doc, _ = serial
     for key in ("samples", "rows", "summary", "sensitivity", "resumed"):
@@ -104,6 +105,7 @@ def test_same_rows_on_serial_processes_and_a_local_dask_cluster(prog, serial):
         assert not [name for names in plugins.values() for name in names if name.startswith("maglevctl-sweep")]
 
 
+@pytest.mark.slow
 def test_interrupted_after_k_samples_resumes_to_the_same_rows(prog, serial, tmp_path):
     from maglevctl.stage.description import load_stage, to_dict
     from maglevctl.sweep import driver
@@ -179,6 +181,7 @@ def test_resume_refuses_another_sweeps_file_and_a_broken_one(prog, serial, tmp_p
     assert r.exit_code == 2 and f"cannot resume from '{cut}'" in r.output and "Traceback" not in r.output
 
 
+@pytest.mark.slow
 def test_a_sample_that_faults_is_a_row_and_exit_1(prog, tmp_path):
     # 0.817 A holds the platen up (0.815 A at hover) but not through the moves
     code, doc = sweep_json(prog, "--vary", "coils.max_current_A=[0.817]", "--vary", "coils.trip_current_A=[0.817,2.52]",
@@ -190,6 +193,7 @@ def test_a_sample_that_faults_is_a_row_and_exit_1(prog, tmp_path):
     assert r.exit_code == 1 and "FAULTS in 1 sample (overcurrent): samples 0" in r.output
 
 
+@pytest.mark.slow
 def test_a_sample_that_fails_has_no_row_and_runs_again_on_resume(prog, serial, tmp_path, monkeypatch):
     from maglevctl.sweep import worker
 

@@ -97,6 +97,7 @@ def test_a_key_varied_twice(nominal):
         parse_all(["mass.mass_kg=±1%", "mass.mass_kg=±2%"], nominal)
 
 
+@pytest.mark.slow
 def test_draws_depend_on_seed_index_and_key_alone(nominal):
     a = parse_all(["mass.mass_kg=5.91kg±2%", "noise.seed=0..1000"], nominal)
     b = parse_all(["noise.seed=0..1000", "springs.kz_Npm=[2000,2400]", "mass.mass_kg=5.91kg±2%"], nominal)

@@ -69,6 +69,7 @@ def test_long_line_is_shown_around_the_caret():
     assert body[caret.index("^") - caret.index("|") - 2] == "X"
 
 
+@pytest.mark.slow
 def test_render_all_is_linear_and_limited():
     n = 100_000
     text = "move x=1qq\n" * n
@@ -81,6 +82,7 @@ def test_render_all_is_linear_and_limited():
     assert short.endswith(f"... and {n - 10} more diagnostics, not shown")
 
 
+@pytest.mark.slow
 def test_every_bad_line_keeps_its_number(stage):
     with pytest.raises(DiagnosticError) as ei:
         compile_text("move x=1qq\v\n" * 10_000, "qq.prog", stage)
