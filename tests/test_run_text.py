@@ -339,3 +339,19 @@ def test_sites_of_a_focus_energy_job_show_each_shot_s_dose_and_focus(tmp_path):
     assert [(row[-3], row[-2]) for row in rows] == [("20.00", "-0.300"), ("24.00", "0.100")]
     plain = invoke(["run", str(write(tmp_path, "site x=0mm y=0mm expose=50ms\n", "q.prog")), "--sites", "--feedforward"])
     assert "dose" not in plain.stdout
+
+
+def test_a_run_with_timeouts_adds_up(tmp_path):
+    """The run's length is the plan plus the waits, less the exposures skipped after timed-out
+    sites, in run and in check's prediction (run printed -0.294 s of waiting here)."""
+    prog = write(tmp_path, "".join(f"site x={10 * (k % 2)}mm y=0mm expose=10ms timeout=5ms\n" for k in range(6)))
+    num = r"(\d+\.\d+)"
+    for args, head in ((["run", prog, "--ideal"], "ran"), (["check", prog], "duration")):
+        text = invoke(args).stdout
+        m = re.search(rf"  {head} {num} s.*?: the plan's {num} s and {num} s waiting for in-position,\n"
+                      rf"    less {num} s of exposures skipped after timeouts", text)
+        assert m, text
+        ran, plan, waited, skipped = map(float, m.groups())
+        assert waited > 0 and skipped > 0
+        assert abs(plan + waited - skipped - ran) < 2e-3, m.group(0)
+        assert_tidy("\n".join(line for line in text.splitlines() if not line.startswith("maglevctl run")))

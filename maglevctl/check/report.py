@@ -207,7 +207,7 @@ def prediction_lines(pred, period_s: float, planned_s: float) -> list[str]:
     import textwrap
 
     from maglevctl.run.exposure import summarise, verdict
-    from maglevctl.run.text import WIDTH
+    from maglevctl.run.text import WIDTH, run_parts
 
     rate = 1.0 / period_s
     ex = summarise(pred.sites, period_s)
@@ -215,8 +215,11 @@ def prediction_lines(pred, period_s: float, planned_s: float) -> list[str]:
     out = [f"predicted by the {MODEL_TEXT}, {ff}:"] + _predicted_range_lines(pred)
     if ex is None and not pred.waited:
         return out
-    out.append(f"  duration {max(pred.samples - 1, 0) / rate:.4f} s: the plan's {planned_s:.4f} s and "
-               f"{pred.waited / rate:.4f} s waiting for in-position")
+    duration = max(pred.samples - 1, 0) / rate
+    parts, skipped = run_parts(planned_s, pred.waited / rate, duration, 4)
+    out.append(f"  duration {duration:.4f} s: {parts}")
+    if skipped:
+        out.append(f"    {skipped}")
     if ex is not None and ex.sites:
         settles = [s.settle_s for s in pred.sites if s.settle_s is not None]
         st = (f"; settle mean {np.mean(settles) * 1e3:.1f} ms, max {np.max(settles) * 1e3:.1f} ms" if settles else "")

@@ -59,16 +59,29 @@ def verdict_line(program: str | None, j: dict) -> str:
     return f"maglevctl run {program}: {j['verdict']}" if program else f"maglevctl run: {j['verdict']}"
 
 
+def run_parts(plan_s: float, waited_s: float, ran_s: float, digits: int) -> tuple[str, str | None]:
+    """What a run's length is made of: the plan and the waits for in-position, and (the second
+    part, None when there are none) the exposures skipped after timed-out sites, so that
+    plan + waits - skipped is the run."""
+    text = f"the plan's {plan_s:.{digits}f} s"
+    if waited_s > 0:
+        text += f" and {waited_s:.{digits}f} s waiting for in-position"
+    skipped = plan_s + waited_s - ran_s
+    if skipped > 0.5 * 10 ** -digits:
+        return text + ",", f"less {skipped:.{digits}f} s of exposures skipped after timeouts"
+    return text, None
+
+
 def _header(r: RunResult, j: dict, program, stage_source) -> list[str]:
     mode = "ideal (no noise, no quantisation)" if r.ideal else f"noise on, seed {r.seed}"
     T = r.period_s
-    waited = r.n_run - r.n_samples if not r.faults else None
     ran = f"  ran {r.n_run * T:.3f} s ({r.n_run} periods at {1 / T:.0f} Hz)"
     if r.faults:
         ran += f", STOPPED; the plan is {r.n_samples * T:.3f} s"
     else:
-        ran += f": the plan's {r.n_samples * T:.3f} s" + (
-            f" and {waited * T:.3f} s waiting for in-position" if waited else "")
+        parts, skipped = run_parts(r.n_samples * T, sum(s.wait_s for s in r.sites if s.mode == "expose"),
+                                   r.n_run * T, 3)
+        ran += ": " + parts + (f"\n    {skipped}" if skipped else "")
     setup = f"  stage {stage_source}" + (f", plant {r.plant}" if r.plant else "") + f"; {mode}"
     loop = f"; {loop_text(r)}"
     lines = [setup + loop] if len(setup + loop) <= WIDTH else [setup, f"  loop: {loop_text(r)}"]
