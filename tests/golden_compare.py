@@ -55,5 +55,6 @@ def differences(got, saved, numbers: bool) -> list[str]:
 
 
 def mask_numbers(text: str) -> str:
-    """``text`` with every number replaced by '#': its layout, words and units."""
-    return NUMBER.sub("#", text)
+    """``text`` with every number replaced by '#' and runs of spaces by one: its lines, words
+    and units (a figure one digit longer moves its column's padding)."""
+    return re.sub(r" +", " ", NUMBER.sub("#", text))

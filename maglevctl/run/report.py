@@ -61,8 +61,9 @@ def to_json(r: RunResult, program: str | None = None, stage_source: str | None =
         "ok": r.ok,
         "program": program,
         "stage": stage_source,
-        # the run's own length: the plan's plus the waits for in-position (t of the last sample,
-        # as check predicts it); planned_s is the plan alone, as compile writes it
+        # the run's own length: the plan's plus the waits for in-position, less the exposures
+        # skipped after timed-out sites (t of the last sample, as check predicts it); planned_s
+        # is the plan alone, as compile writes it
         "duration_s": _seconds(max(r.n_run - 1, 0), T) if not r.faults else None,
         "planned_s": _seconds(max(r.n_samples - 1, 0), T),
         "simulated_s": _seconds(r.n_run, T),
