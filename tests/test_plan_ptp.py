@@ -94,3 +94,19 @@ def test_cycles_are_the_stages_sample_period(stage):
     T = line_move_duration(s, t, lim, cycle_s=3e-4)
     assert T == plan_line(s, t, lim, cycle_s=3e-4).duration_s
     assert abs(T / 3e-4 - round(T / 3e-4)) < 1e-9
+
+
+def test_a_step_seen_again_reuses_its_profile_only_under_the_same_limits(stage):
+    """plan_line's per-program cache: the same step under the same limits object and speed
+    gives the same profile; another limits object, or a speed, plans its own."""
+    profiles = {}
+    a, b = home(stage), home(stage) + np.array([5e-3, 0, 0, 0, 0, 0])
+    fast, slow = limits(stage), limits(stage, scale=(0.5, 0.5, 0.5))
+    first = plan_line(a, b, fast, cycle_s=stage.sample_period_s, profiles=profiles)
+    again = plan_line(a + 1e-3, b + 1e-3, fast, cycle_s=stage.sample_period_s, profiles=profiles)
+    assert again.profile is first.profile
+    other = plan_line(a, b, slow, cycle_s=stage.sample_period_s, profiles=profiles)
+    capped = plan_line(a, b, fast, speed_mps=1e-3, cycle_s=stage.sample_period_s, profiles=profiles)
+    plain = [plan_line(a, b, L, speed_mps=v, cycle_s=stage.sample_period_s) for L, v in ((slow, None), (fast, 1e-3))]
+    assert other.duration_s == plain[0].duration_s > first.duration_s
+    assert capped.duration_s == plain[1].duration_s > first.duration_s

@@ -227,7 +227,8 @@ def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = 
     in whole cycles of ``cycle_s`` (the stage's sample period; None: the built-in stage's).
 
     ``profiles``: a dict the caller keeps over one program, in which moves whose unit limits
-    agree to 1e-11 share their (immutable) UnitProfile: a repeated step plans once.
+    agree to 1e-11 share their (immutable) UnitProfile: a repeated step plans once, and the
+    same step (delta, limits object, speed) again skips even the unit limits.
     """
     cycle_s = builtin_cycle_s() if cycle_s is None else cycle_s
     start = np.asarray(start, dtype=float)
@@ -239,6 +240,10 @@ def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = 
     if not any(abs(x) > TINY for x in d):
         e = np.zeros((0,))
         return LineProfile(start, delta, UnitProfile(0.0, e, np.zeros((0, 4)), 0.0, 0.0, 0.0, e), target)
+    if profiles is not None:  # the same step under the same limits again: its profile, no arithmetic
+        seen = profiles.get(("step", id(limits), speed_mps, cycle_s, *d))
+        if seen is not None and seen[0] is limits:
+            return LineProfile(start, delta, seen[1], target)
     lims = _line_limits(d, limits, speed_mps)
     if profiles is None:
         return LineProfile(start, delta, plan_unit(*lims, cycle_s), target)
@@ -246,6 +251,7 @@ def plan_line(start, target, limits: ir.MotionLimits, speed_mps: float | None = 
     prof = profiles.get(key)
     if prof is None:
         prof = profiles[key] = plan_unit(*lims, cycle_s)
+    profiles[("step", id(limits), speed_mps, cycle_s, *d)] = (limits, prof)
     return LineProfile(start, delta, prof, target)
 
 
