@@ -12,7 +12,9 @@ from fuzzing import LONG_EXAMPLES
 # explore new ones and keep failures in .hypothesis/. HYPOTHESIS_PROFILE=long is the deep
 # fuzzing run: LONG_EXAMPLES per fuzz test (tests/fuzzing.py), over 100,000 across the
 # language, stage-file and stream fuzzers.
-settings.register_profile("ci", derandomize=True, database=None)
+# No deadline in CI: hypothesis's per-example deadline is a timing assertion, and a loaded CI
+# machine trips it (a 201 ms example against the 200 ms default, once).
+settings.register_profile("ci", derandomize=True, database=None, deadline=None)
 settings.register_profile("long", max_examples=LONG_EXAMPLES, deadline=None, database=None)
 _profile = os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else None)
 if _profile:
