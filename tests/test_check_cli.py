@@ -34,6 +34,7 @@ def test_every_program_passes_check(prog):
     assert js["peaks"]["planar_speed_mps"] <= js["limits"]["planar_speed_mps"] * (1 + 1e-9)
 
 
+@pytest.mark.slow
 def test_backforth_reaches_max_speed():
     prog = next(p for p in PROGRAMS if p.stem == "backforth")
     js = json.loads(CliRunner().invoke(cli, ["check", str(prog), "--json"]).output)

@@ -61,6 +61,7 @@ def test_raster_and_serpentine_shapes():
     assert serp == [(-1, 1), (0, 1), (1, 1), (1, 0), (0, 0), (-1, 0), (-1, -1), (0, -1), (1, -1)]
 
 
+@pytest.mark.slow
 def test_cost_matrix_matches_direct_calls(stage, layouts):
     sites = layouts["75/6x8"].sites
     cost = ordering.compiler_cost(stage)

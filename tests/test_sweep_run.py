@@ -72,6 +72,7 @@ def test_json_document(serial):
         assert r["sites"] == 2 and len(r["site_ma_x_m"]) == 2 and r["faults"] == 0
 
 
+@pytest.mark.slow
 def test_parquet_holds_the_json_rows(serial):
     import pyarrow.parquet as pq
 
