@@ -16,8 +16,8 @@ sites, 8 s dwell each: 18.6 million samples) and programs/wafer.prog. For each:
    per-sample check in place of the analytic one (``dense`` in the child below): wall time
    and the child's CPU time (the machine may be shared: the CPU time is the command's own).
 
-4. the start-up every command pays: ``check`` of a one-line program, beside a bare
-   ``python -c`` that imports numpy and numba and calls one cached compiled function, best of 3.
+4. the start-up every command pays: ``check`` of a one-line program, beside a bare Python
+   script that imports numpy and numba and calls one cached compiled function, best of 3.
 
 Run: PYTHONPATH=. python benchmarks/bench_check.py [--quick]   (--quick: the wafer program only)
 """

@@ -20,7 +20,6 @@ same shape as a run's) and the predicted length in samples.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -126,9 +125,7 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
     runs = still_runs(sp, 3 * REST_HOLD) if skip_rest else np.zeros((0, 2), dtype=np.int64)
     runs[:, 1] -= run.D + 2
     # at rest the error must also be far inside every in-position window (settle= may be tiny)
-    smallest = min((min(settle_m if math.isnan(e.window_xy_m) else e.window_xy_m, e.window_z_m)
-                    for e in run.exposures), default=math.inf)
-    rest_window = np.full(6, min(REST_EPS, 0.1 * smallest))
+    rest_window = np.full(6, min(REST_EPS, 0.1 * run.sites.smallest_window_m))
     schedule = Schedule(N, run.exposures, CHUNK)
     for item in schedule:
         if item[0] == "wait":

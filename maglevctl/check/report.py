@@ -191,7 +191,7 @@ def wrap_parts(head: str, parts: list[str], indent: str) -> list[str]:
     lines, line = [], head
     for i, p in enumerate(parts):
         piece = p + ("," if i < len(parts) - 1 else "")
-        if line.strip() and line != head and len(line) + 1 + len(piece) > WIDTH:
+        if line != head and len(line) + 1 + len(piece) > WIDTH:
             lines.append(line)
             line = indent + piece
         else:

@@ -228,6 +228,12 @@ class SiteTracker:
         self._collect(done)
 
     @property
+    def smallest_window_m(self) -> float:
+        """The smallest in-position window of x, y or z over the sites (m; inf without one)."""
+        w = self._win[:, :3]
+        return float(w.min(initial=np.inf))
+
+    @property
     def open_count(self) -> int:
         """Periods in a row inside the window of the open site's in-position test so far."""
         return int(self._st[_COUNT])
