@@ -1,6 +1,8 @@
 """The physics layers import one way: (io, text, units) <- stage <- physics <- sim (lazy imports inside
 functions count too). io, text and units are the base every layer may use: reading files with caps,
-escaping what is shown, SI formatting; they import nothing else of the package."""
+escaping what is shown, SI formatting, and compiled: the kernels' dispatch between the install's
+compiled code and numba (it names the kernel modules, and imports them only to build); they import
+nothing else of the package."""
 
 import ast
 from pathlib import Path
@@ -9,7 +11,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "maglevctl"
 
-BASE = {"io", "text", "units"}
+BASE = {"io", "text", "units", "compiled"}
 
 ALLOWED = {
     "stage": {"stage"} | BASE,

@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from maglevctl.compiled import kernel
 
 PHASES = tuple(f"{m}_{p}" for m in "ABC" for p in "abc")
 
@@ -30,7 +31,7 @@ def amplitude(stage, wrench_T: np.ndarray) -> np.ndarray:
     return env
 
 
-@njit(cache=True, nogil=True)
+@kernel("void(f8[:, ::1], f8[:, ::1], f8[::1], f8, f8[::1])")
 def _amp_of_acc(AT, TM, tg, scale, out):
     """out (n,): scale * max_k |(u_k, u_k+3)| for u = TM a + tg, a the columns of AT (6, n)."""
     for k in range(AT.shape[1]):

@@ -117,7 +117,7 @@ def predict(stage, sp, *, feedforward: bool = False, settle_m: float = 50e-9, pl
     in-position window if that is less, for REST_HOLD periods), and the rest of the stretch is
     folded at once, as the rows it would give are all the same.
     ``skip_rest=False`` runs every sample (the tests compare the two)."""
-    from maglevctl.sim.loop import InPosition
+    from maglevctl.sim.inposition import InPosition
 
     run = _Run(stage, sp, feedforward, settle_m, plant)
     N = len(sp)
@@ -204,7 +204,7 @@ class _Run:
 
     def wait(self, e) -> bool:
         """Hold the pose of exposure ``e`` until in position or its timeout; True if it got there."""
-        from maglevctl.sim.loop import InPosition
+        from maglevctl.sim.inposition import InPosition
 
         g0 = int(self.state.step[0])
         test = InPosition(e.window(self.settle_m), e.n_hold)

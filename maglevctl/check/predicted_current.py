@@ -4,10 +4,11 @@ the nine phase currents where the amplitude passes the amplifier limit (check/cu
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from maglevctl.compiled import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel("void(f8[:, ::1], f8[:, ::1], f8, f8, f8[::1])")
 def _amp_fold(w, Tinv, wz, scale, best):
     """The largest phase amplitude of (w + hover bias) rows (n, 6): best[0] value, best[1]
     its row (as a float), per row u = Tinv (w + wz e_z), amplitude scale * max_k |(u_k, u_k+3)|."""

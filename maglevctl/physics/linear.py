@@ -9,12 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from maglevctl.compiled import kernel
 from maglevctl.physics.model import Model
 
 
-@njit(cache=True, nogil=True)
+@kernel("i8(f8[:, ::1], f8[:, ::1], b1, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], b1, "
+        "f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[::1], f8[:, ::1], f8[::1], i8[::1], f8[:, ::1])")
 def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step, out_true, ipw, ips, out_w):
     """Advance the linear loop over ref (n, 6); acc (n, 6) the aligned feedforward
     acceleration (read when use_ff). State xs (12,) [q - home, q'], ce / cu (6, 2) controller

@@ -6,10 +6,11 @@ multiply-adds: numba does not contract without fastmath)."""
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from maglevctl.compiled import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel("void(i8, f8, f8, f8[::1], f8[:, ::1], f8, f8[::1], f8[::1], f8[::1], f8[:, ::1])")
 def line_poses(k0, T, start_s, breaks, coef, duration_s, p0, d, target, out):
     """out (n, 6): the pose of the line move at samples k0 .. k0 + n - 1 (t = k T - start_s
     into the move): p0 + u(t) d, u the piecewise cubic (breaks (K,), coef (K, 4)); the target

@@ -141,7 +141,7 @@ class Machine:
     the run stopping before it would pass ``cap`` samples."""
 
     def __init__(self, sim, chunk: int, cap: int, feedforward: bool, noise_feed: NoiseFeed | None = None):
-        from maglevctl.sim.loop import InPosition
+        from maglevctl.sim.inposition import InPosition
 
         self.sim = sim
         self.feed = noise_feed

@@ -27,7 +27,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from maglevctl.compiled import kernel
 
 NONE, MOVE, WAIT, EXPOSE, DWELL = 0, 1, 2, 3, 4
 _NO_PHASE = np.zeros(0, np.int8)
@@ -43,7 +44,7 @@ _O_MA, _O_MSD = 9, 15  # (6,) each
 _NOUT = 21
 
 
-@njit(cache=True, nogil=True)
+@kernel("void(f8[::1], f8[:, ::1], i8)")
 def _finish(st, out, j):
     for c, o in ((_SITE, _O_SITE), (_LINE, _O_LINE), (_NMOVE, _O_NMOVE), (_NSETTLE, _O_NSETTLE),
                  (_NEXP, _O_NEXP), (_OPEN, _O_OPEN), (_START, _O_START), (_REFX, _O_REFX), (_REFY, _O_REFY)):
@@ -59,7 +60,8 @@ def _finish(st, out, j):
             out[j, _O_MSD + i] = math.nan
 
 
-@njit(cache=True, nogil=True)
+@kernel("i8(i4[::1], i4[::1], i1[::1], i8, f8[:, ::1], f8[:, ::1], f8[:, ::1], i8, f8[:, ::1], f8[::1], "
+        "i8[::1], i8[::1], i8[::1], f8[::1], f8[:, ::1], i8[::1])")
 def _site_pass(site, line, phase, a, ref, err, meas_err, g0, win, hold, pstart, pend, pkind, st, out, rep):
     """Advance the open-site state ``st`` over one chunk; finished sites go to ``out`` rows,
     returns how many. site, line (n,) int; ref, err, meas_err (n, 6); g0 the run sample of

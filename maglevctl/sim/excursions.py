@@ -18,15 +18,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from maglevctl.compiled import kernel
 from maglevctl.stage.description import AXES
 
 NAMES = (*AXES, "vertical sensor A reading", "vertical sensor B reading", "vertical sensor C reading")
 NQ = 9
 
 
-@njit(cache=True, nogil=True)
+@kernel("void(f8[:, ::1], i8[::1], i8, i8, f8[:, ::1], f8[::1], f8[::1], f8[::1], b1[::1], i8[::1], "
+        "f8[:, ::1], i8[:, ::1], f8[::1], i8[::1])")
 def _fold(pose, stmt, g0, nst, Sv, lo, hi, margin, prev, owner, worst, worst_at, ext, ext_at):
     """Fold pose (n, 6) with statement slots stmt (n,) into the excursion tables: per channel
     c = 2 q + side (side 0 above hi[q], 1 below lo[q]) ``prev`` (2 NQ,) whether the last

@@ -20,7 +20,14 @@ COMPILING = "compiling the simulation loop (the first run after an install; numb
 
 def is_cached(dispatcher) -> bool:
     """True when numba's cache holds an entry for ``dispatcher``'s current source; False
-    when it will compile (no cache file, a stale one, or caching off)."""
+    when it will compile (no cache file, a stale one, or caching off). A maglevctl.compiled
+    Kernel is cached when the install compiled it, else as its JIT is."""
+    from maglevctl.compiled import Kernel
+
+    if isinstance(dispatcher, Kernel):
+        if dispatcher.compiled:
+            return True
+        dispatcher = dispatcher.jit
     cache = getattr(dispatcher, "_cache", None)
     cache_file = getattr(cache, "_cache_file", None)
     if cache_file is None:  # a NullCache: caching is off, every process compiles

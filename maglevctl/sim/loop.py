@@ -14,6 +14,7 @@ from maglevctl.sim import records as R
 from maglevctl.sim.noise import draw_block
 from maglevctl.physics.model import Model
 from maglevctl.sim.params import Mode, initial_state, pack
+from maglevctl.sim.inposition import InPosition  # noqa: F401  (the loop's API: Simulator.advance takes one)
 from maglevctl.sim.result import FAULT_KINDS, Fault, SimResult, Summary
 from maglevctl.stage.description import AXES, MOTORS, Stage
 
@@ -27,31 +28,6 @@ from maglevctl.sim.noise import CHANNELS
 _NO_NOISE = np.zeros((0, CHANNELS))  # the kernel reads no noise rows when the noise is off
 _NO_FF = np.zeros((1, 6))  # nor feedforward rows without feedforward
 _NO_WINDOW = np.full(6, np.inf)
-
-
-class InPosition:
-    """An in-position test for ``Simulator.advance``: stop after the period in which the
-    measured error |ref - measured| has been inside ``window`` (6,) (m, rad; inf: that axis
-    is not tested) for ``hold`` periods in a row. The count carries over between calls with
-    the same object, so a wait may run in pieces; ``reached`` says whether it stopped so."""
-
-    def __init__(self, window, hold: int):
-        w = np.array(window, dtype=float)
-        if w.shape != (6,) or np.any(np.isnan(w)) or np.any(w <= 0):
-            raise ValueError(f"window must be 6 positive values (inf: not tested), got {window!r}")
-        if int(hold) != hold or hold < 1:
-            raise ValueError(f"hold must be a whole number of periods >= 1, got {hold!r}")
-        self.window = w
-        self.state = np.array([int(hold), 0, 0], dtype=np.int64)  # hold, count, reached
-
-    @property
-    def reached(self) -> bool:
-        return bool(self.state[2])
-
-    @property
-    def count(self) -> int:
-        """Periods in a row inside the window so far."""
-        return int(self.state[1])
 
 
 class SimulatorHalted(RuntimeError):

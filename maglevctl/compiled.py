@@ -1,0 +1,210 @@
+"""Kernels compiled ahead of time, so that ``check`` starts without numba.
+
+A kernel is a numba nopython function given one exact signature; its Python code is the
+source of truth. The install compiles the kernels of ``KERNEL_MODULES`` into the extension
+module ``maglevctl._aot`` with numba.pycc (setup.py calls :func:`extension`), each beside a
+stamp of its source. At its first call a :class:`Kernel` takes that compiled function when
+the extension imports and the stamp matches the source it has now, and numba's JIT
+(``cache=True, nogil=True``) otherwise: after an edit of the kernel until the next install,
+or where the install could not compile (no C compiler). A call whose arguments do not match
+the signature exactly goes to the JIT too: the compiled function reads them unchecked.
+
+Why: importing numba and loading the first cached function is most of a short command's
+time (docs/performance.md). ``run`` pays it for its simulation loop, which stays on the JIT
+(compiled for the machine it runs on); ``check`` needs only these kernels, so it no longer
+imports numba at all (tests/test_compiled.py holds it to that).
+
+Signatures are numba's strings; arrays are C-contiguous (``f8[:, ::1]``), scalars ``i8``,
+``f8`` or ``b1``. A kernel that calls another calls it by its module-level name; both are
+compiled together.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import inspect
+import re
+import types
+
+import numpy as np
+
+KERNEL_MODULES = (
+    "maglevctl.physics.linear",
+    "maglevctl.run.sites",
+    "maglevctl.sim.excursions",
+    "maglevctl.plan.fastpose",
+    "maglevctl.check.predicted_current",
+    "maglevctl.check.current",
+)
+"""The modules whose kernels the install compiles (those on the path of ``check``)."""
+
+EXTENSION = "maglevctl._aot"
+
+_DTYPES = {"f8": np.dtype(np.float64), "i8": np.dtype(np.int64), "i4": np.dtype(np.int32),
+           "i1": np.dtype(np.int8), "b1": np.dtype(np.bool_)}
+_ARRAY = re.compile(r"^(f8|i8|i4|i1|b1)\[((?::, )*)::1\]$")
+
+
+def _split(signature: str) -> tuple[str, list[str]]:
+    """'i8(f8[:, ::1], f8)' -> ('i8', ['f8[:, ::1]', 'f8'])."""
+    ret, _, rest = signature.partition("(")
+    args, depth, cur = [], 0, ""
+    for ch in rest.rstrip()[:-1]:
+        if ch == "," and depth == 0:
+            args.append(cur.strip())
+            cur = ""
+            continue
+        depth += (ch == "[") - (ch == "]")
+        cur += ch
+    if cur.strip():
+        args.append(cur.strip())
+    return ret.strip(), args
+
+
+def _matcher(arg: str):
+    """A function of one argument: the value to pass to the compiled kernel, or None where
+    the argument is not exactly of the type ``arg`` names."""
+    m = _ARRAY.match(arg)
+    if m:
+        dtype, ndim = _DTYPES[m.group(1)], m.group(2).count(":") + 1
+
+        def array(x):
+            ok = (type(x) is np.ndarray and x.dtype == dtype and x.ndim == ndim and x.flags.c_contiguous
+                  and x.flags.aligned)
+            return x if ok else None
+
+        return array
+    if arg == "f8":
+        return lambda x: float(x) if type(x) in (float, np.float64) else None
+    if arg == "i8":
+        return lambda x: int(x) if type(x) in (int, np.int64, np.int32) else None
+    if arg == "b1":
+        return lambda x: bool(x) if type(x) in (bool, np.bool_) else None
+    raise ValueError(f"kernel argument type {arg!r} is not one of f8, i8, b1 or a C-contiguous array of them")
+
+
+class Kernel:
+    """A numba kernel with one exact signature (module docstring); call it as the function."""
+
+    def __init__(self, fn, signature: str):
+        self.py_func = fn
+        self.signature = signature
+        self.__name__ = fn.__name__
+        self.__doc__ = fn.__doc__
+        self.__module__ = fn.__module__
+        self.export_name = f"{fn.__module__.removeprefix('maglevctl.').replace('.', '_')}__{fn.__name__.lstrip('_')}"
+        self._match = [_matcher(a) for a in _split(signature)[1]]
+        self._aot = None
+        self._resolved = False
+        self._jit = None
+
+    def __call__(self, *args):
+        if not self._resolved:
+            self._aot = _compiled(self)
+            self._resolved = True
+        if self._aot is not None and len(args) == len(self._match):
+            conv = [m(a) for m, a in zip(self._match, args)]
+            if not any(c is None for c in conv):
+                return self._aot(*conv)
+        return self.jit(*args)
+
+    @property
+    def compiled(self) -> bool:
+        """True when calls that match the signature run the install's compiled function."""
+        if not self._resolved:
+            self._aot = _compiled(self)
+            self._resolved = True
+        return self._aot is not None
+
+    @property
+    def jit(self):
+        """numba's dispatcher of the function (imports numba; compiles or loads from its cache on call)."""
+        if self._jit is None:
+            self._jit = _njit(self.py_func)
+        return self._jit
+
+    def stamp(self) -> int:
+        """63 bits of a hash of the signature and the source of this kernel and of those it calls."""
+        h = hashlib.sha256(self.signature.encode())
+        for fn in [self.py_func, *(k.py_func for k in _callees(self.py_func))]:
+            h.update(inspect.getsource(fn).encode())
+        return int.from_bytes(h.digest()[:8], "little") >> 1
+
+
+def kernel(signature: str):
+    """Decorator: the function as a :class:`Kernel` of ``signature``."""
+    return lambda fn: Kernel(fn, signature)
+
+
+def _callees(fn) -> list[Kernel]:
+    """The kernels ``fn`` calls by global name, and those they call."""
+    out, todo = [], [fn]
+    while todo:
+        f = todo.pop()
+        for name in f.__code__.co_names:
+            k = f.__globals__.get(name)
+            if isinstance(k, Kernel) and k not in out:
+                out.append(k)
+                todo.append(k.py_func)
+    return out
+
+
+def _njit(fn, cache: bool = True):
+    """numba's njit of ``fn``, its kernel globals replaced by their dispatchers."""
+    import numba
+
+    callees = {name: fn.__globals__[name] for name in fn.__code__.co_names
+               if isinstance(fn.__globals__.get(name), Kernel)}
+    if callees:
+        g = dict(fn.__globals__)
+        g.update({name: k.jit for name, k in callees.items()})
+        fn = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
+    return numba.njit(cache=cache, nogil=True)(fn)
+
+
+def _compiled(k: Kernel):
+    """The install's compiled function of ``k``, or None (no extension, or a stale one)."""
+    try:
+        mod = importlib.import_module(EXTENSION)
+    except ImportError:
+        return None
+    fn = getattr(mod, k.export_name, None)
+    stamp = getattr(mod, "stamp_" + k.export_name, None)
+    if fn is None or stamp is None or stamp() != k.stamp():
+        return None
+    return fn
+
+
+def kernels() -> list[Kernel]:
+    """Every kernel of KERNEL_MODULES, in a fixed order."""
+    out = []
+    for name in KERNEL_MODULES:
+        mod = importlib.import_module(name)
+        out += [v for _, v in sorted(vars(mod).items()) if isinstance(v, Kernel) and v.__module__ == name]
+    return out
+
+
+def extension():
+    """The setuptools extension that compiles every kernel and its stamp (setup.py). Optional:
+    where it cannot be built, the install goes on and the kernels run on numba's JIT."""
+    from numba.pycc import CC
+
+    cc = CC(EXTENSION.rpartition(".")[2])
+    cc.verbose = False
+    for k in kernels():
+        cc.export(k.export_name, k.signature)(_njit(k.py_func, cache=False).py_func)
+        cc.export("stamp_" + k.export_name, "i8()")(_constant(k.stamp()))
+    ext = cc.distutils_extension()
+    ext.name = EXTENSION
+    ext.optional = True
+    return ext
+
+
+def _constant(value: int):
+    """A function of no argument returning ``value`` (numba freezes the closure's constant)."""
+
+    def stamp():
+        return value
+
+    return stamp
