@@ -187,17 +187,21 @@ def candidate_blocks(traj: Trajectory, seg_limits=None, block: int = BLOCK):
     small_t: list[np.ndarray] = []
     small_s: list[np.ndarray] = []
     held = 0
-    rel: dict[int, np.ndarray] = {}  # per profile: repeated moves share theirs (plan.ptp.plan_line)
+    # per profile, the sorted distinct times into the move: repeated moves share their profile
+    # (plan.ptp.plan_line), so a program of many equal moves sorts one
+    rel: dict[tuple, np.ndarray] = {}
     for i, (seg, t0, n) in enumerate(zip(traj.segments, traj.starts_s, traj.cycles)):
         n = int(n)
         if isinstance(seg, Hold):
             t = np.array([t0])
         elif isinstance(seg, Line):
             prof = seg.line.profile
-            x = rel.get(id(prof))
+            key = (id(prof), n, seg.duration_s)
+            x = rel.get(key)
             if x is None:
-                x = rel[id(prof)] = np.concatenate([np.zeros(0), *_profile_times(prof)])
-            t = np.concatenate([[t0, t0 + seg.duration_s], t0 + x])
+                x = rel[key] = np.unique(np.clip(np.concatenate([[0.0, seg.duration_s], *_profile_times(prof)]),
+                                                 0.0, n * T))
+            t = t0 + x
         else:
             if small_t:  # keep time order: what came before this segment goes first
                 yield np.concatenate(small_t), np.concatenate(small_s), True
@@ -218,7 +222,6 @@ def candidate_blocks(traj: Trajectory, seg_limits=None, block: int = BLOCK):
                 if tb.shape[0]:
                     yield tb, np.full(tb.shape[0], i, dtype=np.int64), False
             continue
-        t = np.unique(np.clip(t, t0, t0 + n * T))
         small_t.append(t)
         small_s.append(np.full(t.shape[0], i, dtype=np.int64))
         held += t.shape[0]

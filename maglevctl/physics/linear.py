@@ -14,6 +14,36 @@ from maglevctl.compiled import kernel
 from maglevctl.physics.model import Model
 
 
+@kernel("b1(i8, f8[:, ::1], f8[:, ::1], b1, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1], "
+        "f8[:, ::1], f8[:, ::1], f8[:, ::1])")
+def _axis_still(i, ref, acc, use_ff, home, bq, Ad, Bd, Mm, xs, ce, cu, dbuf):
+    """True when decoupled axis i is at a fixed point of its recursion for all of ref (n, 6):
+    its setpoint constant, no feedforward reaching it, and one period computed from its state
+    giving that state back exactly (so every period after gives it too). An axis the program
+    never moves stays so; :func:`_loop` then skips its arithmetic, with the same results."""
+    n = ref.shape[0]
+    r = ref[0, i]
+    for k in range(1, n):
+        if ref[k, i] != r:
+            return False
+    if use_ff:
+        for j in range(6):
+            if Mm[i, j] != 0.0:
+                for k in range(n):
+                    if acc[k, j] != 0.0:
+                        return False
+    q, v = xs[i], xs[6 + i]
+    e = r - (home[i] + q)
+    u = bq[i, 0] * e + bq[i, 1] * ce[i, 0] + bq[i, 2] * ce[i, 1] - bq[i, 3] * cu[i, 0] - bq[i, 4] * cu[i, 1]
+    if not (ce[i, 0] == e and ce[i, 1] == e and cu[i, 0] == u and cu[i, 1] == u):
+        return False
+    for s in range(dbuf.shape[0]):
+        if dbuf[s, i] != u:
+            return False
+    return (Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * u == q
+            and Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * u == v)
+
+
 @kernel("i8(f8[:, ::1], f8[:, ::1], b1, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], b1, "
         "f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[::1], f8[:, ::1], f8[::1], i8[::1], f8[:, ::1])")
 def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step, out_true, ipw, ips, out_w):
@@ -33,6 +63,10 @@ def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step,
     done = 0
     g = step[0]
     slot = g % nslot  # the ring slot of period g, carried (no division per period)
+    still = np.zeros(6, dtype=np.bool_)
+    if not dense:
+        for i in range(6):
+            still[i] = _axis_still(i, ref, acc, use_ff, home, bq, Ad, Bd, Mm, xs, ce, cu, dbuf)
     for k in range(n):
         inside = True
         for i in range(6):
@@ -41,6 +75,9 @@ def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step,
             e = ref[k, i] - y
             if not abs(e) <= ipw[i]:
                 inside = False
+            if still[i]:
+                w[i] = cu[i, 0]
+                continue
             u = bq[i, 0] * e + bq[i, 1] * ce[i, 0] + bq[i, 2] * ce[i, 1] - bq[i, 3] * cu[i, 0] - bq[i, 4] * cu[i, 1]
             ce[i, 1] = ce[i, 0]
             ce[i, 0] = e
@@ -49,6 +86,8 @@ def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step,
             w[i] = u
         if use_ff:
             for i in range(6):
+                if still[i]:
+                    continue
                 a = 0.0
                 for j in range(6):
                     a += Mm[i, j] * acc[k, j]
@@ -76,6 +115,8 @@ def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step,
                 xs[i] = xn[i]
         else:
             for i in range(6):
+                if still[i]:
+                    continue
                 q, v = xs[i], xs[6 + i]
                 xs[i] = Ad[i, i] * q + Ad[i, 6 + i] * v + Bd[i, i] * f[i]
                 xs[6 + i] = Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * f[i]
