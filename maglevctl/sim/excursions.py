@@ -33,38 +33,58 @@ def _fold(pose, stmt, g0, nst, Sv, lo, hi, margin, prev, owner, worst, worst_at,
     c = 2 q + side (side 0 above hi[q], 1 below lo[q]) ``prev`` (2 NQ,) whether the last
     sample was outside, ``owner`` its excursion's statement slot, ``worst`` / ``worst_at``
     (nst + 1, 2 NQ) the largest excess and its sample; ``ext`` / ``ext_at`` (2 NQ,) the
-    overall min (even) and max (odd) of each quantity and their samples."""
-    v = np.empty(NQ)
-    for k in range(pose.shape[0]):
-        s = stmt[k]
-        if s < 0 or s >= nst:
-            s = nst
-        for i in range(6):
-            v[i] = pose[k, i]
-        for j in range(3):
-            v[6 + j] = Sv[j, 0] * pose[k, 2] + Sv[j, 1] * pose[k, 3] + Sv[j, 2] * pose[k, 4]
-        g = g0 + k
+    overall min (even) and max (odd) of each quantity and their samples.
+
+    Two passes: the chunk's extremes first, then, only for a channel whose extreme is
+    outside (x - hi[q] is monotonic in x: the largest excess is the maximum's), the
+    excursions sample by sample. A chunk inside the range costs the extremes alone."""
+    n = pose.shape[0]
+    mn = np.full(NQ, np.inf)
+    mx = np.full(NQ, -np.inf)
+    imn = np.zeros(NQ, dtype=np.int64)
+    imx = np.zeros(NQ, dtype=np.int64)
+    for k in range(n):
         for q in range(NQ):
-            x = v[q]
-            if x < ext[2 * q]:
-                ext[2 * q] = x
-                ext_at[2 * q] = g
-            if x > ext[2 * q + 1]:
-                ext[2 * q + 1] = x
-                ext_at[2 * q + 1] = g
-            for side in range(2):
-                c = 2 * q + side
+            x = pose[k, q] if q < 6 else _reading(Sv, pose, k, q - 6)
+            if x < mn[q]:
+                mn[q] = x
+                imn[q] = k
+            if x > mx[q]:
+                mx[q] = x
+                imx[q] = k
+    for q in range(NQ):
+        if mn[q] < ext[2 * q]:
+            ext[2 * q] = mn[q]
+            ext_at[2 * q] = g0 + imn[q]
+        if mx[q] > ext[2 * q + 1]:
+            ext[2 * q + 1] = mx[q]
+            ext_at[2 * q + 1] = g0 + imx[q]
+        for side in range(2):
+            c = 2 * q + side
+            peak = mx[q] - hi[q] if side == 0 else lo[q] - mn[q]
+            if not peak > margin[q]:
+                prev[c] = False  # every sample inside: an excursion in progress ended at the first
+                continue
+            for k in range(n):
+                x = pose[k, q] if q < 6 else _reading(Sv, pose, k, q - 6)
                 e = x - hi[q] if side == 0 else lo[q] - x
                 if e > margin[q]:
                     if not prev[c]:
-                        owner[c] = s
+                        s = stmt[k]
+                        owner[c] = s if 0 <= s < nst else nst
                         prev[c] = True
                     o = owner[c]
                     if e > worst[o, c]:
                         worst[o, c] = e
-                        worst_at[o, c] = g
+                        worst_at[o, c] = g0 + k
                 else:
                     prev[c] = False
+
+
+@kernel("f8(f8[:, ::1], f8[:, ::1], i8, i8)")
+def _reading(Sv, pose, k, j):
+    """Vertical sensor j's reading at row k of pose (n, 6): its height from z, theta and psi."""
+    return Sv[j, 0] * pose[k, 2] + Sv[j, 1] * pose[k, 3] + Sv[j, 2] * pose[k, 4]
 
 
 @dataclass(frozen=True)
