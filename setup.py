@@ -23,4 +23,5 @@ class BuildExt(build_ext):
         super().build_extension(ext)
 
 
-setup(ext_modules=[extension()], cmdclass={"build_ext": BuildExt})
+ext = extension()
+setup(ext_modules=[ext] if ext is not None else [], cmdclass={"build_ext": BuildExt})

@@ -3,11 +3,15 @@
 A kernel is a numba nopython function given one exact signature; its Python code is the
 source of truth. The install compiles the kernels of ``KERNEL_MODULES`` into the extension
 module ``maglevctl._aot`` with numba.pycc (setup.py calls :func:`extension`), each beside a
-stamp of its source. At its first call a :class:`Kernel` takes that compiled function when
-the extension imports and the stamp matches the source it has now, and numba's JIT
-(``cache=True, nogil=True``) otherwise: after an edit of the kernel until the next install,
-or where the install could not compile (no C compiler). A call whose arguments do not match
-the signature exactly goes to the JIT too: the compiled function reads them unchecked.
+stamp of its code (bytecode, names, constants, and the values of the module constants it
+reads, which numba compiles in) and the set of parameters it may write. At its first call a
+:class:`Kernel` takes that compiled function when the extension imports and the stamp
+matches the code it has now, and numba's JIT (``cache=True, nogil=True``) otherwise: after
+an edit of the kernel or of a constant it reads until the next install, or where the install
+could not compile (no numba or no C compiler at build time). A call whose arguments do not
+match the signature exactly goes to the JIT too, and so does a read-only array where the
+kernel may write: the compiled function reads its arguments unchecked (pycc's wrapper does
+not look at dtypes or flags).
 
 Why: importing numba and loading the first cached function is most of a short command's
 time (docs/performance.md). ``run`` pays it for its simulation loop, which stays on the JIT
@@ -62,17 +66,19 @@ def _split(signature: str) -> tuple[str, list[str]]:
     return ret.strip(), args
 
 
-def _matcher(arg: str):
+def _matcher(arg: str, written: bool):
     """A function of one argument: the value to pass to the compiled kernel, or None where
-    the argument is not exactly of the type ``arg`` names."""
+    the argument is not exactly of the type ``arg`` names (an array the kernel may write must
+    be writeable too: numba's JIT refuses a read-only one, and pycc's code would write it)."""
     m = _ARRAY.match(arg)
     if m:
         dtype, ndim = _DTYPES[m.group(1)], m.group(2).count(":") + 1
 
         def array(x):
-            ok = (type(x) is np.ndarray and x.dtype == dtype and x.ndim == ndim and x.flags.c_contiguous
-                  and x.flags.aligned)
-            return x if ok else None
+            if type(x) is not np.ndarray or x.dtype != dtype or x.ndim != ndim:
+                return None
+            f = x.flags
+            return x if f.c_contiguous and f.aligned and (f.writeable or not written) else None
 
         return array
     if arg == "f8":
@@ -94,15 +100,25 @@ class Kernel:
         self.__doc__ = fn.__doc__
         self.__module__ = fn.__module__
         self.export_name = f"{fn.__module__.removeprefix('maglevctl.').replace('.', '_')}__{fn.__name__.lstrip('_')}"
-        self._match = [_matcher(a) for a in _split(signature)[1]]
+        args = _split(signature)[1]
+        for a in args:
+            _matcher(a, True)  # refuses what the compiled code could not take
+        self._args = args
         self._aot = None
+        self._match = ()
         self._resolved = False
         self._jit = None
 
+    def _resolve(self) -> None:
+        found = _compiled(self)
+        if found is not None:  # the parameters it may write, as the install found them in its source
+            self._aot, mask = found
+            self._match = [_matcher(a, bool(mask >> i & 1)) for i, a in enumerate(self._args)]
+        self._resolved = True
+
     def __call__(self, *args):
         if not self._resolved:
-            self._aot = _compiled(self)
-            self._resolved = True
+            self._resolve()
         if self._aot is not None and len(args) == len(self._match):
             conv = [m(a) for m, a in zip(self._match, args)]
             if not any(c is None for c in conv):
@@ -113,8 +129,7 @@ class Kernel:
     def compiled(self) -> bool:
         """True when calls that match the signature run the install's compiled function."""
         if not self._resolved:
-            self._aot = _compiled(self)
-            self._resolved = True
+            self._resolve()
         return self._aot is not None
 
     @property
@@ -125,11 +140,59 @@ class Kernel:
         return self._jit
 
     def stamp(self) -> int:
-        """63 bits of a hash of the signature and the source of this kernel and of those it calls."""
+        """63 bits of a hash of the signature, the code of this kernel and of those it calls
+        (bytecode, names and constants, not line numbers: an edit elsewhere in the file keeps
+        it) and the values of the module constants they read (numba compiles those in)."""
         h = hashlib.sha256(self.signature.encode())
         for fn in [self.py_func, *(k.py_func for k in _callees(self.py_func))]:
-            h.update(inspect.getsource(fn).encode())
+            h.update(_code_key(fn.__code__))
+            for name in sorted(fn.__code__.co_names):
+                v = fn.__globals__.get(name)
+                if isinstance(v, (bool, int, float, str, tuple)):
+                    h.update(f"{name}={v!r};".encode())
+                elif isinstance(v, np.ndarray):
+                    h.update(f"{name}={v.dtype.str}{v.shape}".encode() + v.tobytes())
         return int.from_bytes(h.digest()[:8], "little") >> 1
+
+
+def _code_key(code) -> bytes:
+    """What a code object computes: its bytecode, names and constants (nested code too)."""
+    consts = b"".join(_code_key(c) if hasattr(c, "co_code") else repr(c).encode() + b"\0" for c in code.co_consts)
+    return b"|".join([code.co_code, repr((code.co_names, code.co_varnames, code.co_argcount)).encode(), consts])
+
+
+def _written(fn) -> set[int]:
+    """The positions of ``fn``'s parameters it may write: assigned through a subscript,
+    passed on to a kernel that may write them, or to anything else, or bound to another name."""
+    import ast
+    import builtins
+    import textwrap
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(fn))).body[0]
+    params = [a.arg for a in tree.args.args]
+    out = set()
+
+    def base(node):
+        while isinstance(node, (ast.Subscript, ast.Attribute)):
+            node = node.value
+        return node.id if isinstance(node, ast.Name) else None
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Subscript) and isinstance(node.ctx, ast.Store):
+            out.add(base(node))
+        elif isinstance(node, ast.Call):
+            name = node.func.id if isinstance(node.func, ast.Name) else None
+            callee = fn.__globals__.get(name, getattr(builtins, name, None)) if name else None
+            for j, a in enumerate(node.args):
+                if isinstance(a, ast.Name):
+                    if isinstance(callee, Kernel):
+                        if j in _written(callee.py_func):
+                            out.add(a.id)
+                    elif callee not in (range, len, min, max, abs, float, int, bool):
+                        out.add(a.id)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.NamedExpr)) and isinstance(node.value, ast.Name):
+            out.add(node.value.id)
+    return {i for i, p in enumerate(params) if p in out}
 
 
 def kernel(signature: str):
@@ -164,16 +227,16 @@ def _njit(fn, cache: bool = True):
 
 
 def _compiled(k: Kernel):
-    """The install's compiled function of ``k``, or None (no extension, or a stale one)."""
+    """(the install's compiled function of ``k``, the bit mask of the parameters it may
+    write), or None: no extension, or one built from other code."""
     try:
         mod = importlib.import_module(EXTENSION)
     except ImportError:
         return None
-    fn = getattr(mod, k.export_name, None)
-    stamp = getattr(mod, "stamp_" + k.export_name, None)
-    if fn is None or stamp is None or stamp() != k.stamp():
+    fn, stamp, written = (getattr(mod, p + k.export_name, None) for p in ("", "stamp_", "written_"))
+    if fn is None or stamp is None or written is None or stamp() != k.stamp():
         return None
-    return fn
+    return fn, written()
 
 
 def kernels() -> list[Kernel]:
@@ -186,16 +249,26 @@ def kernels() -> list[Kernel]:
 
 
 def extension():
-    """The setuptools extension that compiles every kernel and its stamp (setup.py). Optional:
-    where it cannot be built, the install goes on and the kernels run on numba's JIT."""
-    from numba.pycc import CC
+    """The setuptools extension that compiles every kernel and its stamp (setup.py), or None
+    where numba cannot build one here (no numba, no C compiler: its toolchain says so at
+    once). Optional too: a compile that fails later leaves the install going. Either way the
+    kernels then run on numba's JIT."""
+    import sys
 
-    cc = CC(EXTENSION.rpartition(".")[2])
-    cc.verbose = False
-    for k in kernels():
-        cc.export(k.export_name, k.signature)(_njit(k.py_func, cache=False).py_func)
-        cc.export("stamp_" + k.export_name, "i8()")(_constant(k.stamp()))
-    ext = cc.distutils_extension()
+    try:
+        from numba.pycc import CC
+
+        cc = CC(EXTENSION.rpartition(".")[2])
+        cc.verbose = False
+        for k in kernels():
+            cc.export(k.export_name, k.signature)(_njit(k.py_func, cache=False).py_func)
+            cc.export("stamp_" + k.export_name, "i8()")(_constant(k.stamp()))
+            cc.export("written_" + k.export_name, "i8()")(_constant(sum(1 << i for i in _written(k.py_func))))
+        ext = cc.distutils_extension()
+    except Exception as e:  # numba's toolchain raises RuntimeError, a missing numba ImportError
+        print(f"maglevctl: the kernels of check are not compiled ahead of time ({type(e).__name__}: {e}); "
+              "they will run on numba's JIT", file=sys.stderr)
+        return None
     ext.name = EXTENSION
     ext.optional = True
     return ext

@@ -33,14 +33,31 @@ def test_the_install_compiled_every_kernel():
     assert not missing, f"not compiled at install (or edited since): {missing}"
 
 
-def test_check_imports_neither_numba_nor_scipy():
-    code = ("import sys\nfrom maglevctl.cli import cli\n"
-            "try:\n    cli(['check', 'programs/wafer.prog', '--feedforward'], standalone_mode=True)\n"
-            "except SystemExit as e:\n    assert e.code == 0, e.code\n"
-            "print(sorted(m for m in ('numba', 'scipy', 'llvmlite') if m in sys.modules))")
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+IMPORT_PROBE = ("import sys\nfrom maglevctl.cli import cli\n"
+                "try:\n    cli(sys.argv[1:], standalone_mode=True)\n"
+                "except SystemExit as e:\n    assert e.code == 0, e.code\n"
+                "print(sorted(m for m in ('numba', 'scipy', 'llvmlite') if m in sys.modules))")
+
+
+@pytest.mark.parametrize("args", [
+    ["check", "programs/wafer.prog", "--feedforward"],
+    pytest.param(["check", "programs/circle.prog", "--json", "--feedforward=ma"], marks=pytest.mark.slow),
+    pytest.param(["check", "programs/step_z.prog", "--plant", "examples/heavy.toml"], marks=pytest.mark.slow),
+])
+def test_check_imports_neither_numba_nor_scipy(args):
+    r = subprocess.run([sys.executable, "-c", IMPORT_PROBE, *args], cwd=ROOT, capture_output=True, text=True,
+                       timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.slow
+def test_check_of_a_stream_imports_no_numba(tmp_path):
+    out = tmp_path / "circle.npz"
+    r = subprocess.run([sys.executable, "-m", "maglevctl", "compile", "programs/circle.prog", "-o", str(out)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    test_check_imports_neither_numba_nor_scipy(["check", str(out)])
 
 
 def _forced_jit(monkeypatch):
@@ -56,6 +73,7 @@ def test_the_compiled_prediction_is_the_jit_one_bit_for_bit(prog, ff, monkeypatc
     from maglevctl.pipeline import build
     from maglevctl.stage.description import load_stage
 
+    assert all(k.compiled for k in C.kernels())  # else both sides below run the JIT
     stage = load_stage(None)
 
     def predicted():
@@ -101,3 +119,74 @@ def test_a_kernel_whose_source_changed_is_not_taken_from_the_install():
     out = np.ones(3)
     k(np.ones((6, 3)), np.ones((6, 6)), np.ones(6), 1.0, out)
     assert not out.any()  # its own body ran (on the JIT), not the installed one
+
+
+def test_a_read_only_array_where_the_kernel_writes_goes_to_the_jit():
+    """The JIT refuses to write a read-only array; the compiled code would write it (or, for
+    a read-only mapping, crash). Read-only inputs the kernel only reads are fine."""
+    from maglevctl.check.current import _amp_of_acc
+
+    rng = np.random.default_rng(2)
+    AT, TM, tg = rng.normal(size=(6, 8)), rng.normal(size=(6, 6)), rng.normal(size=6)
+    out = np.zeros(8)
+    out.flags.writeable = False
+    with pytest.raises(Exception, match="(?i)read-?only|immutable|writ"):
+        _amp_of_acc(AT, TM, tg, 0.5, out)
+    assert not out.any()
+    TM.flags.writeable = False
+    fine = np.empty(8)
+    _amp_of_acc(AT, TM, tg, 0.5, fine)  # a read-only input: the compiled function takes it
+    assert np.isfinite(fine).all()
+
+
+def test_the_parameters_a_kernel_may_write_are_found_in_its_source():
+    from maglevctl.physics.linear import _axis_still, _loop
+    from maglevctl.run.sites import _finish, _site_pass
+
+    def names(k):
+        code = k.py_func.__code__
+        return [code.co_varnames[i] for i in sorted(C._written(k.py_func))]
+
+    assert names(_loop) == ["xs", "ce", "cu", "dbuf", "step", "out_true", "ips", "out_w"]
+    assert names(_axis_still) == []
+    assert names(_finish) == ["out"]
+    assert names(_site_pass) == ["st", "out"]  # out only through _finish
+
+
+def test_a_changed_module_constant_changes_the_stamp():
+    """numba compiles a kernel's module constants in: the installed code of another value must
+    not be taken (_finish writes the site table's columns by them)."""
+    import types
+
+    from maglevctl.run import sites
+
+    fn = sites._finish.py_func
+    moved = types.FunctionType(fn.__code__, {**fn.__globals__, "_O_MA": fn.__globals__["_O_MA"] + 1}, fn.__name__)
+    k = Kernel(moved, sites._finish.signature)
+    k.export_name = sites._finish.export_name
+    assert k.stamp() != sites._finish.stamp()
+    assert sites._finish.compiled and not k.compiled
+
+
+def test_the_stamp_does_not_follow_line_numbers():
+    src = "def f(a, out):\n    out[0] = a[0] + 1.0\n"
+    g1, g2 = {"__name__": "x"}, {"__name__": "x"}
+    exec(compile(src, "x.py", "exec"), g1)
+    exec(compile("\n" * 40 + src, "x.py", "exec"), g2)
+    assert Kernel(g1["f"], "void(f8[::1], f8[::1])").stamp() == Kernel(g2["f"], "void(f8[::1], f8[::1])").stamp()
+    g3 = {"__name__": "x"}
+    exec(compile(src.replace("1.0", "2.0"), "x.py", "exec"), g3)
+    assert Kernel(g3["f"], "void(f8[::1], f8[::1])").stamp() != Kernel(g1["f"], "void(f8[::1], f8[::1])").stamp()
+
+
+def test_without_numba_or_a_compiler_the_install_builds_no_extension(monkeypatch, capsys):
+    """numba's toolchain refuses at once where there is no C compiler (RuntimeError); the
+    install must go on without the extension, the kernels then on the JIT."""
+    import numba.pycc
+
+    def no_compiler(*a, **k):
+        raise RuntimeError("Attempted to compile AOT function without the compiler used by numpy.distutils present")
+
+    monkeypatch.setattr(numba.pycc, "CC", no_compiler)
+    assert C.extension() is None
+    assert "numba's JIT" in capsys.readouterr().err

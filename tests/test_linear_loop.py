@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from maglevctl.physics.linear import _NO_ACC, LinearLoop, LinearState
+from maglevctl.physics.linear import _NO_ACC, LinearLoop, LinearState, _axis_still
 from maglevctl.stage.description import load_stage
 
 
@@ -62,7 +62,10 @@ def test_the_kernel_is_the_plain_recursion_with_axes_at_rest(loop, ff):
         b = min(a + 400, n)
         S.advance(np.ascontiguousarray(ref[a:b]), _NO_ACC if acc is None else np.ascontiguousarray(acc[a:b]),
                   got[a:b])
-    assert np.allclose(got, want, rtol=0, atol=1e-15)
+    assert np.array_equal(got, want)  # the same operations in the same order: bit for bit
+    zs = LinearState(L, pose0)
+    assert _axis_still(2, np.ascontiguousarray(ref[:400]), _NO_ACC if acc is None else np.ascontiguousarray(acc[:400]),
+                       acc is not None, L.home, L.bq, L.Ad, L.Bd, Mm, zs.xs, zs.ce, zs.cu, zs.dbuf)  # z is skipped
     assert np.ptp(got[:, 1]) > 1e-9  # y moved to its setpoint
     assert (np.ptp(got[:, 3]) > 1e-12) == ff  # theta moves only through the coupling
     assert np.ptp(got[:, 2]) == 0.0 and np.ptp(got[:, 5]) == 0.0

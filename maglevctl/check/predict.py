@@ -50,13 +50,14 @@ class Prediction:
     simulated: int = 0  # periods the loop ran; the others were folded at rest (predict's docstring)
 
 
-def _plan_piece(sp, a: int, b: int, s1: int, N: int, D: int, feedforward: bool):
+def _plan_piece(sp, a: int, b: int, s1: int, N: int, D: int, feedforward: bool, bufs=None):
     """(ref (n, 6), feedforward acc (n, 6) or _NO_ACC, stmt, line, site) of plan samples
     [a, b) in the stretch that ends at s1: the feedforward looks D + 1 samples ahead inside it
-    (a wait follows: at rest there), as run's does."""
+    (a wait follows: at rest there), as run's does. ``bufs``: _Buffers to fill (a lazy stream)."""
     end = min(b + D + 1, s1) if feedforward else b
     if hasattr(sp, "poses"):  # a program's lazy stream: only what the loop needs
-        pos, acc_all, stmt, line, site = sp.poses(a, end, with_acc=feedforward)
+        pos, acc_all, stmt, line, site = sp.poses(a, end, with_acc=feedforward,
+                                                  out=None if bufs is None else bufs.tagged)
         n = b - a
         stmt, line, site = stmt[:n], line[:n], site[:n]
     else:
@@ -69,8 +70,19 @@ def _plan_piece(sp, a: int, b: int, s1: int, N: int, D: int, feedforward: bool):
         look = acc_all
         if s1 < N and len(look) < n + D + 1:
             look = np.vstack([look, np.zeros((n + D + 1 - len(look), 6))])
-        acc = np.ascontiguousarray(aligned_feedforward(look, D, end=N - a)[:n])
+        acc = aligned_feedforward(look, D, end=N - a, rows=n, out=None if bufs is None else bufs.ff)
     return np.ascontiguousarray(pos[:n], dtype=float), acc, stmt, line, site
+
+
+class _Buffers:
+    """The arrays one prediction refills chunk after chunk (CHUNK + D + 1 rows: a plan piece
+    and the feedforward's look-ahead): pos, acc and the tags (LazySetpoints.poses), the
+    aligned feedforward and the error."""
+
+    def __init__(self, sp, D: int):
+        self.tagged = sp.pose_buffers(CHUNK + D + 1)
+        self.ff = np.empty((CHUNK, 6))
+        self.err = np.empty((CHUNK, 6))
 
 
 REST_HOLD = 1000
@@ -164,6 +176,7 @@ class _Run:
         self.out = np.empty((CHUNK, 6))  # plan pieces and wait pieces are at most CHUNK long
         self.out_w = np.empty((CHUNK, 6))
         self.last = np.empty((2, 6))  # the true pose and the wrench of the last period run
+        self.bufs = _Buffers(sp, self.D) if hasattr(sp, "poses") else None
         self.waited = 0  # periods spent waiting for in-position
         self.ran = 0  # periods the loop ran
 
@@ -171,7 +184,7 @@ class _Run:
         """Fold the n periods just run (ref (n, 6) and their tags; a: their first plan sample, -1 in a wait)."""
         true, w = self.out[:n], self.out_w[:n]
         if self.n_sites:  # a program without sites has no errors to track
-            err = true - ref
+            err = np.subtract(true, ref, out=self.bufs.err[:n]) if self.bufs is not None else true - ref
             self.sites.add(site, line, ref, err, err, g0, a)
         self.exc.add(true, stmt, g0)
         self.cur.add(w, true, stmt, g0)
@@ -182,7 +195,7 @@ class _Run:
         """Run plan samples [a, b) of the stretch that ends at s1 and fold them; with ``rest``
         (an InPosition test) stop where it fires. Returns the periods run."""
         g0 = int(self.state.step[0])
-        ref, acc, stmt, line, site = _plan_piece(self.sp, a, b, s1, self.N, self.D, self.feedforward)
+        ref, acc, stmt, line, site = _plan_piece(self.sp, a, b, s1, self.N, self.D, self.feedforward, self.bufs)
         if rest is None:
             n = self.state.advance(ref, acc, self.out, out_w=self.out_w)
         else:

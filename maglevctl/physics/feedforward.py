@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 
-def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> np.ndarray:
+def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None, rows: int | None = None,
+                        out: np.ndarray | None = None) -> np.ndarray:
     """(n, 6) acceleration feedforward aligned with when its force acts.
 
     The command computed at sample k reaches the coils ``delay`` samples later and is held
@@ -18,12 +19,21 @@ def aligned_feedforward(acc: np.ndarray, delay: int, end: int | None = None) -> 
     (a[k+d] + a[k+d+1]) / 2 exactly. ``acc`` may run ahead of the samples wanted; past
     ``end`` (the stream's end) the last acceleration is held. Without this alignment the
     feedforward lags by 1.5 samples and leaves more error (tests/test_run.py measures both).
+    n is the rows of ``acc`` up to ``end``, or ``rows`` where that is fewer (the samples a
+    caller runs, when ``acc`` holds the look-ahead too). ``out``: a buffer of at least n rows
+    to write them into (the result is its first n rows).
     """
     end = len(acc) if end is None else min(end, len(acc))
     acc = acc[:end]
-    n = len(acc)
-    pad = np.vstack([acc, np.repeat(acc[-1:], delay + 1, axis=0)])
-    return 0.5 * (pad[delay:delay + n] + pad[delay + 1:delay + 1 + n])
+    n = end if rows is None else min(rows, end)
+    out = np.empty((n, acc.shape[1])) if out is None else out[:n]
+    both = min(max(end - delay - 1, 0), n)  # rows whose two samples lie inside acc
+    np.add(acc[delay:delay + both], acc[delay + 1:delay + 1 + both], out=out[:both])
+    if both < n:  # the last rows hold the last acceleration
+        k = np.arange(both, n)
+        out[both:] = acc[np.minimum(k + delay, end - 1)] + acc[np.minimum(k + delay + 1, end - 1)]
+    out *= 0.5
+    return out
 
 
 def lateral_position(model, pos: np.ndarray) -> np.ndarray:

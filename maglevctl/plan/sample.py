@@ -14,6 +14,8 @@ from maglevctl import ir
 from maglevctl.plan.compile import MAX_SAMPLES, too_large
 from maglevctl.plan.trajectory import Trajectory
 
+_NO_ROWS = np.zeros((0, 6))  # line_poses writes no accelerations into it
+
 
 @dataclass(frozen=True, slots=True)
 class Setpoints:
@@ -139,11 +141,19 @@ class LazySetpoints:
     def chunk(self, start: int, stop: int) -> Setpoints:
         return sample_range(self.traj, self.sample_period_s, start, min(stop, self.n), self._tables)
 
-    def poses(self, start: int, stop: int, with_acc: bool = False):
+    def pose_buffers(self, rows: int) -> tuple:
+        """Empty (pos (rows, 6), acc (rows, 6), stmt, line, site (rows,)) for ``poses(out=)``."""
+        st, _, si, _, lines_by_stmt = self._tables
+        return (np.empty((rows, 6)), np.empty((rows, 6)), np.empty(rows, dtype=st.dtype),
+                np.empty(rows, dtype=lines_by_stmt.dtype), np.empty(rows, dtype=si.dtype))
+
+    def poses(self, start: int, stop: int, with_acc: bool = False, out=None):
         """(pos (n, 6), acc (n, 6) or None, stmt, line, site (n,)) of samples start .. stop-1:
         what the closed-loop prediction needs, without the velocity and jerk, and a dwell's
         samples copied from its pose. The same values as ``chunk`` (the same segment code at
-        the same times)."""
+        the same times). ``out``: buffers (pos, acc, stmt, line, site) of at least n rows to
+        fill, of the dtypes returned; the result is then views of them (a prediction runs
+        thousands of chunks, and fresh pages cost more than the filling here)."""
         from maglevctl.plan.fastpose import line_poses
         from maglevctl.plan.trajectory import Hold, Line
 
@@ -153,13 +163,15 @@ class LazySetpoints:
             c = self.chunk(start, stop)
             return np.ascontiguousarray(c.pos), (np.ascontiguousarray(c.acc) if with_acc else None), c.stmt, c.line, c.site
         n = max(stop - start, 0)
-        pos = np.empty((n, 6))
-        acc = np.zeros((n, 6)) if with_acc else None
         st, _, si, _, lines_by_stmt = self._tables
         nst = len(traj.statements)
-        stmt = np.empty(n, dtype=st.dtype)
-        line = np.empty(n, dtype=lines_by_stmt.dtype)
-        site = np.empty(n, dtype=si.dtype)
+        if out is None:
+            pos, acc = np.empty((n, 6)), (np.empty((n, 6)) if with_acc else None)
+            stmt, line = np.empty(n, dtype=st.dtype), np.empty(n, dtype=lines_by_stmt.dtype)
+            site = np.empty(n, dtype=si.dtype)
+        else:
+            pos, acc, stmt, line, site = (None if b is None else b[:n] for b in out)
+            acc = acc if with_acc else None
         S = len(traj.segments)
         i = max(int(np.searchsorted(traj.start_cycle, start, side="right")) - 1, 0)
         starts = traj.starts_s
@@ -172,10 +184,12 @@ class LazySetpoints:
             seg = traj.segments[i]
             if isinstance(seg, Hold):
                 pos[a:b] = seg.pose
-            elif isinstance(seg, Line) and not with_acc:  # compiled, the same values
+                if with_acc:
+                    acc[a:b] = 0.0
+            elif isinstance(seg, Line):  # compiled, the same values
                 ln, pr = seg.line, seg.line.profile
                 line_poses(start + a, T, float(starts[i]), pr.breaks, pr.coef, float(pr.duration_s), ln.start,
-                           ln.delta, ln.target, pos[a:b])
+                           ln.delta, ln.target, pos[a:b], acc[a:b] if with_acc else _NO_ROWS)
             else:
                 kk = np.arange(start + a, start + b, dtype=np.int64)
                 P, V, A, J = np.empty((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a)), np.zeros((6, b - a))

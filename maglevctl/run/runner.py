@@ -204,7 +204,7 @@ class _Execution:
         if short > 0:  # a wait or the stream's end follows: at rest there
             acc = np.vstack([acc, np.zeros((short, 6))]) if s1 < N else acc
             pos = np.vstack([pos, np.repeat(pos[-1:], short, axis=0)])
-        w = aligned_feedforward(acc, delay, end=N - a)[: b - a] @ self.nominal.mass.T
+        w = aligned_feedforward(acc, delay, end=N - a, rows=b - a) @ self.nominal.mass.T
         if self.lag:
             need = w.copy()
             need[:, 2] += self.stage.mass.weight_N  # the motor forces carry the hover bias too
