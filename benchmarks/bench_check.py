@@ -12,9 +12,10 @@ sites, 8 s dwell each: 18.6 million samples) and programs/wafer.prog. For each:
    (a loop at rest in a dwell is folded, not run) beside the same prediction run at every
    sample (``skip_rest=False``, the peer), the ratio, and the share of periods it ran;
 3. the whole command, ``python -m maglevctl check PROGRAM`` in a fresh process (imports,
-   numba's cache, plan, check, prediction), best of 3, beside the same pipeline with the
+   the compiled kernels, plan, check, prediction), best of 3, beside the same pipeline with the
    per-sample check in place of the analytic one (``dense`` in the child below): wall time
-   and the child's CPU time (the machine may be shared: the CPU time is the command's own).
+   and the child's CPU time (the machine may be shared: the CPU time is the command's own);
+   and the command with ``--feedforward``, best of 3;
 
 4. the start-up every command pays: ``check`` of a one-line program, beside a bare Python
    script that imports numpy and numba and calls one cached compiled function, best of 3.
@@ -47,7 +48,8 @@ if sys.argv[2] == "dense":  # the same command with the per-sample check (the pe
     C.check_trajectory = L.check_trajectory
 from maglevctl.cli import cli
 try:
-    cli(["check", sys.argv[1]], prog_name="maglevctl", standalone_mode=True)
+    cli(["check", sys.argv[1]] + (["--feedforward"] if sys.argv[2] == "ff" else []), prog_name="maglevctl",
+        standalone_mode=True)
 except SystemExit as e:
     code = e.code
 print(f"WALL {time.perf_counter() - t0:.4f} EXIT {code}", file=sys.stderr)
@@ -129,7 +131,7 @@ def bench(name: str, path: str, stage) -> None:
     t_pred, fast = best_of(lambda: predict(stage, lazy))
     t_full, full = best_of(lambda: predict(stage, lazy, skip_rest=False))
     assert [s.status for s in fast.sites] == [s.status for s in full.sites] and fast.samples == full.samples
-    c_new, c_old = command(path, "analytic"), command(path, "dense")
+    c_new, c_old, c_ff = command(path, "analytic"), command(path, "dense"), command(path, "ff")
     b = build(path, stage)
     print(f"{name}: {traj.duration_s:.0f} s, {len(traj.segments)} segments, {b.check.samples:,} samples")
     print(f"  limit check: analytic {t_new:.3f} s, per-sample {t_old:.3f} s: {t_old / t_new:.0f}x")
@@ -137,6 +139,7 @@ def bench(name: str, path: str, stage) -> None:
           f"(ran {fast.simulated:,} of {full.simulated:,} periods, {fast.simulated / full.simulated:.0%})")
     print(f"  `maglevctl check` (fresh process, best of 3): {c_new[0]:.2f} s wall, {c_new[1]:.2f} s CPU; "
           f"with the per-sample check {c_old[0]:.2f} s wall, {c_old[1]:.2f} s CPU: {c_old[1] / c_new[1]:.1f}x in CPU")
+    print(f"  `maglevctl check --feedforward` (fresh process, best of 3): {c_ff[0]:.2f} s wall, {c_ff[1]:.2f} s CPU")
 
 
 def main() -> None:

@@ -179,6 +179,7 @@ def test_the_stamp_does_not_follow_line_numbers():
     assert Kernel(g3["f"], "void(f8[::1], f8[::1])").stamp() != Kernel(g1["f"], "void(f8[::1], f8[::1])").stamp()
 
 
+@pytest.mark.filterwarnings("ignore:.*pycc")  # numba marks its pycc module for deprecation (maglevctl/compiled.py)
 def test_without_numba_or_a_compiler_the_install_builds_no_extension(monkeypatch, capsys):
     """numba's toolchain refuses at once where there is no C compiler (RuntimeError); the
     install must go on without the extension, the kernels then on the JIT."""

@@ -69,3 +69,21 @@ def test_the_kernel_is_the_plain_recursion_with_axes_at_rest(loop, ff):
     assert np.ptp(got[:, 1]) > 1e-9  # y moved to its setpoint
     assert (np.ptp(got[:, 3]) > 1e-12) == ff  # theta moves only through the coupling
     assert np.ptp(got[:, 2]) == 0.0 and np.ptp(got[:, 5]) == 0.0
+
+
+def test_the_coupled_plant_runs_the_full_step(loop):
+    """A plant whose ZOH couples the axes (dense: no axis is skipped, the full 12 x 12 step):
+    x drives theta through Ad, as the plain recursion says (numpy's matrix product sums in its
+    own order: equal to rounding)."""
+    n = 800
+    pose0 = loop.home.copy()
+    ref = np.tile(pose0, (n, 1))
+    ref[:, 0] += 1e-3 * np.sin(np.linspace(0, 3, n)) ** 2
+    Ad = np.array(loop.Ad)
+    Ad[3, 0] = 1e-5  # theta's angle picks up x's position each period
+    L = LinearLoop(loop.bq, Ad, loop.Bd, loop.Mm, loop.home, loop.delay, True)
+    want = reference(L, pose0, ref, None, loop.Mm)
+    got = np.empty((n, 6))
+    LinearState(L, pose0).advance(np.ascontiguousarray(ref), _NO_ACC, got)
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-20)
+    assert np.ptp(got[:, 3]) > 1e-12

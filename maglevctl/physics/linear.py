@@ -44,6 +44,20 @@ def _axis_still(i, ref, acc, use_ff, home, bq, Ad, Bd, Mm, xs, ce, cu, dbuf):
             and Ad[6 + i, i] * q + Ad[6 + i, 6 + i] * v + Bd[6 + i, i] * u == v)
 
 
+@kernel("void(f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1])")
+def _coupled_step(Ad, Bd, xs, f, xn):
+    """xs (12,) <- Ad xs + Bd f, the coupled plant's period (xn (12,) scratch)."""
+    for i in range(12):
+        v = 0.0
+        for j in range(12):
+            v += Ad[i, j] * xs[j]
+        for j in range(6):
+            v += Bd[i, j] * f[j]
+        xn[i] = v
+    for i in range(12):
+        xs[i] = xn[i]
+
+
 @kernel("i8(f8[:, ::1], f8[:, ::1], b1, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], b1, "
         "f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[::1], f8[:, ::1], f8[::1], i8[::1], f8[:, ::1])")
 def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step, out_true, ipw, ips, out_w):
@@ -104,15 +118,7 @@ def _loop(ref, acc, use_ff, home, bq, Ad, Bd, Mm, dense, xs, ce, cu, dbuf, step,
             f[i] = dbuf[rs, i]
         slot = rs
         if dense:
-            for i in range(12):
-                v = 0.0
-                for j in range(12):
-                    v += Ad[i, j] * xs[j]
-                for j in range(6):
-                    v += Bd[i, j] * f[j]
-                xn[i] = v
-            for i in range(12):
-                xs[i] = xn[i]
+            _coupled_step(Ad, Bd, xs, f, xn)
         else:
             for i in range(6):
                 if still[i]:
