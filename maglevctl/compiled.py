@@ -146,13 +146,25 @@ class Kernel:
         h = hashlib.sha256(self.signature.encode())
         for fn in [self.py_func, *(k.py_func for k in _callees(self.py_func))]:
             h.update(_code_key(fn.__code__))
-            for name in sorted(fn.__code__.co_names):
+            names = fn.__code__.co_names
+            for name in sorted(names):
                 v = fn.__globals__.get(name)
-                if isinstance(v, (bool, int, float, str, tuple)):
-                    h.update(f"{name}={v!r};".encode())
-                elif isinstance(v, np.ndarray):
-                    h.update(f"{name}={v.dtype.str}{v.shape}".encode() + v.tobytes())
+                if isinstance(v, types.ModuleType):  # mod.CONST: the names it may give
+                    for attr in sorted(names):
+                        _hash_constant(h, f"{name}.{attr}", getattr(v, attr, None))
+                elif hasattr(v, "py_func"):  # a plain numba function it calls
+                    h.update(_code_key(v.py_func.__code__))
+                else:
+                    _hash_constant(h, name, v)
         return int.from_bytes(h.digest()[:8], "little") >> 1
+
+
+def _hash_constant(h, name: str, v) -> None:
+    """Feed ``name`` and value ``v`` to hash ``h`` if it is a constant numba would compile in."""
+    if isinstance(v, (bool, int, float, str, tuple)):
+        h.update(f"{name}={v!r};".encode())
+    elif isinstance(v, np.ndarray):
+        h.update(f"{name}={v.dtype.str}{v.shape}".encode() + v.tobytes())
 
 
 def _code_key(code) -> bytes:
@@ -161,37 +173,38 @@ def _code_key(code) -> bytes:
     return b"|".join([code.co_code, repr((code.co_names, code.co_varnames, code.co_argcount)).encode(), consts])
 
 
-def _written(fn) -> set[int]:
-    """The positions of ``fn``'s parameters it may write: assigned through a subscript,
-    passed on to a kernel that may write them, or to anything else, or bound to another name."""
+_SHAPE_ATTRS = ("shape", "ndim", "size", "dtype")
+
+
+def _written(k: Kernel) -> set[int]:
+    """The positions of ``k``'s array parameters it may write: every one but those it only
+    reads element by element (all indices given, none a slice: a scalar, no view), asks the
+    shape of, or passes where a kernel it calls does no more."""
     import ast
-    import builtins
     import textwrap
 
+    fn = k.py_func
     tree = ast.parse(textwrap.dedent(inspect.getsource(fn))).body[0]
     params = [a.arg for a in tree.args.args]
-    out = set()
+    ndim = {p: m.group(2).count(":") + 1 for p, a in zip(params, k._args) if (m := _ARRAY.match(a))}
+    parent = {ch: node for node in ast.walk(tree) for ch in ast.iter_child_nodes(node)}
 
-    def base(node):
-        while isinstance(node, (ast.Subscript, ast.Attribute)):
-            node = node.value
-        return node.id if isinstance(node, ast.Name) else None
+    def only_read(node) -> bool:
+        up = parent.get(node)
+        if isinstance(node.ctx, ast.Store):
+            return False
+        if isinstance(up, ast.Attribute) and up.attr in _SHAPE_ATTRS:
+            return True
+        if isinstance(up, ast.Subscript) and up.value is node and isinstance(up.ctx, ast.Load):
+            idx = up.slice.elts if isinstance(up.slice, ast.Tuple) else [up.slice]
+            return len(idx) == ndim[node.id] and not any(isinstance(e, ast.Slice) for e in idx)
+        if isinstance(up, ast.Call) and isinstance(up.func, ast.Name) and any(a is node for a in up.args):
+            callee = fn.__globals__.get(up.func.id)
+            j = next(i for i, a in enumerate(up.args) if a is node)
+            return isinstance(callee, Kernel) and j not in _written(callee)
+        return False
 
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Subscript) and isinstance(node.ctx, ast.Store):
-            out.add(base(node))
-        elif isinstance(node, ast.Call):
-            name = node.func.id if isinstance(node.func, ast.Name) else None
-            callee = fn.__globals__.get(name, getattr(builtins, name, None)) if name else None
-            for j, a in enumerate(node.args):
-                if isinstance(a, ast.Name):
-                    if isinstance(callee, Kernel):
-                        if j in _written(callee.py_func):
-                            out.add(a.id)
-                    elif callee not in (range, len, min, max, abs, float, int, bool):
-                        out.add(a.id)
-        elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.NamedExpr)) and isinstance(node.value, ast.Name):
-            out.add(node.value.id)
+    out = {node.id for node in ast.walk(tree) if isinstance(node, ast.Name) and node.id in ndim and not only_read(node)}
     return {i for i, p in enumerate(params) if p in out}
 
 
@@ -263,7 +276,7 @@ def extension():
         for k in kernels():
             cc.export(k.export_name, k.signature)(_njit(k.py_func, cache=False).py_func)
             cc.export("stamp_" + k.export_name, "i8()")(_constant(k.stamp()))
-            cc.export("written_" + k.export_name, "i8()")(_constant(sum(1 << i for i in _written(k.py_func))))
+            cc.export("written_" + k.export_name, "i8()")(_constant(sum(1 << i for i in _written(k))))
         ext = cc.distutils_extension()
     except Exception as e:  # numba's toolchain raises RuntimeError, a missing numba ImportError
         print(f"maglevctl: the kernels of check are not compiled ahead of time ({type(e).__name__}: {e}); "

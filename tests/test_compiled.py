@@ -145,7 +145,7 @@ def test_the_parameters_a_kernel_may_write_are_found_in_its_source():
 
     def names(k):
         code = k.py_func.__code__
-        return [code.co_varnames[i] for i in sorted(C._written(k.py_func))]
+        return [code.co_varnames[i] for i in sorted(C._written(k))]
 
     assert names(_loop) == ["xs", "ce", "cu", "dbuf", "step", "out_true", "ips", "out_w"]
     assert names(_axis_still) == []
@@ -191,3 +191,57 @@ def test_without_numba_or_a_compiler_the_install_builds_no_extension(monkeypatch
     monkeypatch.setattr(numba.pycc, "CC", no_compiler)
     assert C.extension() is None
     assert "numba's JIT" in capsys.readouterr().err
+
+
+SYNTHETIC = '''
+def w0(a):
+    a[0] = 1.0
+
+
+def by_slice(out, x):
+    w0(out[1:])
+
+
+def by_alias(out, x):
+    row = out
+    row[0] = x[0]
+
+
+def by_method(out, x):
+    out.fill(x[0])
+
+
+def by_keyword(out, x):
+    w0(a=out)
+
+
+def by_rows(out, x):
+    for r in out:
+        r[0] = x[0]
+
+
+def by_view(out, x):
+    out.reshape(-1)[0] = x[0]
+
+
+def reads_only(out, x):
+    w0(out)
+    return x[0] + x.shape[0]
+'''
+
+
+def test_a_parameter_used_other_than_element_by_element_counts_as_written(tmp_path):
+    """A read-only array may reach the compiled code only where the kernel cannot write it
+    (QA found these ways through a scan that looked for writes instead)."""
+    import importlib.util
+
+    path = tmp_path / "synthetic_kernels.py"
+    path.write_text(SYNTHETIC)
+    spec = importlib.util.spec_from_file_location("synthetic_kernels", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.w0 = Kernel(mod.w0, "void(f8[::1])")
+    sig = "void(f8[::1], f8[::1])"
+    for name in ("by_slice", "by_alias", "by_method", "by_keyword", "by_rows", "by_view"):
+        assert C._written(Kernel(getattr(mod, name), sig)) == {0}, name
+    assert C._written(Kernel(mod.reads_only, sig)) == {0}  # out goes to a writing kernel; x is only read
