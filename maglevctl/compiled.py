@@ -152,7 +152,7 @@ class Kernel:
                 if isinstance(v, types.ModuleType):  # mod.CONST: the names it may give
                     for attr in sorted(names):
                         _hash_constant(h, f"{name}.{attr}", getattr(v, attr, None))
-                elif hasattr(v, "py_func"):  # a plain numba function it calls
+                elif hasattr(v, "py_func") and not isinstance(v, Kernel):  # a plain numba function it calls
                     h.update(_code_key(v.py_func.__code__))
                 else:
                     _hash_constant(h, name, v)

@@ -165,13 +165,8 @@ class LazySetpoints:
         n = max(stop - start, 0)
         st, _, si, _, lines_by_stmt = self._tables
         nst = len(traj.statements)
-        if out is None:
-            pos, acc = np.empty((n, 6)), (np.empty((n, 6)) if with_acc else None)
-            stmt, line = np.empty(n, dtype=st.dtype), np.empty(n, dtype=lines_by_stmt.dtype)
-            site = np.empty(n, dtype=si.dtype)
-        else:
-            pos, acc, stmt, line, site = (None if b is None else b[:n] for b in out)
-            acc = acc if with_acc else None
+        pos, acc, stmt, line, site = (b[:n] for b in (self.pose_buffers(n) if out is None else out))
+        acc = acc if with_acc else None
         S = len(traj.segments)
         i = max(int(np.searchsorted(traj.start_cycle, start, side="right")) - 1, 0)
         starts = traj.starts_s
